@@ -5,6 +5,8 @@
 //! live in `iai-io`.
 #![forbid(unsafe_code)]
 
+pub mod render;
 mod terms;
 
+pub use render::{Background, Camera, RenderCost, RenderError, RenderOptions, Renderer, Verify};
 pub use terms::Term;

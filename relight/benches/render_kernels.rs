@@ -1,0 +1,108 @@
+//! The render kernels on hot data, one thread: time per stored value for every encoding and channel count,
+//! against iai-io's reference kernel (`BlockView::accumulate_into`) in the same run.
+//!
+//! Run: `cargo bench -p relight --bench render_kernels`. Each set is 64×64 pixels (16 blocks of 256) × 24
+//! lightmaps, small enough to stay in L2, so the numbers measure computation, not memory.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use iai_io::{
+    Basis, Channels, Codec, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter, QuantScale,
+    Quantization, Sparsity,
+};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use relight::{RenderOptions, Renderer, Term, Verify};
+
+const W: u32 = 64;
+const M: usize = 24;
+
+fn set(
+    dir: &std::path::Path,
+    name: &str,
+    channels: Channels,
+    options: &LmapWriteOptions,
+    density: f64,
+) -> LmapReader {
+    let header = LmapHeader::new(Basis::IsoHaar { n: 2 }, W, W, channels, 256, vec![1.0; M]);
+    let c = channels.count();
+    let mut rng = Pcg64::seed_from_u64(1);
+    let values: Vec<Vec<f32>> = (0..M)
+        .map(|_| {
+            let mut v = vec![0f32; header.covered_pixels() * c];
+            for px in v.chunks_exact_mut(c) {
+                if rng.random_bool(density) {
+                    px.iter_mut().for_each(|x| *x = rng.random_range(-1.0f32..1.0));
+                }
+            }
+            v
+        })
+        .collect();
+    let path = dir.join(format!("{name}.lmap"));
+    let mut w = LmapWriter::create(&path, &header, options).unwrap();
+    for b in 0..header.block_count() {
+        let r = header.block_range(b);
+        for (k, v) in values.iter().enumerate() {
+            w.write_block(k, b, &v[r.start * c..r.end * c]).unwrap();
+        }
+    }
+    w.finish().unwrap();
+    LmapReader::open(&path).unwrap()
+}
+
+fn kernels(c: &mut Criterion) {
+    let dir = tempfile::tempdir().unwrap();
+    let o = |codec, sparsity| LmapWriteOptions { codec, sparsity, zero_threshold: 0.0 };
+    let q = || Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 1 });
+    let cases = [
+        ("dense f32", o(Codec::F32, Sparsity::Dense), 1.0),
+        ("dense f16", o(Codec::F16, Sparsity::Dense), 1.0),
+        ("sparse f32 30%", o(Codec::F32, Sparsity::Sparse), 0.3),
+        ("sparse f16 30%", o(Codec::F16, Sparsity::Sparse), 0.3),
+        ("sparse f16 90%", o(Codec::F16, Sparsity::Sparse), 0.9),
+        ("quantized 30%", o(q(), Sparsity::Auto), 0.3),
+        ("quantized 90%", o(q(), Sparsity::Auto), 0.9),
+    ];
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let terms: Vec<Term> = (0..M as u32).map(|k| Term { k, weight: [0.5, -0.25, 2.0] }).collect();
+    for channels in [Channels::Rgb, Channels::Mono] {
+        for (name, options, density) in &cases {
+            let name = format!("{name} {}", if channels == Channels::Rgb { "rgb" } else { "grey" });
+            let lmap = set(dir.path(), &name.replace(' ', "_"), channels, options, *density);
+            let renderer = Renderer::with_options(&lmap, RenderOptions { verify: Verify::Never });
+            let values: u64 =
+                lmap.entries().iter().map(|e| e.nnz as u64).sum::<u64>() * channels.count() as u64;
+            let mut g = c.benchmark_group(format!("kernel {name}"));
+            g.sample_size(20)
+                .measurement_time(Duration::from_secs(1))
+                .warm_up_time(Duration::from_millis(300));
+            g.throughput(Throughput::Elements(values));
+            let mut out = vec![0f32; renderer.output_len()];
+            g.bench_function("relight Renderer", |b| {
+                b.iter(|| {
+                    pool.install(|| renderer.render_into(black_box(&terms), &mut out).unwrap())
+                })
+            });
+            if channels == Channels::Rgb {
+                let bp = 256;
+                g.bench_function("iai-io accumulate_into", |b| {
+                    b.iter(|| {
+                        for (blk, acc) in out.chunks_mut(3 * bp).enumerate() {
+                            acc.fill(0.0);
+                            for t in &terms {
+                                lmap.block(t.k as usize, blk)
+                                    .accumulate_into(black_box(t.weight), acc);
+                            }
+                        }
+                    })
+                });
+            }
+            g.finish();
+        }
+    }
+}
+
+criterion_group!(benches, kernels);
+criterion_main!(benches);

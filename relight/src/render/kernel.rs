@@ -1,0 +1,398 @@
+//! The block kernels: one output block's weighted sum over the selected lightmaps, one kernel per stored encoding.
+//!
+//! An output block has three accumulators, each laid out for the loops that write it, so that every inner loop is
+//! either contiguous (and vectorised by the compiler) or a scatter of whole SIMD registers:
+//! - dense colour lightmaps add into `rgb`, interleaved like the stored values (`rgb[3p + c]`);
+//! - dense grey lightmaps lit by colour light add into three `planes` (`planes[c · B + p]`);
+//! - sparse lightmaps scatter into `sparse`, one RGBx quadruple per pixel (the fourth lane is scratch), indexed
+//!   by the stored in-block index. The array is as long as the index type can reach (256 for u8 indices, 65536
+//!   for u16), so the index bound is proven by the type and no check is paid per value, and a corrupt index can
+//!   never write outside it.
+//!
+//! `finish_into` adds them up in that fixed order, so the result depends only on the file and the sorted terms.
+
+use half::slice::HalfFloatSliceExt;
+use iai_io::{BlockData, PixelIndex, f16};
+
+/// Values per dense chunk: a multiple of 3 (channels) and of 16 (f32 lanes of the widest SIMD register), so the
+/// weight pattern `[w0, w1, w2, w0, …]` lines up with every chunk.
+const LANES: usize = 48;
+
+/// f16 values converted per step of the dense f16 kernels: a multiple of `LANES` that stays in L1.
+const HALF_CHUNK: usize = 16 * LANES;
+
+/// Stored pixels of a sparse block decoded per step.
+const CHUNK: usize = 256;
+
+/// Values of the staging array: three per pixel of a chunk, plus one pad value.
+const STAGING: usize = 3 * CHUNK + 4;
+
+type Staging = [f32; STAGING];
+
+/// Which accumulators hold something.
+#[derive(Clone, Copy, Debug, Default)]
+struct Used {
+    rgb: bool,
+    planes: bool,
+    sparse: bool,
+}
+
+/// The accumulators of one output block, reused from block to block by one worker.
+pub(crate) struct BlockAccumulator {
+    /// The file's block size B (the last block may be shorter).
+    block_pixels: usize,
+    /// Pixels of the current block.
+    pixels: usize,
+    rgb: Vec<f32>,
+    planes: Vec<f32>,
+    sparse: Vec<[f32; 4]>,
+    /// One chunk of a sparse block's values decoded to f32, with a pad value so each pixel's three values can be
+    /// read as one 4-lane vector.
+    staging: Box<Staging>,
+    used: Used,
+}
+
+impl BlockAccumulator {
+    /// Accumulators for blocks of at most `block_pixels` pixels (1..=65536).
+    pub(crate) fn new(block_pixels: usize) -> BlockAccumulator {
+        let reach = if block_pixels <= 256 { 256 } else { 65536 };
+        BlockAccumulator {
+            block_pixels,
+            pixels: 0,
+            rgb: vec![0.0; 3 * block_pixels],
+            planes: vec![0.0; 3 * block_pixels],
+            // Zero-initialised, so a large one costs nothing until touched.
+            sparse: vec![[0.0; 4]; reach],
+            staging: Box::new([0.0; STAGING]),
+            used: Used::default(),
+        }
+    }
+
+    /// Starts a block of `pixels` pixels. The accumulators are zero.
+    pub(crate) fn begin(&mut self, pixels: usize) {
+        debug_assert!(pixels <= self.block_pixels);
+        self.pixels = pixels;
+        self.used = Used::default();
+    }
+
+    /// Adds `weight[c] · value` of one stored block with `channels` channels (1 or 3) of the current block.
+    ///
+    /// Grey lightmaps add `weight[c] · value` to every output channel c, colour ones to channel c only. The
+    /// block's shape was validated by `BlockView::new` (dense lengths are `pixels · channels`, sparse value
+    /// counts `index.len() · channels`).
+    pub(crate) fn add(&mut self, data: BlockData<'_>, channels: usize, weight: [f32; 3]) {
+        let p = self.pixels;
+        match data {
+            BlockData::Zero => {}
+            BlockData::DenseF32(v) => {
+                if channels == 3 {
+                    self.used.rgb = true;
+                    dense_rgb(weight, v, &mut self.rgb[..3 * p]);
+                } else {
+                    self.used.planes = true;
+                    dense_grey(weight, v, &mut self.planes, self.block_pixels, 0);
+                }
+            }
+            BlockData::DenseF16(v) => {
+                let mut buf = [0f32; HALF_CHUNK];
+                if channels == 3 {
+                    self.used.rgb = true;
+                    for (a, x) in self.rgb[..3 * p].chunks_mut(HALF_CHUNK).zip(v.chunks(HALF_CHUNK))
+                    {
+                        let b = &mut buf[..x.len()];
+                        x.convert_to_f32_slice(b);
+                        dense_rgb(weight, b, a);
+                    }
+                } else {
+                    self.used.planes = true;
+                    for (i, x) in v.chunks(HALF_CHUNK).enumerate() {
+                        let b = &mut buf[..x.len()];
+                        x.convert_to_f32_slice(b);
+                        dense_grey(weight, b, &mut self.planes, self.block_pixels, i * HALF_CHUNK);
+                    }
+                }
+            }
+            // A sparse block that stores every pixel has the index 0..n (it is strictly increasing and below n),
+            // so it takes the contiguous dense kernels.
+            BlockData::SparseF32 { index, value } if index.len() == p => {
+                self.add(BlockData::DenseF32(value), channels, weight)
+            }
+            BlockData::SparseF16 { index, value } if index.len() == p => {
+                self.add(BlockData::DenseF16(value), channels, weight)
+            }
+            BlockData::Quantized { index, value, scale } if index.len() == p => {
+                let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
+                if channels == 3 {
+                    self.used.rgb = true;
+                    dense_rgb_i8(w, value, &mut self.rgb[..3 * p]);
+                } else {
+                    self.used.planes = true;
+                    dense_grey_i8(w, value, &mut self.planes, self.block_pixels);
+                }
+            }
+            BlockData::SparseF32 { index, value } => {
+                self.used.sparse = true;
+                self.sparse(index, value, channels, weight, |v, d, wp| weighted(v, d, wp, |x| x));
+            }
+            BlockData::SparseF16 { index, value } => {
+                self.used.sparse = true;
+                self.sparse(index, value, channels, weight, |v, d, wp| {
+                    v.convert_to_f32_slice(d);
+                    if let Some(wp) = wp {
+                        for (d, wp) in d.chunks_mut(LANES).map(|d| (d, wp)) {
+                            for (d, w) in d.iter_mut().zip(wp) {
+                                *d *= w;
+                            }
+                        }
+                    }
+                });
+            }
+            BlockData::Quantized { index, value, scale } => {
+                self.used.sparse = true;
+                let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
+                self.sparse(index, value, channels, w, |v, d, wp| weighted(v, d, wp, |q| q as f32));
+            }
+        }
+    }
+
+    /// A sparse block: per chunk of up to `CHUNK` stored pixels, `decode` the values into the staging array
+    /// (a contiguous, vectorised pass), then scatter them into the RGBx accumulator.
+    ///
+    /// For colour values `decode` also multiplies by the weight pattern it is given (`w[i mod 3]` for value i; the
+    /// chunk starts at a pixel boundary), so the scatter is a plain 4-lane add. Grey values get no pattern: they
+    /// are decoded as they are and the scatter multiplies each by the three weights.
+    fn sparse<T>(
+        &mut self,
+        index: PixelIndex<'_>,
+        value: &[T],
+        channels: usize,
+        w: [f32; 3],
+        decode: impl Fn(&[T], &mut [f32], Option<&[f32; LANES]>),
+    ) {
+        let wp: [f32; LANES] = std::array::from_fn(|i| w[i % 3]);
+        let wp = (channels == 3).then_some(&wp);
+        let w4 = [w[0], w[1], w[2], 0.0];
+        let n = index.len();
+        for start in (0..n).step_by(CHUNK) {
+            let end = (start + CHUNK).min(n);
+            let values = &value[start * channels..end * channels];
+            decode(values, &mut self.staging[..values.len()], wp);
+            let staging = &*self.staging;
+            match (index, channels) {
+                (PixelIndex::U8(i), 3) => {
+                    scatter_rgb(&i[start..end], staging, reach::<256>(&mut self.sparse))
+                }
+                (PixelIndex::U8(i), _) => {
+                    scatter_grey(&i[start..end], w4, staging, reach::<256>(&mut self.sparse))
+                }
+                (PixelIndex::U16(i), 3) => {
+                    scatter_rgb(&i[start..end], staging, reach::<65536>(&mut self.sparse))
+                }
+                (PixelIndex::U16(i), _) => {
+                    scatter_grey(&i[start..end], w4, staging, reach::<65536>(&mut self.sparse))
+                }
+            }
+        }
+    }
+
+    /// Writes the block's RGB sums into `out` (`pixels · 3` values, `out[3p + c]`) and zeroes the accumulators.
+    ///
+    /// Per value: (dense colour + dense grey) + sparse, each added only if something was accumulated into it.
+    pub(crate) fn finish_into(&mut self, out: &mut [f32]) {
+        let p = self.pixels;
+        debug_assert_eq!(out.len(), 3 * p);
+        let used = self.used;
+        if used.rgb {
+            out.copy_from_slice(&self.rgb[..3 * p]);
+            self.rgb[..3 * p].fill(0.0);
+        } else {
+            out.fill(0.0);
+        }
+        if used.planes {
+            let bp = self.block_pixels;
+            let (r, rest) = self.planes.split_at(bp);
+            let (g, b) = rest.split_at(bp);
+            for (((o, r), g), b) in out.chunks_exact_mut(3).zip(r).zip(g).zip(b) {
+                o[0] += r;
+                o[1] += g;
+                o[2] += b;
+            }
+            self.planes.fill(0.0);
+        }
+        if used.sparse {
+            for (o, s) in out.chunks_exact_mut(3).zip(&self.sparse) {
+                o[0] += s[0];
+                o[1] += s[1];
+                o[2] += s[2];
+            }
+            // Stored indices are below B in a valid file; a corrupt one may have written anywhere the index type
+            // reaches, which no block ever reads, so only the first B entries need clearing.
+            self.sparse[..self.block_pixels].fill([0.0; 4]);
+        }
+        self.used = Used::default();
+    }
+}
+
+/// `acc[i] += w[i mod 3] · v[i]` over interleaved RGB values (`acc.len() == v.len()`, a multiple of 3).
+#[inline]
+fn dense_rgb(w: [f32; 3], v: &[f32], acc: &mut [f32]) {
+    let wp: [f32; LANES] = std::array::from_fn(|i| w[i % 3]);
+    let mut ac = acc.chunks_exact_mut(LANES);
+    let mut vc = v.chunks_exact(LANES);
+    for (a, x) in (&mut ac).zip(&mut vc) {
+        for i in 0..LANES {
+            a[i] += wp[i] * x[i];
+        }
+    }
+    // The remainders start at a multiple of LANES, hence of 3.
+    for (i, (a, x)) in ac.into_remainder().iter_mut().zip(vc.remainder()).enumerate() {
+        *a += w[i % 3] * x;
+    }
+}
+
+/// `d[i] = wp[i mod LANES] · f(v[i])`, or `f(v[i])` without a pattern: decoding into the staging array.
+#[inline]
+fn weighted<T: Copy>(v: &[T], d: &mut [f32], wp: Option<&[f32; LANES]>, f: impl Fn(T) -> f32) {
+    match wp {
+        Some(wp) => {
+            let mut dc = d.chunks_exact_mut(LANES);
+            let mut vc = v.chunks_exact(LANES);
+            for (d, v) in (&mut dc).zip(&mut vc) {
+                for i in 0..LANES {
+                    d[i] = wp[i] * f(v[i]);
+                }
+            }
+            for ((d, &v), w) in dc.into_remainder().iter_mut().zip(vc.remainder()).zip(wp) {
+                *d = w * f(v);
+            }
+        }
+        None => {
+            for (d, &v) in d.iter_mut().zip(v) {
+                *d = f(v);
+            }
+        }
+    }
+}
+
+/// `acc[i] += w[i mod 3] · q[i]` over interleaved quantized RGB values (`w` holds `weight · scale`).
+#[inline]
+fn dense_rgb_i8(w: [f32; 3], q: &[i8], acc: &mut [f32]) {
+    let wp: [f32; LANES] = std::array::from_fn(|i| w[i % 3]);
+    let mut ac = acc.chunks_exact_mut(LANES);
+    let mut qc = q.chunks_exact(LANES);
+    for (a, x) in (&mut ac).zip(&mut qc) {
+        for i in 0..LANES {
+            a[i] += wp[i] * x[i] as f32;
+        }
+    }
+    for (i, (a, &x)) in ac.into_remainder().iter_mut().zip(qc.remainder()).enumerate() {
+        *a += w[i % 3] * x as f32;
+    }
+}
+
+/// `planes[c · stride + p] += w[c] · q[p]`: quantized grey values lit by colour light.
+#[inline]
+fn dense_grey_i8(w: [f32; 3], q: &[i8], planes: &mut [f32], stride: usize) {
+    let (r, rest) = planes.split_at_mut(stride);
+    let (g, b) = rest.split_at_mut(stride);
+    for (((r, g), b), &x) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(q) {
+        let x = x as f32;
+        *r += w[0] * x;
+        *g += w[1] * x;
+        *b += w[2] * x;
+    }
+}
+
+/// `planes[c · stride + first + p] += w[c] · v[p]`: grey values lit by colour light.
+#[inline]
+fn dense_grey(w: [f32; 3], v: &[f32], planes: &mut [f32], stride: usize, first: usize) {
+    let (r, rest) = planes.split_at_mut(stride);
+    let (g, b) = rest.split_at_mut(stride);
+    let n = v.len();
+    let (r, g, b) = (&mut r[first..first + n], &mut g[first..first + n], &mut b[first..first + n]);
+    for (((r, g), b), &x) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(v) {
+        *r += w[0] * x;
+        *g += w[1] * x;
+        *b += w[2] * x;
+    }
+}
+
+/// The sparse accumulator as far as an index of the type reaches (`N` = 256 for u8 indices, 65536 for u16).
+fn reach<const N: usize>(sparse: &mut Vec<[f32; 4]>) -> &mut [[f32; 4]; N] {
+    if sparse.len() < N {
+        // Files with u16 indices have blocks of more than 256 pixels, for which `new` allocates 65536 entries;
+        // this only guards that invariant.
+        sparse.resize(N, [0.0; 4]);
+    }
+    (&mut sparse[..N]).try_into().unwrap_or_else(|_| unreachable!("N entries"))
+}
+
+/// Weighted colour values: `acc[index[j]] += (s[3j], s[3j+1], s[3j+2], s[3j+3])`. The fourth lane (the next
+/// pixel's first value, or the pad) only ever lands in the scratch lane.
+#[inline]
+fn scatter_rgb<const N: usize, I: Copy + Into<usize>>(
+    index: &[I],
+    s: &Staging,
+    acc: &mut [[f32; 4]; N],
+) {
+    // At most CHUNK pixels, which lets the compiler drop the bound checks of the 4-value reads.
+    let index = &index[..index.len().min(CHUNK)];
+    for (j, &i) in index.iter().enumerate() {
+        let x: &[f32; 4] = s[3 * j..3 * j + 4].try_into().unwrap_or_else(|_| unreachable!());
+        let a = &mut acc[i.into()];
+        for c in 0..4 {
+            a[c] += x[c];
+        }
+    }
+}
+
+/// Grey values lit by colour light: `acc[index[j]] += w · s[j]`.
+#[inline]
+fn scatter_grey<const N: usize, I: Copy + Into<usize>>(
+    index: &[I],
+    w: [f32; 4],
+    s: &Staging,
+    acc: &mut [[f32; 4]; N],
+) {
+    for (&i, &x) in index.iter().zip(s.iter()) {
+        let a = &mut acc[i.into()];
+        for c in 0..4 {
+            a[c] += w[c] * x;
+        }
+    }
+}
+
+/// Reads one value per 64-byte cache line of a stored block (indices and values), so that the lines are on their
+/// way into the cache before the kernel needs them; the result only exists to keep the loads.
+#[inline]
+pub(crate) fn touch(data: BlockData<'_>) -> u32 {
+    fn lines<T: Copy>(s: &[T], bits: impl Fn(T) -> u32) -> u32 {
+        let step = (64 / std::mem::size_of::<T>()).max(1);
+        s.iter().step_by(step).fold(0, |a, &x| a ^ bits(x))
+    }
+    let index = |i: PixelIndex<'_>| match i {
+        PixelIndex::U8(i) => lines(i, u32::from),
+        PixelIndex::U16(i) => lines(i, u32::from),
+    };
+    match data {
+        BlockData::Zero => 0,
+        BlockData::DenseF32(v) => lines(v, f32::to_bits),
+        BlockData::DenseF16(v) => lines(v, |x| x.to_bits().into()),
+        BlockData::SparseF32 { index: i, value } => index(i) ^ lines(value, f32::to_bits),
+        BlockData::SparseF16 { index: i, value } => index(i) ^ lines(value, |x| x.to_bits().into()),
+        BlockData::Quantized { index: i, value, .. } => index(i) ^ lines(value, |x| x as u8 as u32),
+    }
+}
+
+/// Whether any value of a stored block is NaN or infinite (used to name the culprit after an output check fails).
+pub(crate) fn has_non_finite(data: BlockData<'_>) -> bool {
+    match data {
+        BlockData::Zero | BlockData::Quantized { .. } => false,
+        BlockData::DenseF32(v) | BlockData::SparseF32 { value: v, .. } => {
+            v.iter().any(|x| !x.is_finite())
+        }
+        BlockData::DenseF16(v) | BlockData::SparseF16 { value: v, .. } => {
+            v.iter().any(|x: &f16| !x.is_finite())
+        }
+    }
+}
