@@ -39,21 +39,40 @@ const BLOCK: u32 = 256;
 const DATA_VERSION: &str = "v1";
 const TERM_COUNTS: [usize; 6] = [25, 50, 100, 200, 400, 6144];
 
-/// Per-call times recorded inside the criterion loops (seconds), by case.
-static TIMES: Mutex<BTreeMap<String, Vec<f64>>> = Mutex::new(BTreeMap::new());
+/// Per-call wall times and per-batch CPU times per call, recorded inside the criterion loops (seconds), by case.
+static TIMES: Mutex<BTreeMap<String, Samples>> = Mutex::new(BTreeMap::new());
 
-fn record(case: &str, seconds: f64) {
-    TIMES.lock().unwrap().entry(case.to_owned()).or_default().push(seconds);
-}
+/// Wall times per call, and CPU times per call (one per batch).
+type Samples = (Vec<f64>, Vec<f64>);
 
-fn median(case: &str) -> Option<f64> {
-    let times = TIMES.lock().unwrap();
-    let mut v = times.get(case)?.clone();
+fn median(v: &[f64]) -> Option<f64> {
+    let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
+    v.get(v.len() / 2).copied()
 }
 
-/// Runs `f` under criterion and records each call's duration for the report.
+/// The median wall time per call and the median CPU time per call of `case`.
+fn medians(case: &str) -> Option<(f64, f64)> {
+    let times = TIMES.lock().unwrap();
+    let (wall, cpu) = times.get(case)?;
+    Some((median(wall)?, median(cpu)?))
+}
+
+/// CPU time of this process so far, summed over its threads (nanoseconds on a CPU, from the scheduler).
+fn cpu_seconds() -> f64 {
+    let mut ns = 0u64;
+    if let Ok(tasks) = std::fs::read_dir("/proc/self/task") {
+        for t in tasks.flatten() {
+            if let Ok(s) = std::fs::read_to_string(t.path().join("schedstat")) {
+                ns += s.split_whitespace().next().and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+            }
+        }
+    }
+    ns as f64 * 1e-9
+}
+
+/// Runs `f` under criterion and records each call's wall time and each batch's CPU time per call for the
+/// report. On a shared machine the wall time includes waiting for a core; the CPU time does not.
 fn bench(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     case: &str,
@@ -62,13 +81,20 @@ fn bench(
     g.bench_function(case, |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
+            let mut walls = Vec::with_capacity(iters as usize);
+            let cpu0 = cpu_seconds();
             for _ in 0..iters {
                 let t = Instant::now();
                 f();
                 let d = t.elapsed();
-                record(case, d.as_secs_f64());
+                walls.push(d.as_secs_f64());
                 total += d;
             }
+            let cpu = (cpu_seconds() - cpu0) / iters as f64;
+            let mut times = TIMES.lock().unwrap();
+            let e = times.entry(case.to_owned()).or_default();
+            e.0.extend(walls);
+            e.1.push(cpu);
             total
         })
     });
@@ -415,8 +441,8 @@ fn main() {
     c.final_summary();
 
     // The report.
-    let bw1 = median("sum 2 GiB f32, 1 thread").map(|t| STREAM_BYTES as f64 / t);
-    let bw2 = median("sum 2 GiB f32, 2 threads").map(|t| STREAM_BYTES as f64 / t);
+    let bw1 = medians("sum 2 GiB f32, 1 thread").map(|t| STREAM_BYTES as f64 / t.0);
+    let bw2 = medians("sum 2 GiB f32, 2 threads").map(|t| STREAM_BYTES as f64 / t.0);
     eprintln!();
     eprintln!(
         "streaming read bandwidth: {:.1} GB/s (1 thread), {:.1} GB/s (2 threads)",
@@ -425,20 +451,21 @@ fn main() {
     );
     eprintln!();
     eprintln!(
-        "| lightmaps | M′ | median time | bytes read | GB/s | % of 2-thread bandwidth | vs iai-io kernel | image error (rel. L2 vs all-M dense f32) |"
+        "| lightmaps | M′ | time per frame | CPU per frame | bytes read | GB/s | % of 2-thread bandwidth | vs iai-io kernel | image error |"
     );
-    eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
-        let Some(t) = median(&r.case) else { continue };
+        let Some((t, cpu)) = medians(&r.case) else { continue };
         let gbs = r.bytes as f64 / t;
-        let vs = median(&format!("{}, iai-io accumulate_into", r.case))
-            .map(|t0| format!("{:.2}× faster", t0 / t))
+        let vs = medians(&format!("{}, iai-io accumulate_into", r.case))
+            .map(|t0| format!("{:.2}× faster", t0.0 / t))
             .unwrap_or_default();
         eprintln!(
-            "| {} | {} | {:.2} ms | {:.1} MB | {:.1} | {:.0} % | {} | {:.2e} |",
+            "| {} | {} | {:.2} ms | {:.2} ms | {:.1} MB | {:.1} | {:.0} % | {} | {:.2e} |",
             r.encoding,
             r.terms,
             t * 1e3,
+            cpu * 1e3,
             r.bytes as f64 / 1e6,
             gbs / 1e9,
             100.0 * gbs / bw2.unwrap_or(f64::NAN),

@@ -24,8 +24,9 @@ const HALF_CHUNK: usize = 16 * LANES;
 /// Stored pixels of a sparse block decoded per step.
 const CHUNK: usize = 256;
 
-/// Values of the staging array: three per pixel of a chunk, plus one pad value.
+/// Values of the staging array: three per pixel of a chunk, plus one pad value (and at least `HALF_CHUNK`).
 const STAGING: usize = 3 * CHUNK + 4;
+const _: () = assert!(STAGING >= HALF_CHUNK);
 
 type Staging = [f32; STAGING];
 
@@ -94,7 +95,9 @@ impl BlockAccumulator {
                 }
             }
             BlockData::DenseF16(v) => {
-                let mut buf = [0f32; HALF_CHUNK];
+                // Converted in L1-sized pieces into the staging array (not a fresh stack buffer, which would be
+                // zeroed on every call).
+                let buf = &mut self.staging[..HALF_CHUNK];
                 if channels == 3 {
                     self.used.rgb = true;
                     for (a, x) in self.rgb[..3 * p].chunks_mut(HALF_CHUNK).zip(v.chunks(HALF_CHUNK))
