@@ -1,0 +1,175 @@
+//! Brute-force relighting, eq. 3 straight from an `.iai`: I(x) = Σᵢ P(x, ωᵢ) L(ωᵢ) ΔΩᵢ over all M lights.
+//! The reference the wavelet renderer is checked against.
+
+use iai_io::{EnvMap, IaiReader};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::grid::{Grid, SphereGrid};
+use crate::sample::{GridSampler, Sampling};
+
+/// Covered pixels per parallel work item (the f64 accumulator of a chunk stays in L2).
+const CHUNK_PIXELS: usize = 2048;
+
+/// The quadrature weights wᵢ = Lᵢ·ΔΩᵢ of grid radiance `radiance` (one RGB value per texel).
+///
+/// # Errors
+/// [`Error::Argument`] if `radiance.len()` is not the texel count.
+pub fn quadrature_weights(grid: &Grid, radiance: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
+    if radiance.len() != grid.texel_count() {
+        return Err(Error::argument(format!(
+            "{} radiance values for {} texels",
+            radiance.len(),
+            grid.texel_count()
+        )));
+    }
+    Ok(radiance
+        .iter()
+        .zip(grid.solid_angles())
+        .map(|(l, w)| [l[0] * w, l[1] * w, l[2] * w])
+        .collect())
+}
+
+/// Relights `iai` by eq. 3 with per-direction weights `weights` (wᵢ = Lᵢ ΔΩᵢ, RGB, one per reference image)
+/// into `out`: covered pixels × 3 (RGB) in covered-pixel order, accumulated in f64 in direction order and
+/// rounded once to f32. A grey IAI lights every colour channel from its one channel.
+///
+/// Streams every reference image once per chunk of 2048 covered pixels, chunks in parallel (rayon); the
+/// result does not depend on the thread count.
+///
+/// # Errors
+/// [`Error::Argument`] for wrong lengths; [`Error::NonFinite`] naming the reference image, pixel and channel of
+/// a NaN or infinite sample (an `.iai` opened without payload checks can hold one), or the pixel whose sum
+/// overflows f32.
+pub fn brute_force_into(iai: &IaiReader, weights: &[[f64; 3]], out: &mut [f32]) -> Result<()> {
+    let (m, p, ch) = (iai.direction_count(), iai.covered_pixels(), iai.channels());
+    if weights.len() != m || out.len() != p * 3 {
+        return Err(Error::argument(format!(
+            "{} weights and {} outputs for {m} directions and {p} covered pixels × 3",
+            weights.len(),
+            out.len()
+        )));
+    }
+    if let Some((i, w)) = weights.iter().enumerate().find(|(_, w)| !w.iter().all(|v| v.is_finite()))
+    {
+        return Err(Error::non_finite(format!("quadrature weight of direction {i}"), w[0]));
+    }
+    let results: Vec<Result<()>> = out
+        .par_chunks_mut(CHUNK_PIXELS * 3)
+        .enumerate()
+        .map(|(chunk, out)| {
+            let start = chunk * CHUNK_PIXELS;
+            let len = out.len() / 3;
+            let mut acc = vec![0.0f64; len * 3];
+            let mut buf = vec![0.0f32; len * ch];
+            for (i, w) in weights.iter().enumerate() {
+                iai.image(i).copy_to_f32(start * ch..(start + len) * ch, &mut buf);
+                if ch == 1 {
+                    for (a, &v) in acc.chunks_exact_mut(3).zip(&buf) {
+                        let v = v as f64;
+                        a[0] += v * w[0];
+                        a[1] += v * w[1];
+                        a[2] += v * w[2];
+                    }
+                } else {
+                    for (a, v) in acc.chunks_exact_mut(3).zip(buf.chunks_exact(3)) {
+                        a[0] += v[0] as f64 * w[0];
+                        a[1] += v[1] as f64 * w[1];
+                        a[2] += v[2] as f64 * w[2];
+                    }
+                }
+            }
+            for (o, &a) in out.iter_mut().zip(&acc) {
+                *o = a as f32;
+            }
+            if let Some(j) = out.iter().position(|v| !v.is_finite()) {
+                return Err(locate_non_finite(iai, start, len).unwrap_or_else(|| {
+                    Error::non_finite(
+                        format!(
+                            "relit covered pixel {} channel {} (overflows f32)",
+                            start + j / 3,
+                            j % 3
+                        ),
+                        acc[j],
+                    )
+                }));
+            }
+            Ok(())
+        })
+        .collect();
+    results.into_iter().collect()
+}
+
+/// The first non-finite sample of covered pixels `start..start + len` over all reference images.
+pub(crate) fn locate_non_finite(iai: &IaiReader, start: usize, len: usize) -> Option<Error> {
+    let ch = iai.channels();
+    let mut buf = vec![0.0f32; len * ch];
+    for i in 0..iai.direction_count() {
+        iai.image(i).copy_to_f32(start * ch..(start + len) * ch, &mut buf);
+        if let Some(j) = buf.iter().position(|v| !v.is_finite()) {
+            return Some(Error::non_finite(
+                format!(
+                    "{}: reference image {i}, covered pixel {}, channel {}",
+                    iai.path().display(),
+                    start + j / ch,
+                    j % ch
+                ),
+                buf[j] as f64,
+            ));
+        }
+    }
+    None
+}
+
+/// [`brute_force_into`] into a new vector (covered pixels × 3).
+///
+/// # Errors
+/// As [`brute_force_into`].
+pub fn brute_force(iai: &IaiReader, weights: &[[f64; 3]]) -> Result<Vec<f32>> {
+    let mut out = vec![0.0; iai.covered_pixels() * 3];
+    brute_force_into(iai, weights, &mut out)?;
+    Ok(out)
+}
+
+/// Relights a grid `.iai` under `env` rotated by `rotation` radians about +z: the environment is sampled on the
+/// IAI's own grid with `sampling` and weighted by ΔΩ (eq. 3 as the quadrature of ARCHITECTURE.md).
+///
+/// # Errors
+/// [`Error::Unsupported`] for an explicit-direction `.iai` (resample it, or call [`brute_force`] with your own
+/// weights); as [`GridSampler::new`] and [`brute_force_into`].
+///
+/// # Examples
+/// ```
+/// use iai_io::{Channels, DirectionSource, EnvLayout, EnvMap, IaiHeader, IaiReader, IaiWriter, Orientation, SampleType};
+/// # let dir = tempfile::tempdir()?;
+/// # let path = dir.path().join("one.iai");
+/// let header = IaiHeader::new(1, 1, Channels::Mono, SampleType::F32, DirectionSource::Isocube { n: 1 });
+/// let mut w = IaiWriter::create(&path, &header)?;
+/// for _ in 0..6 { w.write_image(&[1.0])?; } // a pixel that sees every light fully
+/// w.finish()?;
+/// let iai = IaiReader::open(&path)?;
+/// let sky = EnvMap::from_fn(EnvLayout::LatLong, 32, 16, Orientation::IDENTITY, |_| [1.0; 3])?;
+/// let image = relight::brute_force_env(&iai, &sky, 0.0, relight::Sampling::Area)?;
+/// assert!((image[0] as f64 - 4.0 * std::f64::consts::PI).abs() < 1e-5); // ∫ 1 dω
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn brute_force_env(
+    iai: &IaiReader,
+    env: &EnvMap,
+    rotation: f64,
+    sampling: Sampling,
+) -> Result<Vec<f32>> {
+    let grid = Grid::from_direction_source(&iai.header().directions).ok_or_else(|| {
+        Error::Unsupported {
+            what: format!(
+                "{}: brute force from an explicit-direction IAI (resample it onto a grid first)",
+                iai.path().display()
+            ),
+        }
+    })?;
+    let radiance = GridSampler::new(grid, env, sampling)?.sample(rotation)?;
+    brute_force(iai, &quadrature_weights(&grid, &radiance)?)
+}
+
+#[cfg(test)]
+mod tests;

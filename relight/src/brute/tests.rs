@@ -1,0 +1,73 @@
+//! Tests of brute-force relighting against an independent naive loop.
+
+use iai_io::{Channels, DirectionSource, IaiReader, ReadOptions};
+use rand::RngExt;
+
+use super::*;
+use crate::testutil::{Scene, hdr_env, poke_sample, rng, scratch, write_iai};
+
+#[test]
+fn brute_force_matches_a_naive_loop() {
+    for (channels, masked) in [(Channels::Rgb, true), (Channels::Mono, false)] {
+        let (_dir, path) = scratch("s.iai");
+        let scene = Scene { channels, masked, ..Scene::new(DirectionSource::Cubemap { n: 4 }) };
+        write_iai(&path, &scene, 7);
+        let iai = IaiReader::open(&path).unwrap();
+        let mut r = rng(8);
+        let weights: Vec<[f64; 3]> = (0..96)
+            .map(|_| {
+                [r.random_range(0.0..1e3), r.random_range(0.0..1.0), r.random_range(0.0..1e-3)]
+            })
+            .collect();
+        let got = brute_force(&iai, &weights).unwrap();
+        let (p, c) = (iai.covered_pixels(), iai.channels());
+        let mut image = vec![0.0f32; p * c];
+        let mut want = vec![0.0f64; p * 3];
+        for (i, w) in weights.iter().enumerate() {
+            iai.read_image_into(i, &mut image).unwrap();
+            for q in 0..p {
+                for ch in 0..3 {
+                    want[q * 3 + ch] += image[q * c + if c == 1 { 0 } else { ch }] as f64 * w[ch];
+                }
+            }
+        }
+        let want: Vec<f32> = want.iter().map(|&v| v as f32).collect();
+        assert_eq!(got, want, "{channels:?}");
+    }
+}
+
+#[test]
+fn brute_force_env_integrates_the_quadrature() {
+    let (_dir, path) = scratch("s.iai");
+    write_iai(&path, &Scene::new(DirectionSource::Isocube { n: 4 }), 9);
+    let iai = IaiReader::open(&path).unwrap();
+    let env = hdr_env(128, [0.0, 0.3, 1.0], 0.1);
+    let grid = Grid::isocube(4).unwrap();
+    let radiance = GridSampler::new(grid, &env, Sampling::Area).unwrap().sample(0.5).unwrap();
+    let want = brute_force(&iai, &quadrature_weights(&grid, &radiance).unwrap()).unwrap();
+    assert_eq!(brute_force_env(&iai, &env, 0.5, Sampling::Area).unwrap(), want);
+    assert!(want.iter().any(|&v| v > 1.0));
+}
+
+#[test]
+fn nan_in_an_iai_is_an_error() {
+    let (_dir, path) = scratch("s.iai");
+    write_iai(&path, &Scene::new(DirectionSource::Isocube { n: 2 }), 10);
+    let mut bytes = std::fs::read(&path).unwrap();
+    poke_sample(&mut bytes, 5, f32::NAN);
+    let iai = IaiReader::from_bytes_with(&bytes, &ReadOptions::structure_only()).unwrap();
+    let err = brute_force(&iai, &vec![[0.0; 3]; 24]).unwrap_err();
+    match err {
+        Error::NonFinite { what, .. } => assert!(what.contains("reference image 5"), "{what}"),
+        other => panic!("{other:?}"),
+    }
+    let explicit = Scene::new(DirectionSource::Explicit(vec![[0.0, 0.0, 1.0]]));
+    write_iai(&path, &explicit, 11);
+    let iai = IaiReader::open(&path).unwrap();
+    let env = hdr_env(32, [0.0, 0.0, 1.0], 0.1);
+    assert!(matches!(
+        brute_force_env(&iai, &env, 0.0, Sampling::Point),
+        Err(Error::Unsupported { .. })
+    ));
+    assert!(brute_force(&iai, &[]).is_err());
+}

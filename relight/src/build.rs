@@ -1,0 +1,449 @@
+//! Lightmap construction (the seed paper's Figs. 10–11): `.iai` → `.lmap`.
+//!
+//! For every covered pixel and channel, gather its M values (one per light direction), weight them by ΔΩ if the
+//! transport carries the quadrature weights, transform them (Haar on six faces, or SH projection), optionally
+//! drop small entries, and scatter coefficient k into lightmap k — streamed in pixel tiles (one `.lmap` block
+//! each) with bounded memory, parallel over tiles, written in order.
+
+use std::ops::Range;
+use std::path::Path;
+
+use iai_io::{Basis, IaiReader, LmapHeader, LmapSummary, LmapWriteOptions, LmapWriter};
+use ndarray::{ArrayView2, ArrayViewMut2};
+use rayon::prelude::*;
+
+use crate::basis::WaveletBasis;
+use crate::error::{Error, Result};
+use crate::grid::{Grid, SphereGrid};
+use crate::lighting::{QUADRATURE_KEY, Weighting};
+use crate::progress::Progress;
+use crate::resample::{ResampleOptions, ResampleReport, Resampling};
+use crate::sh::ShBasis;
+
+/// The `.lmap` metadata key naming the program that wrote the file (`relight <version> build_lightmaps`).
+pub const SOURCE_KEY: &str = "source";
+/// The metadata key keeping the `.iai`'s own `source`, if it had one.
+pub const IAI_SOURCE_KEY: &str = "iai_source";
+/// The metadata key of the relative drop threshold ([`BuildOptions::threshold`]).
+pub const THRESHOLD_KEY: &str = "threshold";
+
+/// The default pixels per block (and per tile): 1024 covered pixels, so an RGB accumulator (12 KB) stays in L1
+/// and each tile reads runs of at least a page per reference image.
+pub const DEFAULT_BLOCK_PIXELS: u32 = 1024;
+
+/// How [`build_lightmaps`] builds a lightmap set.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildOptions {
+    /// The basis. `None`: Haar on the IAI's own grid (IsoHaar for an isocube IAI, CubeHaar for a cube-map IAI),
+    /// `IsoHaar { n: 32 }` for explicit directions. An IAI on another grid (or with explicit directions) is
+    /// resampled onto the basis's grid by nearest direction ([`Resampling`]).
+    pub basis: Option<Basis>,
+    /// Where ΔΩ goes (Haar only; SH lightmaps always carry it: λₖ = Σᵢ Pᵢ Yₖ(ωᵢ) ΔΩᵢ).
+    pub weighting: Weighting,
+    /// The quadrature grid of SH lightmaps. `None`: the IAI's grid, or the isocube N = 32 for explicit
+    /// directions.
+    pub quadrature: Option<Grid>,
+    /// Ng et al.'s non-linear approximation of the transport: in each pixel's and channel's coefficient vector
+    /// c, entries with |cₖ| < threshold · ‖c‖₂ become 0. 0 (the default) keeps everything; the result is exact.
+    pub threshold: f64,
+    /// Codec (f32, f16, quantized), sparsity and the writer's own zero threshold (absolute, applied after this
+    /// one), passed to `iai_io::LmapWriter`.
+    pub write: LmapWriteOptions,
+    /// Covered pixels per `.lmap` block, 1..=65536 ([`DEFAULT_BLOCK_PIXELS`]).
+    pub block_pixels: u32,
+    /// How explicit directions are resampled.
+    pub resample: ResampleOptions,
+}
+
+impl Default for BuildOptions {
+    fn default() -> BuildOptions {
+        BuildOptions {
+            basis: None,
+            weighting: Weighting::Lighting,
+            quadrature: None,
+            threshold: 0.0,
+            write: LmapWriteOptions::default(),
+            block_pixels: DEFAULT_BLOCK_PIXELS,
+            resample: ResampleOptions::default(),
+        }
+    }
+}
+
+/// What [`build_lightmaps`] produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildReport {
+    /// The basis of the lightmaps.
+    pub basis: Basis,
+    /// The grid the transport was sampled on (the Haar grid or the SH quadrature grid).
+    pub grid: Grid,
+    /// The weighting, for Haar bases.
+    pub weighting: Option<Weighting>,
+    /// The number of lightmaps M.
+    pub lightmaps: usize,
+    /// Covered pixels.
+    pub covered_pixels: usize,
+    /// Blocks (tiles).
+    pub blocks: usize,
+    /// Entries (pixel × channel × coefficient) set to zero by [`BuildOptions::threshold`] that were not zero.
+    pub dropped_entries: u64,
+    /// All entries, P × C × M.
+    pub entries: u64,
+    /// What resampling did, if the IAI was not on the basis's grid.
+    pub resample: Option<ResampleReport>,
+    /// What the writer reports (file size, blocks per encoding, zero lightmaps, encoding errors).
+    pub summary: LmapSummary,
+    /// Bytes of one tile's buffers.
+    pub tile_bytes: u64,
+    /// Tiles held at once (2 × threads: one wave being written while the next is computed), so the buffers'
+    /// peak is `tile_bytes × tiles_in_flight`.
+    pub tiles_in_flight: usize,
+}
+
+enum Transform {
+    Haar {
+        basis: WaveletBasis,
+        weighting: Weighting,
+    },
+    /// Yᵢₖ·ΔΩᵢ, M rows of K, f32.
+    Sh {
+        k: usize,
+        yw: Vec<f32>,
+    },
+}
+
+struct Context<'a> {
+    iai: &'a IaiReader,
+    header: &'a LmapHeader,
+    resampling: Option<Resampling>,
+    transform: Transform,
+    threshold: f64,
+    /// Grid directions M.
+    m: usize,
+    /// Source directions.
+    m_src: usize,
+    channels: usize,
+}
+
+#[derive(Default)]
+struct Slot {
+    stage: Vec<f32>,
+    input: Vec<f32>,
+    output: Vec<f32>,
+    scratch: Vec<f64>,
+    pixels: usize,
+    dropped: u64,
+}
+
+impl Context<'_> {
+    fn compute(&self, b: usize, slot: &mut Slot) -> Result<()> {
+        let range = self.header.block_range(b);
+        let rows = range.len() * self.channels;
+        slot.pixels = range.len();
+        slot.dropped = 0;
+        let (m, m_src) = (self.m, self.m_src);
+        match &self.resampling {
+            None => {
+                slot.input.resize(rows * m, 0.0);
+                self.iai.read_tile_into(range.clone(), &mut slot.input)?;
+                self.check_finite(&slot.input, &range)?;
+            }
+            Some(r) => {
+                slot.stage.resize(rows * m_src, 0.0);
+                self.iai.read_tile_into(range.clone(), &mut slot.stage)?;
+                self.check_finite(&slot.stage, &range)?;
+                slot.input.resize(rows * m, 0.0);
+                r.apply(&slot.stage, &mut slot.input);
+            }
+        }
+        match &self.transform {
+            Transform::Haar { basis, weighting } => {
+                slot.scratch.resize(m, 0.0);
+                let omega = basis.solid_angles();
+                for row in slot.input.chunks_exact_mut(m) {
+                    let s = &mut slot.scratch;
+                    match weighting {
+                        Weighting::Lighting => {
+                            s.iter_mut().zip(row.iter()).for_each(|(s, &v)| *s = v as f64)
+                        }
+                        Weighting::Transport => s
+                            .iter_mut()
+                            .zip(row.iter().zip(omega))
+                            .for_each(|(s, (&v, w))| *s = v as f64 * w),
+                    }
+                    basis.forward(s.as_mut_slice());
+                    slot.dropped += drop_small(s, self.threshold);
+                    row.iter_mut().zip(s.iter()).for_each(|(r, &v)| *r = v as f32);
+                }
+            }
+            Transform::Sh { k, yw } => {
+                slot.output.resize(rows * k, 0.0);
+                let a = ArrayView2::from_shape((rows, m), &slot.input[..]).expect("tile shape");
+                let y = ArrayView2::from_shape((m, *k), &yw[..]).expect("matrix shape");
+                let mut c = ArrayViewMut2::from_shape((rows, *k), &mut slot.output[..])
+                    .expect("output shape");
+                ndarray::linalg::general_mat_mul(1.0, &a, &y, 0.0, &mut c);
+                if self.threshold > 0.0 {
+                    slot.scratch.resize(*k, 0.0);
+                    for row in slot.output.chunks_exact_mut(*k) {
+                        let s = &mut slot.scratch;
+                        s.iter_mut().zip(row.iter()).for_each(|(s, &v)| *s = v as f64);
+                        slot.dropped += drop_small(s, self.threshold);
+                        row.iter_mut().zip(s.iter()).for_each(|(r, &v)| *r = v as f32);
+                    }
+                }
+            }
+        }
+        let values = slot.values(&self.transform);
+        if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+            let k = values.len() / rows;
+            return Err(Error::non_finite(
+                format!(
+                    "{}: coefficient {} of covered pixel {} channel {} (overflows f32)",
+                    self.iai.path().display(),
+                    j % k,
+                    range.start + j / k / self.channels,
+                    j / k % self.channels
+                ),
+                values[j] as f64,
+            ));
+        }
+        Ok(())
+    }
+
+    /// Names the first non-finite sample of a tile laid out [pixel][channel][source direction].
+    fn check_finite(&self, tile: &[f32], range: &Range<usize>) -> Result<()> {
+        match tile.iter().position(|v| !v.is_finite()) {
+            None => Ok(()),
+            Some(j) => {
+                let row = j / self.m_src;
+                Err(Error::non_finite(
+                    format!(
+                        "{}: reference image {}, covered pixel {}, channel {}",
+                        self.iai.path().display(),
+                        j % self.m_src,
+                        range.start + row / self.channels,
+                        row % self.channels
+                    ),
+                    tile[j] as f64,
+                ))
+            }
+        }
+    }
+}
+
+impl Slot {
+    fn values(&self, transform: &Transform) -> &[f32] {
+        match transform {
+            Transform::Haar { .. } => &self.input,
+            Transform::Sh { .. } => &self.output,
+        }
+    }
+}
+
+/// Zeroes entries with |v| < threshold·‖v‖₂; returns how many non-zero entries it zeroed.
+fn drop_small(v: &mut [f64], threshold: f64) -> u64 {
+    if threshold <= 0.0 {
+        return 0;
+    }
+    let cutoff = threshold * v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut dropped = 0;
+    for x in v.iter_mut() {
+        if *x != 0.0 && x.abs() < cutoff {
+            *x = 0.0;
+            dropped += 1;
+        }
+    }
+    dropped
+}
+
+/// Builds the lightmaps of `iai` into a new `.lmap` at `path` (written atomically by `iai-io`: nothing appears
+/// under `path` unless the whole build succeeds).
+///
+/// Lightmap k of a Haar basis holds, per covered pixel and channel, coefficient k of the pixel's transport on
+/// the grid (×ΔΩ under [`Weighting::Transport`]); of SH, Σᵢ Pᵢ Yₖ(ωᵢ) ΔΩᵢ. All-zero lightmaps (e.g. light from
+/// under an opaque ground) are stored as nothing and flagged in the coefficient records.
+///
+/// Haar transforms run in f64 per M-vector and round once to f32; SH uses an f32 matrix product (ndarray).
+/// Tiles are computed in parallel on the current rayon pool, a wave of one tile per thread while the previous
+/// wave is written, so the output is byte-identical for any thread count and the tile buffers take at most
+/// [`BuildReport::tile_bytes`] × 2 × threads (a 256×256 RGB IAI at M = 6144 with 1024-pixel blocks: 75.5 MB per
+/// tile, 302 MB on two threads), plus `iai-io`'s writer tables (32 bytes per block and lightmap) and the pages
+/// of a memory-mapped `.iai` the system keeps cached.
+///
+/// The `.lmap` metadata is the `.iai`'s (camera and all), with `source` (its old value moved to
+/// `iai_source`), `weighting` (Haar), `quadrature` (SH), `threshold` and, for resampled IAIs, `resample*`.
+///
+/// # Errors
+/// [`Error::Argument`] for a negative or non-finite threshold; [`Error::Resolution`] for a Haar grid whose N is
+/// not a power of two; [`Error::NonFinite`] naming the reference image, pixel and channel of a NaN or infinite
+/// sample; file errors of `iai-io` (including f16 overflow of a lightmap value).
+///
+/// # Examples
+/// ```
+/// use iai_io::{Channels, DirectionSource, IaiHeader, IaiReader, IaiWriter, LmapReader, SampleType};
+/// use relight::{BuildOptions, NoProgress, build_lightmaps};
+/// # let dir = tempfile::tempdir()?;
+/// # let (iai_path, lmap_path) = (dir.path().join("s.iai"), dir.path().join("s.lmap"));
+/// let header = IaiHeader::new(4, 2, Channels::Rgb, SampleType::F32, DirectionSource::Isocube { n: 2 });
+/// let mut w = IaiWriter::create(&iai_path, &header)?;
+/// for i in 0..24 {
+///     w.write_image(&vec![i as f32 * 0.1; 4 * 2 * 3])?; // 8 pixels × RGB under light i
+/// }
+/// w.finish()?;
+/// let iai = IaiReader::open(&iai_path)?;
+/// let report = build_lightmaps(&iai, &lmap_path, &BuildOptions::default(), &mut NoProgress)?;
+/// assert_eq!(report.lightmaps, 24);
+/// let lmap = LmapReader::open(&lmap_path)?;
+/// assert_eq!(lmap.header().metadata["weighting"], "lighting");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn build_lightmaps(
+    iai: &IaiReader,
+    path: impl AsRef<Path>,
+    options: &BuildOptions,
+    progress: &mut dyn Progress,
+) -> Result<BuildReport> {
+    if !(options.threshold.is_finite() && options.threshold >= 0.0) {
+        return Err(Error::argument(format!("threshold {} is not ≥ 0", options.threshold)));
+    }
+    let source_grid = Grid::from_direction_source(&iai.header().directions);
+    let basis = options.basis.unwrap_or(match source_grid {
+        Some(g) => g.basis(),
+        None => Basis::IsoHaar { n: 32 },
+    });
+    let grid = match basis {
+        Basis::IsoHaar { n } => Grid::isocube(n)?,
+        Basis::CubeHaar { n } => Grid::cubemap(n)?,
+        Basis::Sh { .. } => match (options.quadrature, source_grid) {
+            (Some(g), _) | (None, Some(g)) => g,
+            (None, None) => Grid::isocube(32)?,
+        },
+    };
+    let resampling = if source_grid == Some(grid) {
+        None
+    } else {
+        Some(Resampling::for_iai(iai, &grid, &options.resample)?)
+    };
+    let m = grid.texel_count();
+    let (transform, areas, weighting) = match basis {
+        Basis::Sh { order } => {
+            let sh = ShBasis::new(order)?;
+            let k = sh.len();
+            let omega = grid.solid_angles();
+            let mut yw = vec![0.0f32; m * k];
+            yw.par_chunks_mut(k).enumerate().for_each_init(
+                || vec![0.0; k],
+                |row64, (i, row)| {
+                    sh.eval(grid.texel_center(i), row64);
+                    for (r, y) in row.iter_mut().zip(row64.iter()) {
+                        *r = (y * omega[i]) as f32;
+                    }
+                },
+            );
+            (Transform::Sh { k, yw }, vec![(4.0 * std::f64::consts::PI) as f32; k], None)
+        }
+        _ => {
+            let wb = WaveletBasis::new(grid)?;
+            let areas = wb.areas().iter().map(|&a| a as f32).collect();
+            (
+                Transform::Haar { basis: wb, weighting: options.weighting },
+                areas,
+                Some(options.weighting),
+            )
+        }
+    };
+    let src = iai.header();
+    let mut header =
+        LmapHeader::new(basis, src.width, src.height, src.channels, options.block_pixels, areas);
+    header.mask = src.mask.clone();
+    header.metadata = src.metadata.clone();
+    if let Some(s) = header.metadata.remove(SOURCE_KEY) {
+        header.metadata.insert(IAI_SOURCE_KEY.into(), s);
+    }
+    header.metadata.insert(
+        SOURCE_KEY.into(),
+        format!("relight {} build_lightmaps", env!("CARGO_PKG_VERSION")),
+    );
+    match weighting {
+        Some(w) => header.metadata.insert(Weighting::METADATA_KEY.into(), w.as_str().into()),
+        None => header.metadata.insert(QUADRATURE_KEY.into(), grid.name()),
+    };
+    header.metadata.insert(THRESHOLD_KEY.into(), format!("{}", options.threshold));
+    if let Some(r) = &resampling {
+        header.metadata.extend(r.metadata());
+    }
+    let mut writer = LmapWriter::create(path, &header, &options.write)?;
+    let lightmaps = header.lightmap_count();
+    let ctx = Context {
+        iai,
+        header: &header,
+        resampling,
+        transform,
+        threshold: options.threshold,
+        m,
+        m_src: iai.direction_count(),
+        channels: iai.channels(),
+    };
+    let wave = rayon::current_num_threads().max(1);
+    let nb = header.block_count();
+    let rows = options.block_pixels as u64 * ctx.channels as u64;
+    let tile_bytes = rows
+        * 4
+        * (m as u64
+            + if ctx.resampling.is_some() { ctx.m_src as u64 } else { 0 }
+            + if matches!(ctx.transform, Transform::Sh { .. }) { lightmaps as u64 } else { 0 })
+        + 8 * m.max(lightmaps) as u64;
+
+    let compute = |blocks: Range<usize>, slots: &mut [Slot]| -> Result<()> {
+        let results: Vec<Result<()>> = slots[..blocks.len()]
+            .par_iter_mut()
+            .zip(blocks.into_par_iter())
+            .map(|(slot, b)| ctx.compute(b, slot))
+            .collect();
+        results.into_iter().collect()
+    };
+    progress.start(header.covered_pixels() as u64);
+    let mut current: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
+    let mut next: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
+    let mut blocks = 0..wave.min(nb);
+    compute(blocks.clone(), &mut current)?;
+    let mut dropped = 0u64;
+    while !blocks.is_empty() {
+        let following = blocks.end..(blocks.end + wave).min(nb);
+        let (written, computed) = rayon::join(
+            || -> Result<u64> {
+                let mut dropped = 0;
+                for (slot, b) in current.iter().zip(blocks.clone()) {
+                    writer.write_tile(b, slot.values(&ctx.transform))?;
+                    progress.advance(slot.pixels as u64);
+                    dropped += slot.dropped;
+                }
+                Ok(dropped)
+            },
+            || compute(following.clone(), &mut next),
+        );
+        dropped += written?;
+        computed?;
+        std::mem::swap(&mut current, &mut next);
+        blocks = following;
+    }
+    let summary = writer.finish()?;
+    progress.finish();
+    Ok(BuildReport {
+        basis,
+        grid,
+        weighting,
+        lightmaps,
+        covered_pixels: header.covered_pixels(),
+        blocks: nb,
+        dropped_entries: dropped,
+        entries: (header.covered_pixels() * ctx.channels) as u64 * lightmaps as u64,
+        resample: ctx.resampling.as_ref().map(|r| *r.report()),
+        summary,
+        tile_bytes,
+        tiles_in_flight: 2 * wave,
+    })
+}
+
+#[cfg(test)]
+mod tests;

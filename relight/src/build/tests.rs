@@ -1,0 +1,360 @@
+//! Tests of lightmap construction: exactness of the full-coefficient relight, determinism, thresholds, codecs,
+//! SH lightmaps, bad input.
+
+use iai_io::{
+    Channels, Codec, DirectionSource, IaiReader, LmapReader, LmapWriteOptions, QuantScale,
+    Quantization, ReadOptions, Sparsity,
+};
+
+use super::*;
+use crate::brute::{brute_force, brute_force_env, quadrature_weights};
+use crate::grid::GridKind;
+use crate::lighting::{LightingBasis, Projector};
+use crate::progress::{CountingProgress, NoProgress};
+use crate::sample::{GridSampler, Sampling};
+use crate::select::{Priority, Selector};
+use crate::testutil::{Scene, hdr_env, naive_relight, poke_sample, rel_l2, scratch, write_iai};
+
+fn f64s(v: &[f32]) -> Vec<f64> {
+    v.iter().map(|&x| x as f64).collect()
+}
+
+/// Builds, projects the HDR sky and relights with every coefficient; returns ‖wavelet − eq. 3‖ / ‖eq. 3‖.
+fn full_relight_error(grid: Grid, weighting: Weighting, channels: Channels, rotation: f64) -> f64 {
+    let (dir, iai_path) = scratch("s.iai");
+    let lmap_path = dir.path().join("s.lmap");
+    let scene = Scene { channels, ..Scene::new(grid.direction_source()) };
+    write_iai(&iai_path, &scene, 31);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let options = BuildOptions { weighting, block_pixels: 7, ..BuildOptions::default() };
+    let report = build_lightmaps(&iai, &lmap_path, &options, &mut NoProgress).unwrap();
+    assert_eq!(report.weighting, Some(weighting));
+    let lmap = LmapReader::open(&lmap_path).unwrap();
+    // A sun of 1e6 on a sky of 0.01–1.
+    let env = hdr_env(512, [0.5, 0.2, 0.6], 0.03);
+    let projector = Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap();
+    let lighting = projector.project(rotation).unwrap();
+    let wavelet = naive_relight(&lmap, &lighting.all_terms());
+    let brute = brute_force_env(&iai, &env, rotation, Sampling::Area).unwrap();
+    rel_l2(&wavelet, &f64s(&brute))
+}
+
+#[test]
+fn all_coefficients_reproduce_eq3_on_both_grids_and_weightings() {
+    for kind in GridKind::ALL {
+        for n in [2, 4, 8] {
+            for weighting in [Weighting::Lighting, Weighting::Transport] {
+                for channels in [Channels::Rgb, Channels::Mono] {
+                    let grid = Grid::new(kind, n).unwrap();
+                    let e = full_relight_error(grid, weighting, channels, 0.3);
+                    assert!(e <= 1e-5, "{grid} {weighting} {channels:?}: relative L2 {e:e}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn construction_is_deterministic_across_thread_counts() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 4 }), 32);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let options = BuildOptions { block_pixels: 3, threshold: 0.01, ..BuildOptions::default() };
+    let mut files = Vec::new();
+    for threads in [1, 2, 3, 5] {
+        let path = dir.path().join(format!("t{threads}.lmap"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut progress = CountingProgress::default();
+        let report =
+            pool.install(|| build_lightmaps(&iai, &path, &options, &mut progress)).unwrap();
+        assert_eq!(report.tiles_in_flight, 2 * threads);
+        assert_eq!(progress.total, iai.covered_pixels() as u64);
+        assert_eq!(progress.done, progress.total);
+        assert_eq!(progress.calls, report.blocks as u64);
+        assert!(progress.finished);
+        files.push(std::fs::read(&path).unwrap());
+    }
+    for f in &files[1..] {
+        assert!(f == &files[0], "the file depends on the thread count");
+    }
+}
+
+#[test]
+fn metadata_is_copied_and_extended() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Cubemap { n: 2 }), 33);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let path = dir.path().join("s.lmap");
+    let options = BuildOptions {
+        weighting: Weighting::Transport,
+        threshold: 0.25,
+        ..BuildOptions::default()
+    };
+    build_lightmaps(&iai, &path, &options, &mut NoProgress).unwrap();
+    let lmap = LmapReader::open(&path).unwrap();
+    let meta = &lmap.header().metadata;
+    assert_eq!(meta["camera"], "{\"model\":\"pinhole\"}");
+    assert_eq!(meta["scene"], "synthetic");
+    assert_eq!(meta[IAI_SOURCE_KEY], "testutil");
+    assert!(meta[SOURCE_KEY].starts_with("relight "));
+    assert_eq!(meta["weighting"], "transport");
+    assert_eq!(meta[THRESHOLD_KEY], "0.25");
+    assert_eq!(lmap.header().basis, Basis::CubeHaar { n: 2 });
+    assert_eq!(lmap.header().mask, iai.header().mask);
+    // A_k in the records: the scaling functions have the face's solid angle.
+    let a0 = lmap.coefficient(0).support_solid_angle as f64;
+    assert!((a0 - 4.0 * std::f64::consts::PI / 6.0).abs() < 1e-6);
+}
+
+#[test]
+fn zero_lightmaps_are_stored_as_nothing_and_skipped_by_transport_selection() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 8 }), 34);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let path = dir.path().join("s.lmap");
+    let report = build_lightmaps(&iai, &path, &BuildOptions::default(), &mut NoProgress).unwrap();
+    let lmap = LmapReader::open(&path).unwrap();
+    let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
+    let zeros = zero.iter().filter(|z| **z).count();
+    // The south cap (face 5, z < −2/3) is under the ground: its 64 lightmaps are all zero, and more below.
+    assert!(zero[5 * 64..].iter().all(|z| *z));
+    assert_eq!(report.summary.zero_lightmaps, zeros);
+    // Light from below: the area scheme spends budget on zero lightmaps, the transport scheme does not.
+    let env = iai_io::EnvMap::from_fn(
+        iai_io::EnvLayout::LatLong,
+        128,
+        64,
+        iai_io::Orientation::IDENTITY,
+        |d| [(1.0 + 5.0 * (-d[2]).max(0.0)) as f32; 3],
+    )
+    .unwrap();
+    let lighting =
+        Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.0).unwrap();
+    let area =
+        Selector::for_lmap(Priority::Area, &lmap).select(lighting.coefficients(), 60).unwrap();
+    let transport =
+        Selector::for_lmap(Priority::Transport, &lmap).select(lighting.coefficients(), 60).unwrap();
+    assert!(area.iter().any(|t| zero[t.k as usize]));
+    assert!(transport.iter().all(|t| !zero[t.k as usize]));
+    let brute = f64s(&brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap());
+    let (ea, et) = (
+        rel_l2(&naive_relight(&lmap, &area), &brute),
+        rel_l2(&naive_relight(&lmap, &transport), &brute),
+    );
+    assert!(et < ea, "transport-aware selection {et} should beat area {ea} here");
+    // The skipped zero lightmaps cost nothing: selecting all non-zero ones is exact.
+    let exact = Selector::for_lmap(Priority::Transport, &lmap)
+        .select(lighting.coefficients(), usize::MAX)
+        .unwrap();
+    assert!(exact.len() <= zero.iter().filter(|z| !**z).count());
+    assert!(rel_l2(&naive_relight(&lmap, &exact), &brute) < 1e-5);
+}
+
+#[test]
+fn threshold_trades_entries_for_error() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 8 }), 35);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let env = hdr_env(256, [0.3, 0.3, 0.9], 0.05);
+    let brute = f64s(&brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap());
+    let mut last = (-1.0, u64::MAX);
+    for threshold in [0.0, 0.001, 0.01, 0.05, 0.2] {
+        let path = dir.path().join("t.lmap");
+        let options = BuildOptions { threshold, ..BuildOptions::default() };
+        let report = build_lightmaps(&iai, &path, &options, &mut NoProgress).unwrap();
+        let lmap = LmapReader::open(&path).unwrap();
+        let lighting =
+            Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.0).unwrap();
+        let e = rel_l2(&naive_relight(&lmap, &lighting.all_terms()), &brute);
+        let nnz: u64 = lmap.coefficients().iter().map(|r| r.nnz).sum();
+        if threshold == 0.0 {
+            assert_eq!(report.dropped_entries, 0);
+            assert!(e < 1e-5);
+        } else {
+            assert!(
+                report.dropped_entries > 0 && e >= last.0 && nnz <= last.1,
+                "t {threshold}: e {e} nnz {nnz}"
+            );
+        }
+        last = (e, nnz);
+    }
+    assert!(last.0 > 1e-4, "a 20% threshold changes the image: {}", last.0);
+    let bad = BuildOptions { threshold: -1.0, ..BuildOptions::default() };
+    assert!(build_lightmaps(&iai, dir.path().join("x.lmap"), &bad, &mut NoProgress).is_err());
+}
+
+#[test]
+fn f16_and_quantized_lightmaps_add_a_measured_error() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Cubemap { n: 4 }), 36);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let env = hdr_env(256, [0.3, -0.3, 0.9], 0.05);
+    let brute = f64s(&brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap());
+    let codecs = [
+        (Codec::F32, 1e-5),
+        (Codec::F16, 2e-3),
+        (Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 1 }), 5e-2),
+    ];
+    for (codec, bound) in codecs {
+        let path = dir.path().join("c.lmap");
+        let write = LmapWriteOptions {
+            codec: codec.clone(),
+            sparsity: Sparsity::Auto,
+            zero_threshold: 0.0,
+        };
+        build_lightmaps(
+            &iai,
+            &path,
+            &BuildOptions { write, ..BuildOptions::default() },
+            &mut NoProgress,
+        )
+        .unwrap();
+        let lmap = LmapReader::open(&path).unwrap();
+        let lighting =
+            Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.0).unwrap();
+        let e = rel_l2(&naive_relight(&lmap, &lighting.all_terms()), &brute);
+        assert!(e < bound, "{codec:?}: {e}");
+    }
+}
+
+#[test]
+fn sh_lightmaps_are_the_quadrature_projection() {
+    let grid = Grid::isocube(4).unwrap();
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(grid.direction_source()), 37);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let path = dir.path().join("sh.lmap");
+    let order = 3;
+    let options = BuildOptions { basis: Some(Basis::Sh { order }), ..BuildOptions::default() };
+    let report = build_lightmaps(&iai, &path, &options, &mut NoProgress).unwrap();
+    assert_eq!((report.weighting, report.grid), (None, grid));
+    let lmap = LmapReader::open(&path).unwrap();
+    assert_eq!(lmap.header().metadata["quadrature"], "isocube:4");
+    assert_eq!(
+        LightingBasis::from_lmap(lmap.header()).unwrap(),
+        LightingBasis::Sh { order, quadrature: grid }
+    );
+    // λₖ = Σᵢ Pᵢ Yₖ(ωᵢ) ΔΩᵢ, naively in f64.
+    let sh = ShBasis::new(order).unwrap();
+    let (p, c, m, k) = (iai.covered_pixels(), iai.channels(), iai.direction_count(), sh.len());
+    let mut want = vec![0.0f64; k * p * c];
+    let mut image = vec![0.0f32; p * c];
+    let mut y = vec![0.0; k];
+    for i in 0..m {
+        iai.read_image_into(i, &mut image).unwrap();
+        sh.eval(grid.texel_center(i), &mut y);
+        let w = grid.texel_solid_angle(i);
+        for kk in 0..k {
+            for (s, &v) in image.iter().enumerate() {
+                want[kk * p * c + s] += v as f64 * y[kk] * w;
+            }
+        }
+    }
+    let mut got = vec![0.0f32; p * c];
+    for kk in 0..k {
+        lmap.read_lightmap_into(kk, &mut got).unwrap();
+        let scale = want[kk * p * c..(kk + 1) * p * c].iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for (s, &g) in got.iter().enumerate() {
+            assert!(
+                (g as f64 - want[kk * p * c + s]).abs() < 1e-5 * scale.max(1e-3),
+                "k {kk} sample {s}"
+            );
+        }
+    }
+    // Relit with SH lighting, the smooth part of a scene comes out close to eq. 3 under a smooth sky.
+    let env = iai_io::EnvMap::from_fn(
+        iai_io::EnvLayout::LatLong,
+        128,
+        64,
+        iai_io::Orientation::IDENTITY,
+        |d| [(1.0 + d[2].max(0.0)) as f32; 3],
+    )
+    .unwrap();
+    let lighting =
+        Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.0).unwrap();
+    let relit = naive_relight(&lmap, &lighting.all_terms());
+    let brute = f64s(&brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap());
+    assert!(rel_l2(&relit, &brute) < 0.3, "{}", rel_l2(&relit, &brute));
+}
+
+#[test]
+fn explicit_directions_are_resampled_onto_the_default_grid() {
+    let (dir, iai_path) = scratch("s.iai");
+    let lights: Vec<[f32; 3]> = (0..30)
+        .map(|j| {
+            let az = j as f64 * 0.7;
+            let el = 0.2 + (j % 5) as f64 * 0.25;
+            [(el.cos() * az.cos()) as f32, (el.cos() * az.sin()) as f32, el.sin() as f32]
+        })
+        .collect();
+    let scene = Scene {
+        width: 3,
+        height: 2,
+        masked: false,
+        ..Scene::new(DirectionSource::Explicit(lights))
+    };
+    write_iai(&iai_path, &scene, 38);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let path = dir.path().join("r.lmap");
+    let options = BuildOptions { basis: Some(Basis::IsoHaar { n: 4 }), ..BuildOptions::default() };
+    let report = build_lightmaps(&iai, &path, &options, &mut NoProgress).unwrap();
+    let rep = report.resample.unwrap();
+    assert!(rep.dark_texels > 0 && rep.captures == 30);
+    let lmap = LmapReader::open(&path).unwrap();
+    assert_eq!(lmap.header().metadata["resample_dark_texels"], rep.dark_texels.to_string());
+    // Relit with all coefficients, the lightmaps equal eq. 3 over the resampled transport.
+    let grid = Grid::isocube(4).unwrap();
+    let resampling = Resampling::for_iai(&iai, &grid, &ResampleOptions::default()).unwrap();
+    let env = hdr_env(128, [0.0, 0.5, 0.8], 0.1);
+    let radiance = GridSampler::new(grid, &env, Sampling::Area).unwrap().sample(0.0).unwrap();
+    let w = quadrature_weights(&grid, &radiance).unwrap();
+    let mut cap_w = vec![[0.0; 3]; 30];
+    for (t, wt) in w.iter().enumerate() {
+        if let Some(s) = resampling.source(t) {
+            for c in 0..3 {
+                cap_w[s][c] += wt[c];
+            }
+        }
+    }
+    let want = f64s(&brute_force(&iai, &cap_w).unwrap());
+    let lighting =
+        Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.0).unwrap();
+    assert!(rel_l2(&naive_relight(&lmap, &lighting.all_terms()), &want) < 1e-5);
+}
+
+#[test]
+fn nan_in_an_iai_is_reported_and_nothing_is_written() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 2 }), 39);
+    let mut bytes = std::fs::read(&iai_path).unwrap();
+    poke_sample(&mut bytes, 13, f32::INFINITY);
+    let iai = IaiReader::from_bytes_with(&bytes, &ReadOptions::structure_only()).unwrap();
+    let path = dir.path().join("bad.lmap");
+    for basis in [None, Some(Basis::Sh { order: 2 }), Some(Basis::CubeHaar { n: 2 })] {
+        let err = build_lightmaps(
+            &iai,
+            &path,
+            &BuildOptions { basis, ..BuildOptions::default() },
+            &mut NoProgress,
+        )
+        .unwrap_err();
+        match err {
+            Error::NonFinite { what, .. } => {
+                assert!(what.contains("covered pixel 0, channel 0"), "{what}");
+                if basis.is_none() {
+                    assert!(what.contains("reference image 13"), "{what}");
+                }
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(!path.exists());
+    }
+    // Unsupported resolutions.
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let odd = BuildOptions { basis: Some(Basis::IsoHaar { n: 3 }), ..BuildOptions::default() };
+    assert!(matches!(
+        build_lightmaps(&iai, &path, &odd, &mut NoProgress),
+        Err(Error::Resolution { .. })
+    ));
+    assert!(!path.exists());
+}

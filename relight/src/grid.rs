@@ -1,0 +1,327 @@
+//! The spherical grids the lighting is sampled on: the isocube and the cube map behind one trait and one value.
+
+use std::fmt;
+use std::str::FromStr;
+
+use cubemap::Cubemap;
+use glam::{DVec2, DVec3};
+use iai_io::{Basis, DirectionSource};
+use isocube::Isocube;
+
+use crate::error::{Error, Result};
+
+/// A spherical grid of six N×N faces: what lighting projection, lightmap construction and the error metrics need
+/// of a mapping.
+///
+/// Implemented for [`Isocube`], [`Cubemap`] and [`Grid`] (the runtime choice of the two). Texel index
+/// `face·N² + row·N + column` with the column along u (`i`) and the row along v (`j`), as in both mapping crates;
+/// the wavelet coefficient k of the same number lives on the same face (see [`WaveletBasis`](crate::WaveletBasis)).
+pub trait SphereGrid {
+    /// N, texels along each side of a face.
+    fn n(&self) -> u32;
+
+    /// The number of texels M = 6N².
+    fn texel_count(&self) -> usize {
+        6 * self.n() as usize * self.n() as usize
+    }
+
+    /// The index of the texel containing `dir` (any length; zero and NaN map to +z as in the mapping crates).
+    fn texel_index(&self, dir: DVec3) -> usize;
+
+    /// The unit direction of texel `index`'s centre, the image of ((i + ½)/N, (j + ½)/N).
+    ///
+    /// # Panics
+    /// If `index >= texel_count()`.
+    fn texel_center(&self, index: usize) -> DVec3;
+
+    /// The solid angle ΔΩ of texel `index` in steradians (exact: 4π/(6N²) on the isocube, two Van
+    /// Oosterom–Strackee triangles on the cube map).
+    ///
+    /// # Panics
+    /// If `index >= texel_count()`.
+    fn texel_solid_angle(&self, index: usize) -> f64;
+
+    /// The unit direction of face coordinates `uv` ∈ [0, 1]² on `face` (0–5): any point of a texel, for
+    /// supersampling. `uv` is clamped.
+    ///
+    /// # Panics
+    /// If `face >= 6`.
+    fn dir(&self, face: u8, uv: DVec2) -> DVec3;
+
+    /// Which mapping this is.
+    fn kind(&self) -> GridKind;
+
+    /// The Haar basis on this grid as `.lmap` files name it (`IsoHaar { n }` or `CubeHaar { n }`).
+    fn basis(&self) -> Basis {
+        match self.kind() {
+            GridKind::Isocube => Basis::IsoHaar { n: self.n() },
+            GridKind::Cubemap => Basis::CubeHaar { n: self.n() },
+        }
+    }
+
+    /// The light directions of an `.iai` captured on this grid (`Isocube { n }` or `Cubemap { n }`).
+    fn direction_source(&self) -> DirectionSource {
+        match self.kind() {
+            GridKind::Isocube => DirectionSource::Isocube { n: self.n() },
+            GridKind::Cubemap => DirectionSource::Cubemap { n: self.n() },
+        }
+    }
+}
+
+impl SphereGrid for Isocube {
+    fn n(&self) -> u32 {
+        Isocube::n(self)
+    }
+
+    fn texel_index(&self, dir: DVec3) -> usize {
+        Isocube::texel_index(self, dir)
+    }
+
+    fn texel_center(&self, index: usize) -> DVec3 {
+        Isocube::texel_center(self, self.texel_at(index))
+    }
+
+    fn texel_solid_angle(&self, index: usize) -> f64 {
+        assert!(index < self.len(), "texel {index} out of range 0..{}", self.len());
+        Isocube::texel_solid_angle(self)
+    }
+
+    fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
+        Isocube::dir(self, face, uv)
+    }
+
+    fn kind(&self) -> GridKind {
+        GridKind::Isocube
+    }
+}
+
+impl SphereGrid for Cubemap {
+    fn n(&self) -> u32 {
+        Cubemap::n(self)
+    }
+
+    fn texel_index(&self, dir: DVec3) -> usize {
+        Cubemap::texel_index(self, dir)
+    }
+
+    fn texel_center(&self, index: usize) -> DVec3 {
+        Cubemap::texel_center(self, self.texel_at(index))
+    }
+
+    fn texel_solid_angle(&self, index: usize) -> f64 {
+        Cubemap::texel_solid_angle(self, self.texel_at(index))
+    }
+
+    fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
+        Cubemap::dir(self, face, uv)
+    }
+
+    fn kind(&self) -> GridKind {
+        GridKind::Cubemap
+    }
+}
+
+/// Which spherical mapping a grid uses; parses the command-line names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum GridKind {
+    /// The equal-area isocube (IsoSW, the seed paper's basis).
+    Isocube,
+    /// The GPU cube map (CSW, Ng et al. 2003).
+    Cubemap,
+}
+
+impl GridKind {
+    /// Both kinds, isocube first.
+    pub const ALL: [GridKind; 2] = [GridKind::Isocube, GridKind::Cubemap];
+
+    /// The command-line name of the Haar basis on this grid: `isohaar` or `cubehaar`.
+    pub fn basis_name(self) -> &'static str {
+        match self {
+            GridKind::Isocube => "isohaar",
+            GridKind::Cubemap => "cubehaar",
+        }
+    }
+}
+
+impl fmt::Display for GridKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            GridKind::Isocube => "isocube",
+            GridKind::Cubemap => "cubemap",
+        })
+    }
+}
+
+impl FromStr for GridKind {
+    type Err = Error;
+
+    /// Accepts `isohaar`, `isocube`, `iso` and `cubehaar`, `cubemap`, `cube` (ASCII case-insensitive).
+    fn from_str(s: &str) -> Result<GridKind> {
+        match s.to_ascii_lowercase().as_str() {
+            "isohaar" | "isocube" | "iso" => Ok(GridKind::Isocube),
+            "cubehaar" | "cubemap" | "cube" => Ok(GridKind::Cubemap),
+            _ => Err(Error::argument(format!("unknown grid {s:?} (expected isohaar or cubehaar)"))),
+        }
+    }
+}
+
+/// A spherical grid chosen at run time: an isocube or a cube map of resolution N.
+///
+/// A `Copy` value; all of the crate's functions take it. It implements [`SphereGrid`] by delegating to the
+/// mapping crates.
+///
+/// # Examples
+/// ```
+/// use relight::{Grid, GridKind, SphereGrid};
+/// let grid = Grid::new(GridKind::Cubemap, 32)?;
+/// assert_eq!(grid.texel_count(), 6144);
+/// let total: f64 = (0..grid.texel_count()).map(|t| grid.texel_solid_angle(t)).sum();
+/// assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-12);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Grid {
+    /// The isocube of resolution N.
+    Isocube(Isocube),
+    /// The cube map of resolution N.
+    Cubemap(Cubemap),
+}
+
+impl Grid {
+    /// The grid of `kind` with N×N texels per face.
+    ///
+    /// # Errors
+    /// [`Error::Resolution`] if `n` is 0 or above 2¹⁴ (the mapping crates' limit).
+    pub fn new(kind: GridKind, n: u32) -> Result<Grid> {
+        let bad = || Error::Resolution { n, reason: "the mappings support 1..=16384" };
+        Ok(match kind {
+            GridKind::Isocube => Grid::Isocube(Isocube::new(n).map_err(|_| bad())?),
+            GridKind::Cubemap => Grid::Cubemap(Cubemap::new(n).map_err(|_| bad())?),
+        })
+    }
+
+    /// The isocube of resolution `n`.
+    ///
+    /// # Errors
+    /// As [`Grid::new`].
+    pub fn isocube(n: u32) -> Result<Grid> {
+        Grid::new(GridKind::Isocube, n)
+    }
+
+    /// The cube map of resolution `n`.
+    ///
+    /// # Errors
+    /// As [`Grid::new`].
+    pub fn cubemap(n: u32) -> Result<Grid> {
+        Grid::new(GridKind::Cubemap, n)
+    }
+
+    /// The grid of a Haar basis (`IsoHaar`/`CubeHaar`); `None` for SH.
+    pub fn from_basis(basis: Basis) -> Option<Grid> {
+        match basis {
+            Basis::IsoHaar { n } => Grid::isocube(n).ok(),
+            Basis::CubeHaar { n } => Grid::cubemap(n).ok(),
+            Basis::Sh { .. } => None,
+        }
+    }
+
+    /// The grid an `.iai` was captured on; `None` for explicit directions.
+    pub fn from_direction_source(source: &DirectionSource) -> Option<Grid> {
+        match *source {
+            DirectionSource::Isocube { n } => Grid::isocube(n).ok(),
+            DirectionSource::Cubemap { n } => Grid::cubemap(n).ok(),
+            DirectionSource::Explicit(_) => None,
+        }
+    }
+
+    /// The same grid at `factor` times the resolution: each texel of `self` is exactly the union of
+    /// `factor × factor` texels of the result (both mappings subdivide (u, v) uniformly).
+    ///
+    /// # Errors
+    /// [`Error::Resolution`] if `n · factor` is 0 or above 2¹⁴.
+    pub fn refined(&self, factor: u32) -> Result<Grid> {
+        let n = self.n().checked_mul(factor).unwrap_or(0);
+        Grid::new(self.kind(), n)
+    }
+
+    /// The solid angle of every texel, in index order (4π in total to rounding).
+    pub fn solid_angles(&self) -> Vec<f64> {
+        match self {
+            Grid::Isocube(c) => vec![c.texel_solid_angle(); c.len()],
+            Grid::Cubemap(c) => c.texel_iter().map(|t| c.texel_solid_angle(t)).collect(),
+        }
+    }
+
+    /// The centre of every texel, in index order.
+    pub fn centers(&self) -> Vec<DVec3> {
+        (0..self.texel_count()).map(|t| self.texel_center(t)).collect()
+    }
+
+    /// A short name such as `isocube:32` or `cubemap:8`, as written in `.lmap` metadata.
+    pub fn name(&self) -> String {
+        format!("{}:{}", self.kind(), self.n())
+    }
+
+    /// Parses [`Grid::name`]'s format (`isocube:32`, `cubehaar:8`, any [`GridKind`] name).
+    ///
+    /// # Errors
+    /// [`Error::Argument`] for another format; [`Error::Resolution`] for a bad N.
+    pub fn parse_name(s: &str) -> Result<Grid> {
+        let (kind, n) = s
+            .split_once(':')
+            .ok_or_else(|| Error::argument(format!("grid {s:?} is not KIND:N")))?;
+        let n: u32 =
+            n.trim().parse().map_err(|_| Error::argument(format!("grid resolution in {s:?}")))?;
+        Grid::new(kind.trim().parse()?, n)
+    }
+}
+
+impl SphereGrid for Grid {
+    fn n(&self) -> u32 {
+        match self {
+            Grid::Isocube(c) => c.n(),
+            Grid::Cubemap(c) => c.n(),
+        }
+    }
+
+    fn texel_index(&self, dir: DVec3) -> usize {
+        match self {
+            Grid::Isocube(c) => c.texel_index(dir),
+            Grid::Cubemap(c) => c.texel_index(dir),
+        }
+    }
+
+    fn texel_center(&self, index: usize) -> DVec3 {
+        match self {
+            Grid::Isocube(c) => SphereGrid::texel_center(c, index),
+            Grid::Cubemap(c) => SphereGrid::texel_center(c, index),
+        }
+    }
+
+    fn texel_solid_angle(&self, index: usize) -> f64 {
+        match self {
+            Grid::Isocube(c) => SphereGrid::texel_solid_angle(c, index),
+            Grid::Cubemap(c) => SphereGrid::texel_solid_angle(c, index),
+        }
+    }
+
+    fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
+        match self {
+            Grid::Isocube(c) => c.dir(face, uv),
+            Grid::Cubemap(c) => c.dir(face, uv),
+        }
+    }
+
+    fn kind(&self) -> GridKind {
+        match self {
+            Grid::Isocube(_) => GridKind::Isocube,
+            Grid::Cubemap(_) => GridKind::Cubemap,
+        }
+    }
+}
+
+impl fmt::Display for Grid {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.name())
+    }
+}

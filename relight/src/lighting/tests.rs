@@ -1,0 +1,217 @@
+//! Tests of lighting projection and reconstruction: Parseval, exact reconstruction, eq. 15, SH projection.
+
+use std::f64::consts::PI;
+
+use iai_io::{Channels, EnvLayout, Orientation};
+
+use super::*;
+use crate::grid::GridKind;
+use crate::metrics::{DenseSet, lighting_error, lighting_error_dense};
+use crate::select::{Priority, Selector, TermOrder};
+use crate::testutil::hdr_env;
+
+fn haar_bases(n: u32) -> Vec<LightingBasis> {
+    let mut v = Vec::new();
+    for kind in GridKind::ALL {
+        for weighting in [Weighting::Lighting, Weighting::Transport] {
+            v.push(LightingBasis::Haar { grid: Grid::new(kind, n).unwrap(), weighting });
+        }
+    }
+    v
+}
+
+fn sky() -> EnvMap {
+    hdr_env(256, [0.4, -0.3, 0.8], 0.05)
+}
+
+#[test]
+fn parseval_holds_for_the_lighting_transform() {
+    let env = sky();
+    for basis in haar_bases(8) {
+        let p = Projector::new(&basis, &env, Sampling::Area).unwrap();
+        let lighting = p.project(0.7).unwrap();
+        let omega = p.transform().solid_angles();
+        let weigh = matches!(basis, LightingBasis::Haar { weighting: Weighting::Lighting, .. });
+        for c in 0..3 {
+            let texels: f64 = lighting
+                .radiance()
+                .iter()
+                .zip(omega)
+                .map(|(l, w)| (if weigh { l[c] * w } else { l[c] }).powi(2))
+                .sum();
+            let coeffs: f64 = lighting.coefficients().iter().map(|m| (m[c] as f64).powi(2)).sum();
+            assert!(
+                (coeffs / texels - 1.0).abs() < 1e-6,
+                "{basis:?} channel {c}: {coeffs} vs {texels}"
+            );
+        }
+    }
+}
+
+#[test]
+fn all_terms_reconstruct_the_samples() {
+    let env = sky();
+    for basis in haar_bases(8) {
+        let p = Projector::new(&basis, &env, Sampling::Area).unwrap();
+        let lighting = p.project(-1.0).unwrap();
+        let mut back = vec![[0.0; 3]; lighting.radiance().len()];
+        p.transform().reconstruct(&lighting.all_terms(), &mut back).unwrap();
+        let max = lighting.radiance().iter().flat_map(|l| *l).fold(0.0, f64::max);
+        assert!(max > 1e5, "the sun is in the map");
+        for (a, b) in back.iter().zip(lighting.radiance()) {
+            for c in 0..3 {
+                // μ is stored in f32: the error is f32 rounding of the largest coefficients.
+                assert!((a[c] - b[c]).abs() < 1e-6 * max, "{basis:?}: {a:?} vs {b:?}");
+            }
+        }
+        assert!(lighting_error(p.transform(), &lighting, &lighting.all_terms()).unwrap() < 1e-12);
+    }
+}
+
+/// Eq. 15 on the grid's samples for the nested selections of the area scheme, M′ = 1..=M.
+fn nested_errors(basis: &LightingBasis, env: &EnvMap) -> Vec<f64> {
+    let p = Projector::new(basis, env, Sampling::Area).unwrap();
+    let lighting = p.project(0.2).unwrap();
+    let mut sel = Selector::new(Priority::Area, p.transform().areas())
+        .unwrap()
+        .with_order(TermOrder::Priority);
+    let all = sel.select(lighting.coefficients(), usize::MAX).unwrap();
+    (1..=all.len()).map(|m| lighting_error(p.transform(), &lighting, &all[..m]).unwrap()).collect()
+}
+
+#[test]
+fn eq15_is_zero_with_all_terms_and_monotone_where_parseval_applies() {
+    let env = hdr_env(128, [0.1, 0.7, 0.3], 0.1);
+    for basis in haar_bases(4) {
+        let e = nested_errors(&basis, &env);
+        assert!(*e.last().unwrap() < 1e-12, "{basis:?}: {}", e.last().unwrap());
+        assert!(e[0] > 1e-3, "{basis:?}: one term is not enough");
+        let orthogonal = match basis {
+            LightingBasis::Haar { grid, weighting } => {
+                grid.kind() == GridKind::Isocube || weighting == Weighting::Transport
+            }
+            _ => unreachable!(),
+        };
+        if orthogonal {
+            // The residual of radiance is H⁻¹ of the dropped coefficients (over a constant ΔΩ on the isocube):
+            // by Parseval it can only shrink as terms are added.
+            for (m, w) in e.windows(2).enumerate() {
+                assert!(
+                    w[1] <= w[0] * (1.0 + 1e-9) + 1e-15,
+                    "{basis:?}: M′ {} → {}: {} > {}",
+                    m + 1,
+                    m + 2,
+                    w[1],
+                    w[0]
+                );
+            }
+        } else {
+            // Cube map with ΔΩ on the lighting: radiance residual = H⁻¹(dropped)/ΔΩ, not orthogonal; still falls.
+            let m = e.len();
+            assert!(e[m / 2] < e[m / 16], "{basis:?}: {} vs {}", e[m / 2], e[m / 16]);
+        }
+    }
+}
+
+#[test]
+fn dense_error_is_the_discretisation_floor_and_falls_with_n() {
+    let env = iai_io::EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, |d| {
+        let v = 1.0 + 0.8 * d[0] + 0.5 * (3.0 * d[1]).sin() * d[2];
+        [v as f32; 3]
+    })
+    .unwrap();
+    let dense = DenseSet::fibonacci(20_000).unwrap();
+    let mut reference = vec![[0.0; 3]; dense.len()];
+    dense.sample_env(&env, 0.4, &mut reference).unwrap();
+    for kind in GridKind::ALL {
+        let mut last = f64::INFINITY;
+        for n in [4, 8, 16] {
+            let basis = LightingBasis::Haar {
+                grid: Grid::new(kind, n).unwrap(),
+                weighting: Weighting::Lighting,
+            };
+            let p = Projector::new(&basis, &env, Sampling::Area).unwrap();
+            let lighting = p.project(0.4).unwrap();
+            let dense = dense.clone().with_grid(&basis.grid());
+            let e = lighting_error_dense(p.transform(), &lighting.all_terms(), &dense, &reference)
+                .unwrap();
+            assert!(e > 0.0 && e < last / 2.0, "{kind} N {n}: {e} after {last}");
+            last = e;
+        }
+    }
+}
+
+#[test]
+fn sh_projection_of_simple_lighting() {
+    let grid = Grid::isocube(16).unwrap();
+    let basis = LightingBasis::Sh { order: 4, quadrature: grid };
+    let constant =
+        iai_io::EnvMap::from_fn(EnvLayout::LatLong, 256, 128, Orientation::IDENTITY, |_| [2.0; 3])
+            .unwrap();
+    let p = Projector::new(&basis, &constant, Sampling::Area).unwrap();
+    let l = p.project(0.0).unwrap();
+    let mu0 = l.coefficients()[0][0] as f64;
+    assert!((mu0 - 2.0 * (4.0 * PI).sqrt()).abs() < 1e-5 * mu0);
+    for mu in &l.coefficients()[1..] {
+        assert!((mu[0] as f64).abs() < 3e-3 * mu0, "{mu:?}");
+    }
+    // A degree-2 sky is reproduced by order 4 up to the grid quadrature's error.
+    let smooth =
+        iai_io::EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, |d| {
+            [(1.5 + d[2] + 0.5 * d[0] * d[1]) as f32; 3]
+        })
+        .unwrap();
+    let p = Projector::new(&basis, &smooth, Sampling::Area).unwrap();
+    let l = p.project(0.3).unwrap();
+    let dense = DenseSet::fibonacci(5000).unwrap();
+    let mut reference = vec![[0.0; 3]; dense.len()];
+    dense.sample_env(&smooth, 0.3, &mut reference).unwrap();
+    let e = lighting_error_dense(p.transform(), &l.all_terms(), &dense, &reference).unwrap();
+    assert!(e < 1e-5, "SH dense error {e}");
+    let e = lighting_error(p.transform(), &l, &l.all_terms()).unwrap();
+    assert!(e < 1e-4, "SH grid error {e}");
+}
+
+#[test]
+fn bases_come_from_lmap_headers() {
+    let mut h = LmapHeader::new(Basis::CubeHaar { n: 4 }, 2, 2, Channels::Rgb, 16, vec![1.0; 96]);
+    assert_eq!(
+        LightingBasis::from_lmap(&h).unwrap(),
+        LightingBasis::Haar { grid: Grid::cubemap(4).unwrap(), weighting: Weighting::Lighting }
+    );
+    h.metadata.insert("weighting".into(), "transport".into());
+    assert_eq!(
+        LightingBasis::from_lmap(&h).unwrap(),
+        LightingBasis::Haar { grid: Grid::cubemap(4).unwrap(), weighting: Weighting::Transport }
+    );
+    h.metadata.insert("weighting".into(), "sideways".into());
+    assert!(LightingBasis::from_lmap(&h).is_err());
+    let mut h = LmapHeader::new(Basis::Sh { order: 3 }, 2, 2, Channels::Rgb, 16, vec![1.0; 16]);
+    h.metadata.insert(QUADRATURE_KEY.into(), "cubemap:8".into());
+    let b = LightingBasis::from_lmap(&h).unwrap();
+    assert_eq!(b, LightingBasis::Sh { order: 3, quadrature: Grid::cubemap(8).unwrap() });
+    assert_eq!(b.coefficient_count(), 16);
+    assert_eq!(b.basis(), Basis::Sh { order: 3 });
+}
+
+#[test]
+fn mismatches_and_overflow_are_errors() {
+    let env = iai_io::EnvMap::from_fn(EnvLayout::LatLong, 32, 16, Orientation::IDENTITY, |_| {
+        [f32::MAX; 3]
+    })
+    .unwrap();
+    let a =
+        LightingBasis::Haar { grid: Grid::isocube(4).unwrap(), weighting: Weighting::Transport };
+    let b =
+        LightingBasis::Haar { grid: Grid::cubemap(4).unwrap(), weighting: Weighting::Transport };
+    let pa = Projector::new(&a, &env, Sampling::Point).unwrap();
+    let pb = Projector::new(&b, &env, Sampling::Point).unwrap();
+    let mut lb = pb.new_lighting();
+    assert!(matches!(pa.project_into(0.0, &mut lb), Err(Error::Mismatch { .. })));
+    // Face sums of f32::MAX overflow f32 coefficients (they are computed in f64).
+    assert!(matches!(pa.project(0.0), Err(Error::NonFinite { .. })));
+    let t = pa.transform();
+    let mut out = vec![[0.0; 3]; 96];
+    let bad = [Term { k: 96, weight: [1.0; 3] }];
+    assert!(t.reconstruct(&bad, &mut out).is_err());
+}

@@ -1,0 +1,662 @@
+//! Sampling an environment map onto a grid: the radiance Lᵢ of every texel, point-sampled or area-averaged, for
+//! any rotation of the environment about +z.
+
+use std::f64::consts::{PI, TAU};
+use std::fmt;
+use std::str::FromStr;
+
+use glam::DVec3;
+use iai_io::{EnvLayout, EnvMap};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::grid::{Grid, SphereGrid};
+
+/// How the radiance Lᵢ of texel i is taken from the environment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum Sampling {
+    /// The environment at the texel centre (bilinear in the map), as the seed paper does. Aliases small bright
+    /// features: a sun between texel centres is missed, one on a centre counts as the whole texel.
+    Point,
+    /// The average over S×S sub-texels: the centres of the grid refined S times (each texel is exactly the union
+    /// of its sub-texels, in both mappings), each weighted by its exact solid angle (all equal on the isocube).
+    /// Works for every map layout and for analytic lighting.
+    Supersample {
+        /// Sub-texels per side, 1..=64 (1 is [`Sampling::Point`]).
+        per_side: u32,
+    },
+    /// The default: the average of the environment over each texel. For lat-long maps whose orientation is a
+    /// rotation about z (every map read with default options), the map, as a box function per pixel, is
+    /// integrated over each texel's region (resolved far below a pixel: boundaries of constant latitude or
+    /// longitude exactly, others to second order) by prefix sums along rows, and divided by the region's solid
+    /// angle.
+    /// No aliasing (a sun smaller than a texel counts with its true power, and the map's total power is kept
+    /// for every rotation), a constant map is exact, and a rotation about z is a shift along the rows: the cost
+    /// per frame is two prefix lookups per run of one texel along a map row, and two pixel reads per pixel where a
+    /// boundary runs nearly along a row. A texel without a
+    /// pixel (maps much coarser than the grid) is point-sampled. Other layouts, other orientations and analytic
+    /// lighting use `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`.
+    #[default]
+    Area,
+}
+
+/// The supersampling rate [`Sampling::Area`] falls back to where it cannot integrate exactly.
+pub const AREA_FALLBACK_PER_SIDE: u32 = 8;
+
+impl fmt::Display for Sampling {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Sampling::Point => f.write_str("point"),
+            Sampling::Supersample { per_side } => write!(f, "supersample:{per_side}"),
+            Sampling::Area => f.write_str("area"),
+        }
+    }
+}
+
+impl FromStr for Sampling {
+    type Err = Error;
+
+    /// `point`, `area` or `supersample:S`.
+    fn from_str(s: &str) -> Result<Sampling> {
+        match s.to_ascii_lowercase().as_str() {
+            "point" => Ok(Sampling::Point),
+            "area" => Ok(Sampling::Area),
+            other => match other.strip_prefix("supersample:").map(str::parse::<u32>) {
+                Some(Ok(per_side)) if (1..=64).contains(&per_side) => {
+                    Ok(Sampling::Supersample { per_side })
+                }
+                _ => Err(Error::argument(format!(
+                    "unknown sampling {s:?} (expected point, area or supersample:1..=64)"
+                ))),
+            },
+        }
+    }
+}
+
+/// Samples one environment map onto one grid, for any rotation of the environment about +z.
+///
+/// Everything static is precomputed by [`GridSampler::new`] (sample directions, their map coordinates, prefix
+/// sums of the map's rows), so a frame of a sequence costs only the lookups.
+///
+/// Rotation convention (ARCHITECTURE.md): rotation α turns the map about +z, a feature at longitude φ moves to
+/// φ + α, L_α(ω) = L(R_z(−α) ω), as `iai_io::Orientation::rotation_z(α)` and the capture's controls.
+///
+/// # Examples
+/// ```
+/// use relight::{Grid, GridSampler, Sampling};
+/// use iai_io::{EnvLayout, EnvMap, Orientation};
+/// let sky = EnvMap::from_fn(EnvLayout::LatLong, 64, 32, Orientation::IDENTITY, |d| [1.0, 0.5, d[2].max(0.0) as f32])?;
+/// let sampler = GridSampler::new(Grid::isocube(4)?, &sky, Sampling::Area)?;
+/// let radiance = sampler.sample(0.3)?; // 96 texels, rotated by 0.3 rad
+/// assert!(radiance.iter().all(|l| (l[0] - 1.0).abs() < 1e-12 && (l[1] - 0.5).abs() < 1e-12));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone)]
+pub struct GridSampler {
+    grid: Grid,
+    sampling: Sampling,
+    env: EnvMap,
+    method: Method,
+}
+
+impl fmt::Debug for GridSampler {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("GridSampler")
+            .field("grid", &self.grid)
+            .field("sampling", &self.sampling)
+            .field("env", &self.env)
+            .field("exact_area", &self.is_exact_area())
+            .finish()
+    }
+}
+
+#[derive(Clone)]
+enum Method {
+    Directions(Directions),
+    LatLong(Box<LatLongArea>),
+}
+
+/// Weighted sample directions, `per_texel` consecutive samples per texel.
+#[derive(Clone)]
+struct Directions {
+    dirs: Vec<DVec3>,
+    weights: Vec<f64>,
+    per_texel: usize,
+}
+
+impl Directions {
+    fn new(grid: &Grid, per_side: u32) -> Result<Directions> {
+        let s = per_side as usize;
+        if !(1..=64).contains(&per_side) {
+            return Err(Error::argument(format!(
+                "supersampling {per_side} per side not in 1..=64"
+            )));
+        }
+        let fine = grid.refined(per_side)?;
+        let n = grid.n() as usize;
+        let fine_n = n * s;
+        let m = grid.texel_count();
+        let mut dirs = Vec::with_capacity(m * s * s);
+        let mut weights = Vec::with_capacity(m * s * s);
+        for t in 0..m {
+            let (face, rest) = (t / (n * n), t % (n * n));
+            let (i, j) = (rest % n, rest / n);
+            let start = weights.len();
+            for b in 0..s {
+                for a in 0..s {
+                    let fi = (face * fine_n + j * s + b) * fine_n + i * s + a;
+                    dirs.push(fine.texel_center(fi));
+                    weights.push(if s == 1 { 1.0 } else { fine.texel_solid_angle(fi) });
+                }
+            }
+            let total: f64 = weights[start..].iter().sum();
+            weights[start..].iter_mut().for_each(|w| *w /= total);
+        }
+        Ok(Directions { dirs, weights, per_texel: s * s })
+    }
+
+    fn sample(&self, out: &mut [[f64; 3]], radiance: &(impl Fn(DVec3) -> [f64; 3] + Sync)) {
+        let pt = self.per_texel;
+        out.par_chunks_mut(64).enumerate().for_each(|(chunk, out)| {
+            for (o, t) in out.iter_mut().zip(chunk * 64..) {
+                let mut acc = [0.0; 3];
+                for s in t * pt..(t + 1) * pt {
+                    let l = radiance(self.dirs[s]);
+                    let w = self.weights[s];
+                    for c in 0..3 {
+                        acc[c] += w * l[c];
+                    }
+                }
+                *o = acc;
+            }
+        });
+    }
+}
+
+/// The box integral of a lat-long map over each texel, with texel regions resolved far below a pixel.
+///
+/// In the map's native frame at zero total rotation, each pixel row is cut into *bands* at the grid's boundaries
+/// of constant latitude. In a band, a pixel whose nine points (corners, edge midpoints, centre) lie in one texel
+/// is *steady*: consecutive steady pixels form *runs*. A pixel cut by a texel boundary is split by a quadtree:
+/// a cell crossed by one boundary along one axis is cut exactly there (bisection on its centre line, so
+/// boundaries of constant latitude or longitude are exact and oblique ones exact to second order in the cell
+/// size), other cells are quartered, down to 1/8 pixel; this gives (texel, pixel, solid angle) *entries*.
+///
+/// A total rotation γ (the frame's plus the map's own about z) makes world column X read native column X + s,
+/// s = frac(γ/2π)·w = k + f: a run's integral is F(x₁ + s) − F(x₀ + s), F the periodic prefix integral of the
+/// row's box function, and an entry's is its solid angle times (1 − f)·p[x + k] + f·p[x + k + 1]. Each texel's
+/// value is its integral divided by its region's solid angle Ω̃ᵢ, so a constant map is exact, and Σᵢ LᵢΩ̃ᵢ is
+/// the map's total power for every rotation.
+#[derive(Clone)]
+struct LatLongArea {
+    w: usize,
+    beta: f64,
+    /// Per map row: `w + 1` prefix sums of the row's pixels per channel, `prefix[(y·(w+1) + x)·3 + c]`.
+    prefix: Vec<f64>,
+    /// The bands: (map row, solid angle per unit of column).
+    bands: Vec<(u32, f64)>,
+    /// Runs (texel, x₀, x₁) in fractional native columns; band j's are `runs[band_start[j]..band_start[j + 1]]`.
+    runs: Vec<Run>,
+    band_start: Vec<usize>,
+    /// Entries (texel, row, column, solid angle).
+    entries: Vec<Entry>,
+    /// 1/Ω̃ᵢ, the reciprocal of the solid angle of texel i's region (0 for a texel without one).
+    inv_area: Vec<f64>,
+    /// Texels without a region (maps much coarser than the grid), point-sampled at their centres.
+    point_texels: Vec<(u32, DVec3)>,
+}
+
+/// The polar angles of the grid's texel boundaries that are circles of constant latitude, which a band must not
+/// straddle. On the isocube: the equatorial rows z = −2/3 + 4j/(3N), and in the caps the ring edges (a cap
+/// boundary line s = s₀ is the circle z = ±(1 − s₀²/3) where |t| ≤ |s₀|), s₀ = 2i/N − 1. None on the cube map,
+/// whose boundaries are great circles.
+fn latitude_boundaries(grid: &Grid) -> Vec<f64> {
+    match grid.kind() {
+        crate::grid::GridKind::Isocube => {
+            let n = grid.n() as f64;
+            let mut z: Vec<f64> =
+                (0..=grid.n()).map(|j| -2.0 / 3.0 + 4.0 * j as f64 / (3.0 * n)).collect();
+            for i in 0..=grid.n() {
+                let r = 2.0 * i as f64 / n - 1.0;
+                let cap = 1.0 - r * r / 3.0;
+                z.extend([cap, -cap]);
+            }
+            let mut theta: Vec<f64> = z.into_iter().map(|z| z.clamp(-1.0, 1.0).acos()).collect();
+            theta.sort_by(f64::total_cmp);
+            theta.dedup();
+            theta
+        }
+        crate::grid::GridKind::Cubemap => Vec::new(),
+    }
+}
+
+/// Bisection between `lo` (where `inside` holds) and `hi` (where it does not), to 2⁻⁴⁰ of the interval.
+fn bisect(mut lo: f64, mut hi: f64, inside: impl Fn(f64) -> bool) -> f64 {
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if inside(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// (2π/w)(cos t0 − cos t1) without cancellation: the solid angle of one column of the band [t0, t1].
+fn band_omega(w: usize, t0: f64, t1: f64) -> f64 {
+    TAU / w as f64 * 2.0 * ((t0 + t1) / 2.0).sin() * ((t1 - t0) / 2.0).sin()
+}
+
+/// A run: (texel, x₀, x₁) in fractional native columns.
+type Run = (u32, f64, f64);
+/// An entry: (texel, map row, map column, solid angle).
+type Entry = (u32, u32, u32, f64);
+
+/// The runs and entries of one band of map row `y`, polar angles [t0, t1].
+fn band_parts(
+    grid: &Grid,
+    w: usize,
+    columns: &[(f64, f64)],
+    y: u32,
+    (t0, t1): (f64, f64),
+) -> (Vec<Run>, Vec<Entry>) {
+    let texel_at = |x: f64, theta: f64| {
+        let (st, ct) = theta.sin_cos();
+        let (sp, cp) = ((0.5 - x / w as f64) * TAU).sin_cos();
+        grid.texel_index(DVec3::new(st * cp, st * sp, ct)) as u32
+    };
+    let tc = 0.5 * (t0 + t1);
+    // A pixel is steady if nine points (corners, edge midpoints, centre, inset by a hair as in `Cell::nine`)
+    // share one texel; the columns' sin φ, cos φ come from the shared table.
+    let dt = (t1 - t0) * 1e-7;
+    let lats = [t0 + dt, tc, t1 - dt].map(f64::sin_cos);
+    let texel_col = |col: usize, (st, ct): (f64, f64)| {
+        let (sp, cp) = columns[col];
+        grid.texel_index(DVec3::new(st * cp, st * sp, ct)) as u32
+    };
+    let steady: Vec<Option<u32>> = (0..w)
+        .map(|x| {
+            let centre = texel_col(3 * x + 1, lats[1]);
+            let all = lats.iter().all(|&l| (0..3).all(|i| texel_col(3 * x + i, l) == centre));
+            all.then_some(centre)
+        })
+        .collect();
+    let (mut runs, mut entries) = (Vec::new(), Vec::new());
+    let mut x = 0;
+    while x < w {
+        let Some(first) = steady[x] else {
+            let mut parts = Vec::new();
+            Cell { x0: x as f64, x1: x as f64 + 1.0, t0, t1 }.split(w, &texel_at, 0, &mut parts);
+            entries.extend(parts.into_iter().map(|(t, omega)| (t, y, x as u32, omega)));
+            x += 1;
+            continue;
+        };
+        let (start, current) = (x as f64, first);
+        let mut start = start;
+        let mut current = current;
+        x += 1;
+        while let Some(Some(t)) = steady.get(x) {
+            if *t != current {
+                let cut = bisect(x as f64 - 0.5, x as f64 + 0.5, |m| texel_at(m, tc) == current);
+                runs.push((current, start, cut));
+                (start, current) = (cut, *t);
+            }
+            x += 1;
+        }
+        runs.push((current, start, x as f64));
+    }
+    (runs, entries)
+}
+
+/// Levels of quadtree subdivision of a pixel cut by texel boundaries (1/8 pixel at the deepest).
+const MAX_CELL_DEPTH: u32 = 3;
+
+/// A rectangle of native column × polar angle.
+#[derive(Clone, Copy)]
+struct Cell {
+    x0: f64,
+    x1: f64,
+    t0: f64,
+    t1: f64,
+}
+
+impl Cell {
+    /// The texels at the 3×3 points (columns x0, centre, x1 × latitudes t0, centre, t1), inset by a hair,
+    /// row-major from (x0, t0); index 4 is the centre.
+    fn nine(&self, texel_at: &impl Fn(f64, f64) -> u32) -> [u32; 9] {
+        let (dx, dt) = ((self.x1 - self.x0) * 1e-7, (self.t1 - self.t0) * 1e-7);
+        let xs = [self.x0 + dx, 0.5 * (self.x0 + self.x1), self.x1 - dx];
+        let ts = [self.t0 + dt, 0.5 * (self.t0 + self.t1), self.t1 - dt];
+        std::array::from_fn(|i| texel_at(xs[i % 3], ts[i / 3]))
+    }
+
+    /// The cell's solid angle on a map `w` columns wide.
+    fn omega(&self, w: usize) -> f64 {
+        band_omega(w, self.t0, self.t1) * (self.x1 - self.x0)
+    }
+
+    /// Splits the cell among the texels it holds, adding (texel, solid angle) to `parts`: whole if one texel,
+    /// cut exactly (by bisection on its centre line) if the texel changes along one axis only, else quartered.
+    fn split(
+        &self,
+        w: usize,
+        texel_at: &impl Fn(f64, f64) -> u32,
+        depth: u32,
+        parts: &mut Vec<(u32, f64)>,
+    ) {
+        let mut add = |t: u32, omega: f64| match parts.iter_mut().find(|(pt, _)| *pt == t) {
+            Some(p) => p.1 += omega,
+            None => parts.push((t, omega)),
+        };
+        let n = self.nine(texel_at);
+        if n.iter().all(|&t| t == n[4]) {
+            return add(n[4], self.omega(w));
+        }
+        let (xc, tc) = (0.5 * (self.x0 + self.x1), 0.5 * (self.t0 + self.t1));
+        let same_across = (0..3).all(|r| n[3 * r] == n[3 * r + 1] && n[3 * r + 1] == n[3 * r + 2]);
+        let same_down = (0..3).all(|c| n[c] == n[3 + c] && n[3 + c] == n[6 + c]);
+        if same_across && n[0] != n[6] && (n[3] == n[0] || n[3] == n[6]) {
+            // The texel changes with latitude only: one boundary across the cell.
+            let (top, bottom) = (n[0], n[6]);
+            let dt = (self.t1 - self.t0) * 1e-7;
+            let cut = bisect(self.t0 + dt, self.t1 - dt, |t| texel_at(xc, t) == top);
+            add(top, Cell { t1: cut, ..*self }.omega(w));
+            return add(bottom, Cell { t0: cut, ..*self }.omega(w));
+        }
+        if same_down && n[0] != n[2] && (n[1] == n[0] || n[1] == n[2]) {
+            // The texel changes with longitude only: one boundary down the cell.
+            let (left, right) = (n[0], n[2]);
+            let dx = (self.x1 - self.x0) * 1e-7;
+            let cut = bisect(self.x0 + dx, self.x1 - dx, |x| texel_at(x, tc) == left);
+            add(left, Cell { x1: cut, ..*self }.omega(w));
+            return add(right, Cell { x0: cut, ..*self }.omega(w));
+        }
+        if depth == MAX_CELL_DEPTH {
+            return add(n[4], self.omega(w));
+        }
+        for (x0, x1) in [(self.x0, xc), (xc, self.x1)] {
+            for (t0, t1) in [(self.t0, tc), (tc, self.t1)] {
+                Cell { x0, x1, t0, t1 }.split(w, texel_at, depth + 1, parts);
+            }
+        }
+    }
+}
+
+impl LatLongArea {
+    /// `None` if the map is not lat-long or its orientation is not a rotation about z.
+    fn new(grid: &Grid, env: &EnvMap) -> Option<LatLongArea> {
+        if env.layout() != EnvLayout::LatLong {
+            return None;
+        }
+        let m = env.orientation().world_to_map_matrix();
+        let tol = 1e-12;
+        let z_only = m[2] == [0.0, 0.0, 1.0] && m[0][2].abs() < tol && m[1][2].abs() < tol;
+        if !z_only {
+            return None;
+        }
+        // Rows of rotation_z(β) are [[cos β, sin β, 0], [−sin β, cos β, 0], [0, 0, 1]].
+        let beta = m[0][1].atan2(m[0][0]);
+        let (w, h) = (env.width() as usize, env.height() as usize);
+        let px = env.pixels();
+        let mut prefix = vec![0.0; h * (w + 1) * 3];
+        for y in 0..h {
+            let row = &mut prefix[y * (w + 1) * 3..(y + 1) * (w + 1) * 3];
+            let mut acc = [0.0f64; 3];
+            for x in 0..w {
+                for c in 0..3 {
+                    acc[c] += px[(y * w + x) * 3 + c] as f64;
+                    row[(x + 1) * 3 + c] = acc[c];
+                }
+            }
+        }
+        // Bands: the map's rows, cut at the grid's boundaries of constant latitude.
+        let cuts = latitude_boundaries(grid);
+        let mut spans: Vec<(u32, f64, f64)> = Vec::new();
+        for y in 0..h {
+            let (r0, r1) = (PI * y as f64 / h as f64, PI * (y + 1) as f64 / h as f64);
+            let mut edges = vec![r0];
+            edges.extend(cuts.iter().copied().filter(|&c| c > r0 && c < r1));
+            edges.push(r1);
+            spans.extend(edges.windows(2).map(|e| (y as u32, e[0], e[1])));
+        }
+        // sin φ, cos φ of the nine-point columns of every pixel: x + 1e-7, x + ½, x + 1 − 1e-7.
+        let columns: Vec<(f64, f64)> = (0..w)
+            .flat_map(|x| [x as f64 + 1e-7, x as f64 + 0.5, x as f64 + 1.0 - 1e-7])
+            .map(|c| ((0.5 - c / w as f64) * TAU).sin_cos())
+            .collect();
+        let parts: Vec<_> = spans
+            .par_iter()
+            .map(|&(y, t0, t1)| band_parts(grid, w, &columns, y, (t0, t1)))
+            .collect();
+        let (mut bands, mut runs, mut entries) = (Vec::new(), Vec::new(), Vec::new());
+        let mut band_start = vec![0];
+        let mut area = vec![0.0f64; grid.texel_count()];
+        for (&(y, t0, t1), (r, e)) in spans.iter().zip(parts) {
+            let omega = band_omega(w, t0, t1);
+            bands.push((y, omega));
+            for &(t, x0, x1) in &r {
+                area[t as usize] += (x1 - x0) * omega;
+            }
+            for &(t, _, _, a) in &e {
+                area[t as usize] += a;
+            }
+            runs.extend(r);
+            band_start.push(runs.len());
+            entries.extend(e);
+        }
+        let mut inv_area = vec![0.0; area.len()];
+        let mut point_texels = Vec::new();
+        for (t, &a) in area.iter().enumerate() {
+            if a > 0.0 {
+                inv_area[t] = 1.0 / a;
+            } else {
+                point_texels.push((t as u32, grid.texel_center(t)));
+            }
+        }
+        Some(LatLongArea {
+            w,
+            beta,
+            prefix,
+            bands,
+            runs,
+            band_start,
+            entries,
+            inv_area,
+            point_texels,
+        })
+    }
+
+    fn sample(&self, env: &EnvMap, rotation: f64, out: &mut [[f64; 3]]) {
+        out.iter_mut().for_each(|o| *o = [0.0; 3]);
+        let w = self.w;
+        let wf = w as f64;
+        let turns = (rotation + self.beta) / TAU;
+        let mut s = (turns - turns.floor()) * wf;
+        if s >= wf {
+            s -= wf;
+        }
+        let k = (s as usize).min(w - 1);
+        let f = s - k as f64;
+        let px = env.pixels();
+        for (j, &(y, omega)) in self.bands.iter().enumerate() {
+            let y = y as usize;
+            let prefix = &self.prefix[y * (w + 1) * 3..(y + 1) * (w + 1) * 3];
+            let total = [prefix[w * 3], prefix[w * 3 + 1], prefix[w * 3 + 2]];
+            let row = &px[y * w * 3..(y + 1) * w * 3];
+            // The periodic prefix integral at native column x ∈ [0, 2w).
+            let big_f = |x: f64| -> [f64; 3] {
+                let (x, wrap) = if x >= wf { (x - wf, 1.0) } else { (x, 0.0) };
+                let i = (x as usize).min(w - 1);
+                let frac = x - i as f64;
+                std::array::from_fn(|c| {
+                    prefix[i * 3 + c] + frac * row[i * 3 + c] as f64 + wrap * total[c]
+                })
+            };
+            for &(t, x0, x1) in &self.runs[self.band_start[j]..self.band_start[j + 1]] {
+                let (a, b) = (big_f(x0 + s), big_f(x1 + s));
+                let o = &mut out[t as usize];
+                for c in 0..3 {
+                    o[c] += (b[c] - a[c]) * omega;
+                }
+            }
+        }
+        for &(t, y, x, a) in &self.entries {
+            let row = y as usize * w;
+            let i = x as usize + k;
+            let i = if i >= w { i - w } else { i };
+            let j = if i + 1 == w { 0 } else { i + 1 };
+            let (p, q) =
+                (&px[(row + i) * 3..(row + i) * 3 + 3], &px[(row + j) * 3..(row + j) * 3 + 3]);
+            let o = &mut out[t as usize];
+            for c in 0..3 {
+                o[c] += a * ((1.0 - f) * p[c] as f64 + f * q[c] as f64);
+            }
+        }
+        for (o, &inv) in out.iter_mut().zip(&self.inv_area) {
+            for v in o.iter_mut() {
+                *v *= inv;
+            }
+        }
+        let (sr, cr) = (-rotation).sin_cos();
+        for &(t, d) in &self.point_texels {
+            let r = rotate_z(d, sr, cr);
+            out[t as usize] = env.radiance(r.to_array()).map(f64::from);
+        }
+    }
+}
+
+/// R_z(angle)·d given (sin, cos) of the angle.
+fn rotate_z(d: DVec3, s: f64, c: f64) -> DVec3 {
+    DVec3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z)
+}
+
+impl GridSampler {
+    /// Prepares sampling `env` onto `grid` with `sampling` (the map is cloned).
+    ///
+    /// # Errors
+    /// [`Error::Argument`] for a supersampling rate outside 1..=64; [`Error::Resolution`] if the refined grid
+    /// exceeds the mappings' limit.
+    pub fn new(grid: Grid, env: &EnvMap, sampling: Sampling) -> Result<GridSampler> {
+        let method = match sampling {
+            Sampling::Point => Method::Directions(Directions::new(&grid, 1)?),
+            Sampling::Supersample { per_side } => {
+                Method::Directions(Directions::new(&grid, per_side)?)
+            }
+            Sampling::Area => match LatLongArea::new(&grid, env) {
+                Some(table) => Method::LatLong(Box::new(table)),
+                None => Method::Directions(Directions::new(&grid, AREA_FALLBACK_PER_SIDE)?),
+            },
+        };
+        Ok(GridSampler { grid, sampling, env: env.clone(), method })
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// The sampling mode asked for.
+    pub fn sampling(&self) -> Sampling {
+        self.sampling
+    }
+
+    /// The environment map.
+    pub fn env(&self) -> &EnvMap {
+        &self.env
+    }
+
+    /// Whether the exact lat-long area integration is in use (see [`Sampling::Area`]).
+    pub fn is_exact_area(&self) -> bool {
+        matches!(self.method, Method::LatLong(_))
+    }
+
+    /// The radiance Lᵢ of every texel (RGB, the map's units, f64) for the environment rotated by `rotation`
+    /// radians about +z, into `out` (one entry per texel).
+    ///
+    /// # Errors
+    /// [`Error::Argument`] if `out.len()` is not the texel count or `rotation` is not finite;
+    /// [`Error::NonFinite`] naming the texel if a value is not finite (impossible for maps `iai-io` accepts, but
+    /// checked).
+    pub fn sample_into(&self, rotation: f64, out: &mut [[f64; 3]]) -> Result<()> {
+        check_out(&self.grid, rotation, out)?;
+        match &self.method {
+            Method::LatLong(table) => table.sample(&self.env, rotation, out),
+            Method::Directions(dirs) => {
+                let (s, c) = (-rotation).sin_cos();
+                let env = &self.env;
+                dirs.sample(out, &|d| env.radiance(rotate_z(d, s, c).to_array()).map(f64::from));
+            }
+        }
+        check_finite(out)
+    }
+
+    /// [`GridSampler::sample_into`] into a new vector.
+    ///
+    /// # Errors
+    /// As [`GridSampler::sample_into`].
+    pub fn sample(&self, rotation: f64) -> Result<Vec<[f64; 3]>> {
+        let mut out = vec![[0.0; 3]; self.grid.texel_count()];
+        self.sample_into(rotation, &mut out)?;
+        Ok(out)
+    }
+}
+
+/// Samples analytic lighting `radiance(unit world direction) → RGB` onto `grid`: what [`GridSampler`] does for
+/// a map. [`Sampling::Area`] means `Supersample { per_side: AREA_FALLBACK_PER_SIDE }` here. Rotate inside the
+/// closure if needed.
+///
+/// # Errors
+/// [`Error::Argument`] for a wrong `out` length or a bad supersampling rate; [`Error::NonFinite`] naming the
+/// texel whose average is NaN or infinite.
+///
+/// # Examples
+/// ```
+/// use relight::{Grid, Sampling, SphereGrid, sample_fn};
+/// let grid = Grid::cubemap(4)?;
+/// let mut radiance = vec![[0.0; 3]; grid.texel_count()];
+/// sample_fn(&grid, Sampling::Point, |d| [d.z.max(0.0); 3], &mut radiance)?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn sample_fn(
+    grid: &Grid,
+    sampling: Sampling,
+    radiance: impl Fn(DVec3) -> [f64; 3] + Sync,
+    out: &mut [[f64; 3]],
+) -> Result<()> {
+    check_out(grid, 0.0, out)?;
+    let per_side = match sampling {
+        Sampling::Point => 1,
+        Sampling::Supersample { per_side } => per_side,
+        Sampling::Area => AREA_FALLBACK_PER_SIDE,
+    };
+    Directions::new(grid, per_side)?.sample(out, &radiance);
+    check_finite(out)
+}
+
+fn check_out(grid: &Grid, rotation: f64, out: &[[f64; 3]]) -> Result<()> {
+    if out.len() != grid.texel_count() {
+        return Err(Error::argument(format!(
+            "{} radiance slots for {} texels",
+            out.len(),
+            grid.texel_count()
+        )));
+    }
+    if !rotation.is_finite() {
+        return Err(Error::argument(format!("rotation {rotation}")));
+    }
+    Ok(())
+}
+
+fn check_finite(out: &[[f64; 3]]) -> Result<()> {
+    match out.iter().enumerate().find(|(_, l)| !l.iter().all(|v| v.is_finite())) {
+        None => Ok(()),
+        Some((t, l)) => {
+            let (c, v) = l.iter().enumerate().find(|(_, v)| !v.is_finite()).expect("found");
+            Err(Error::non_finite(format!("radiance of texel {t} channel {c}"), *v))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
