@@ -51,6 +51,9 @@ pub enum Error {
         /// What is unsupported.
         what: String,
     },
+    /// Rendering a frame failed (see [`RenderError`](crate::RenderError)).
+    #[error(transparent)]
+    Render(#[from] crate::RenderError),
 }
 
 impl Error {

@@ -96,6 +96,7 @@ mod grid;
 mod lighting;
 pub mod metrics;
 mod progress;
+mod relighter;
 pub mod render;
 mod resample;
 mod sample;
@@ -119,7 +120,10 @@ pub use lighting::{
 };
 pub use metrics::DenseSet;
 pub use progress::{CountingProgress, NoProgress, Progress};
-pub use render::{Background, Camera, RenderCost, RenderError, RenderOptions, Renderer, Verify};
+pub use relighter::{Environment, FrameTimings, Relighter, RelighterBuilder};
+pub use render::{
+    Background, Camera, FrameLayout, RenderCost, RenderError, RenderOptions, Renderer, Verify,
+};
 pub use resample::{
     AUTO_MAX_ANGLE_FACTOR, ResampleOptions, ResampleReport, Resampling, resample_iai,
 };

@@ -34,7 +34,9 @@ mod kernel;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use iai_io::{BlockData, BlockEncoding, EnvMap, Image, LmapReader, Orientation};
+use iai_io::{
+    BlockData, BlockEncoding, EnvMap, IaiReader, Image, LmapReader, Mask, Metadata, Orientation,
+};
 use rayon::prelude::*;
 
 pub use camera::Camera;
@@ -246,16 +248,7 @@ impl<'a> Renderer<'a> {
     /// A renderer over `lmap` with `options`.
     pub fn with_options(lmap: &'a LmapReader, options: RenderOptions) -> Renderer<'a> {
         let h = lmap.header();
-        let mut row_start = Vec::with_capacity(h.height as usize + 1);
-        row_start.push(0);
-        let mut covered = 0;
-        for y in 0..h.height {
-            covered += match &h.mask {
-                Some(m) => (0..h.width).filter(|&x| m.is_covered(x, y)).count(),
-                None => h.width as usize,
-            };
-            row_start.push(covered);
-        }
+        let row_start = row_starts(h.width, h.height, h.mask.as_ref());
         let verified = (0..lmap.lightmap_count()).map(|_| AtomicBool::new(false)).collect();
         Renderer { lmap, options, verified, row_start }
     }
@@ -356,61 +349,27 @@ impl<'a> Renderer<'a> {
     /// [`render_into`](Renderer::render_into) writes them) and `background` at the other pixels.
     ///
     /// # Errors
-    /// [`RenderError::OutputLength`] if `covered` or `image` has the wrong size; [`RenderError::NoCamera`] or
-    /// [`RenderError::Camera`] for an environment background without valid camera metadata;
-    /// [`RenderError::NonFiniteBackground`] for a non-finite flat colour.
+    /// As [`FrameLayout::compose_into`].
     pub fn compose_into(
         &self,
         covered: &[f32],
         background: &Background<'_>,
         image: &mut Image,
     ) -> Result<(), RenderError> {
+        self.layout().compose_into(covered, background, image)
+    }
+
+    /// Where the covered pixels of this set lie in the frame.
+    pub fn layout(&self) -> FrameLayout<'_> {
         let h = self.lmap.header();
-        let (w, ht) = (h.width, h.height);
-        if covered.len() != self.output_len() {
-            return Err(RenderError::OutputLength {
-                expected: self.output_len(),
-                found: covered.len(),
-            });
+        FrameLayout {
+            file: self.lmap.path(),
+            width: h.width,
+            height: h.height,
+            mask: h.mask.as_ref(),
+            metadata: &h.metadata,
+            row_start: std::borrow::Cow::Borrowed(&self.row_start),
         }
-        let expected = w as usize * ht as usize * 3;
-        if image.channels() != 3 || image.pixels().len() != expected {
-            return Err(RenderError::OutputLength { expected, found: image.pixels().len() });
-        }
-        let camera = match background {
-            Background::Color(c) if !c.iter().all(|v| v.is_finite()) => {
-                return Err(RenderError::NonFiniteBackground { color: *c });
-            }
-            Background::Color(_) => None,
-            Background::Environment { .. } if h.mask.is_none() => None,
-            Background::Environment { .. } => Some(
-                Camera::from_metadata(&h.metadata)?
-                    .ok_or_else(|| RenderError::NoCamera { file: self.lmap.path().to_owned() })?,
-            ),
-        };
-        let mask = h.mask.as_ref();
-        image.pixels_mut().par_chunks_mut(3 * w as usize).enumerate().for_each(|(y, row)| {
-            let y = y as u32;
-            let mut p = self.row_start[y as usize];
-            for (x, px) in row.chunks_exact_mut(3).enumerate() {
-                let x = x as u32;
-                if mask.is_none_or(|m| m.is_covered(x, y)) {
-                    px.copy_from_slice(&covered[3 * p..3 * p + 3]);
-                    p += 1;
-                } else {
-                    let rgb = match (background, &camera) {
-                        (Background::Environment { env, rotation }, Some(cam)) => {
-                            let d = cam.ray_direction(x, y, w, ht);
-                            env.radiance(rotation.to_map(d.to_array()))
-                        }
-                        (Background::Color(c), _) => *c,
-                        (Background::Environment { .. }, None) => [0.0; 3],
-                    };
-                    px.copy_from_slice(&rgb);
-                }
-            }
-        });
-        Ok(())
     }
 
     /// What rendering `terms` reads, from the index alone.
@@ -503,11 +462,152 @@ impl<'a> Renderer<'a> {
 
     /// The (x, y) of covered pixel `p`.
     fn pixel_position(&self, p: usize) -> (u32, u32) {
-        let h = self.lmap.header();
+        self.layout().position(p)
+    }
+}
+
+/// Where the covered pixels of an `.iai` or `.lmap` lie in the full frame, and what the frame needs to show the
+/// environment behind the others (the `camera` metadata): turns covered-pixel values (covered pixels × 3, RGB,
+/// covered-pixel order, as renders and brute-force images are laid out) into a picture.
+#[derive(Clone, Debug)]
+pub struct FrameLayout<'a> {
+    file: &'a std::path::Path,
+    width: u32,
+    height: u32,
+    mask: Option<&'a Mask>,
+    metadata: &'a Metadata,
+    /// Covered pixels before each row (height + 1 values).
+    row_start: std::borrow::Cow<'a, [usize]>,
+}
+
+impl<'a> FrameLayout<'a> {
+    /// The layout of a frame `width × height` whose covered pixels are `mask` (all if `None`), with the camera
+    /// (if any) in `metadata`; `file` names the source in errors.
+    ///
+    /// # Panics
+    /// If the mask's size differs from `width × height`.
+    pub fn new(
+        file: &'a std::path::Path,
+        width: u32,
+        height: u32,
+        mask: Option<&'a Mask>,
+        metadata: &'a Metadata,
+    ) -> FrameLayout<'a> {
+        if let Some(m) = mask {
+            assert_eq!((m.width(), m.height()), (width, height), "the mask covers the frame");
+        }
+        FrameLayout {
+            file,
+            width,
+            height,
+            mask,
+            metadata,
+            row_start: std::borrow::Cow::Owned(row_starts(width, height, mask)),
+        }
+    }
+
+    /// The layout of an `.lmap`'s lightmaps.
+    pub fn of_lmap(lmap: &'a LmapReader) -> FrameLayout<'a> {
+        let h = lmap.header();
+        FrameLayout::new(lmap.path(), h.width, h.height, h.mask.as_ref(), &h.metadata)
+    }
+
+    /// The layout of an `.iai`'s reference images.
+    pub fn of_iai(iai: &'a IaiReader) -> FrameLayout<'a> {
+        let h = iai.header();
+        FrameLayout::new(iai.path(), h.width, h.height, h.mask.as_ref(), &h.metadata)
+    }
+
+    /// The number of covered pixels.
+    pub fn covered_pixels(&self) -> usize {
+        self.row_start.last().copied().unwrap_or(0)
+    }
+
+    /// A new frame from covered-pixel values and `background` (see [`compose_into`](FrameLayout::compose_into)).
+    ///
+    /// # Errors
+    /// As [`compose_into`](FrameLayout::compose_into).
+    pub fn compose(
+        &self,
+        covered: &[f32],
+        background: &Background<'_>,
+    ) -> Result<Image, RenderError> {
+        let mut image = Image::from_fn(self.width, self.height, 3, |_, _, _| {});
+        self.compose_into(covered, background, &mut image)?;
+        Ok(image)
+    }
+
+    /// Fills `image` (width × height, 3 channels) from `covered` (covered pixels × 3) and `background` at the
+    /// other pixels.
+    ///
+    /// # Errors
+    /// [`RenderError::OutputLength`] if `covered` or `image` has the wrong size; [`RenderError::NoCamera`] or
+    /// [`RenderError::Camera`] for an environment background without valid camera metadata (only if the frame
+    /// has background pixels); [`RenderError::NonFiniteBackground`] for a non-finite flat colour;
+    /// [`RenderError::NonFiniteOutput`] for a non-finite covered value.
+    pub fn compose_into(
+        &self,
+        covered: &[f32],
+        background: &Background<'_>,
+        image: &mut Image,
+    ) -> Result<(), RenderError> {
+        let (w, ht) = (self.width, self.height);
+        if covered.len() != 3 * self.covered_pixels() {
+            return Err(RenderError::OutputLength {
+                expected: 3 * self.covered_pixels(),
+                found: covered.len(),
+            });
+        }
+        let expected = w as usize * ht as usize * 3;
+        if image.channels() != 3 || image.pixels().len() != expected {
+            return Err(RenderError::OutputLength { expected, found: image.pixels().len() });
+        }
+        if let Some(i) = covered.iter().position(|v| !v.is_finite()) {
+            let (x, y) = self.position(i / 3);
+            return Err(RenderError::NonFiniteOutput { x, y, channel: i % 3, value: covered[i] });
+        }
+        let camera = match background {
+            Background::Color(c) if !c.iter().all(|v| v.is_finite()) => {
+                return Err(RenderError::NonFiniteBackground { color: *c });
+            }
+            Background::Color(_) => None,
+            Background::Environment { .. } if self.mask.is_none() => None,
+            Background::Environment { .. } => Some(
+                Camera::from_metadata(self.metadata)?
+                    .ok_or_else(|| RenderError::NoCamera { file: self.file.to_owned() })?,
+            ),
+        };
+        let mask = self.mask;
+        image.pixels_mut().par_chunks_mut(3 * w as usize).enumerate().for_each(|(y, row)| {
+            let y = y as u32;
+            let mut p = self.row_start[y as usize];
+            for (x, px) in row.chunks_exact_mut(3).enumerate() {
+                let x = x as u32;
+                if mask.is_none_or(|m| m.is_covered(x, y)) {
+                    px.copy_from_slice(&covered[3 * p..3 * p + 3]);
+                    p += 1;
+                } else {
+                    let rgb = match (background, &camera) {
+                        (Background::Environment { env, rotation }, Some(cam)) => {
+                            let d = cam.ray_direction(x, y, w, ht);
+                            env.radiance(rotation.to_map(d.to_array()))
+                        }
+                        (Background::Color(c), _) => *c,
+                        (Background::Environment { .. }, None) => [0.0; 3],
+                    };
+                    px.copy_from_slice(&rgb);
+                }
+            }
+        });
+        Ok(())
+    }
+
+    /// The (x, y) of covered pixel `p`.
+    fn position(&self, p: usize) -> (u32, u32) {
         let y = self.row_start.partition_point(|&s| s <= p).saturating_sub(1);
         let mut left = p - self.row_start[y];
-        for x in 0..h.width {
-            if h.mask.as_ref().is_none_or(|m| m.is_covered(x, y as u32)) {
+        for x in 0..self.width {
+            if self.mask.is_none_or(|m| m.is_covered(x, y as u32)) {
                 if left == 0 {
                     return (x, y as u32);
                 }
@@ -516,6 +616,21 @@ impl<'a> Renderer<'a> {
         }
         (0, y as u32)
     }
+}
+
+/// Covered pixels before each row (height + 1 values).
+fn row_starts(width: u32, height: u32, mask: Option<&Mask>) -> Vec<usize> {
+    let mut row_start = Vec::with_capacity(height as usize + 1);
+    row_start.push(0);
+    let mut covered = 0;
+    for y in 0..height {
+        covered += match mask {
+            Some(m) => (0..width).filter(|&x| m.is_covered(x, y)).count(),
+            None => width as usize,
+        };
+        row_start.push(covered);
+    }
+    row_start
 }
 
 #[cfg(test)]

@@ -1,1 +1,2 @@
 //! Integration tests: whole workflows and bad input, one binary with a module per area.
+mod cli;

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::Args;
 use iai_io::{Basis, BlockEncoding, DirectionSource, IAI_MAGIC, LMAP_MAGIC, Metadata};
+use relight::{Grid, ResampleOptions, Resampling};
 
 use super::{open_iai, open_lmap};
 
@@ -81,6 +82,23 @@ fn describe_iai(path: &Path, size: u64, verify: bool) -> anyhow::Result<String> 
                 upper,
                 d.len() - upper
             );
+            // What `relight build` does with them by default.
+            let grid = Grid::isocube(32)?;
+            let r = *Resampling::for_iai(&iai, &grid, &ResampleOptions::default())
+                .with_context(|| format!("resampling {}", path.display()))?
+                .report();
+            let _ = writeln!(
+                s,
+                "resampling:  onto the isocube N = 32 (relight build's default): {} of {} texels left dark \
+                 (farther than {:.1}° from every capture), {} captures unused, median capture spacing {:.1}°, \
+                 farthest lit texel {:.1}° from its capture",
+                r.dark_texels,
+                r.texels,
+                r.max_angle.to_degrees(),
+                r.unused_captures,
+                r.median_spacing.to_degrees(),
+                r.largest_distance.to_degrees()
+            );
         }
     }
     if verify {
@@ -154,6 +172,18 @@ fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String>
         );
     } else {
         let _ = writeln!(s, "storage error: none (lossless)");
+    }
+    let meta = &h.metadata;
+    if let (Some(dark), Some(captures)) =
+        (meta.get("resample_dark_texels"), meta.get("resample_captures"))
+    {
+        let _ = writeln!(
+            s,
+            "resampling:  {captures} captured directions {}; {dark} texels left dark (farther than {}° from \
+             every capture)",
+            meta.get("resample").map(String::as_str).unwrap_or("resampled"),
+            meta.get("resample_max_angle_deg").map(String::as_str).unwrap_or("?")
+        );
     }
     if verify {
         let _ = writeln!(s, "checksums:   all {} blocks verified", lmap.entries().len());

@@ -1,8 +1,11 @@
 //! The command line: argument definitions (clap derive), dispatch, and what the subcommands share (opening
 //! files, reading environment maps, writing pictures, progress bars).
 
+mod brute;
+mod build;
 mod import;
 mod info;
+mod render;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -30,7 +33,11 @@ pub(crate) struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     Import(import::ImportArgs),
+    Build(build::BuildArgs),
+    Render(render::RenderArgs),
+    Sequence(render::SequenceArgs),
     Info(info::InfoArgs),
+    Brute(brute::BruteArgs),
 }
 
 /// Runs the command line `args` (the program name first).
@@ -39,7 +46,11 @@ pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> anyhow::Result<()
     let progress = if cli.quiet { Progress::Hidden } else { Progress::Bars };
     match cli.command {
         Command::Import(a) => import::run(&a, progress),
+        Command::Build(a) => build::run(&a, progress),
+        Command::Render(a) => render::run_render(&a),
+        Command::Sequence(a) => render::run_sequence(&a, progress),
         Command::Info(a) => info::run(&a),
+        Command::Brute(a) => brute::run(&a, progress),
     }
 }
 
@@ -114,7 +125,6 @@ pub(crate) struct EnvArgs {
     pub(crate) strict_env: bool,
 }
 
-#[allow(dead_code)] // Used by render, sequence and brute, which come with the lighting projection.
 impl EnvArgs {
     /// Reads the environment map, reporting replaced samples on stderr.
     pub(crate) fn read(&self) -> anyhow::Result<EnvMap> {
@@ -155,7 +165,6 @@ impl EnvArgs {
 
 /// What background pixels (rays that miss the scene) show.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[allow(dead_code)] // Used by render, sequence and brute, which come with the lighting projection.
 pub(crate) enum BackgroundArg {
     /// The environment along the camera ray (needs camera metadata).
     Env,
@@ -164,7 +173,6 @@ pub(crate) enum BackgroundArg {
 }
 
 /// Parses `env`, `black` or `R,G,B`.
-#[allow(dead_code)] // Used by render, sequence and brute, which come with the lighting projection.
 pub(crate) fn parse_background(s: &str) -> Result<BackgroundArg, String> {
     match s {
         "env" => Ok(BackgroundArg::Env),
@@ -185,14 +193,12 @@ pub(crate) fn parse_background(s: &str) -> Result<BackgroundArg, String> {
 
 /// A picture file to write, its format chosen by the extension.
 #[derive(Clone, Debug)]
-#[allow(dead_code)] // Used by render, sequence and brute, which come with the lighting projection.
 pub(crate) struct OutputPicture {
     pub(crate) path: PathBuf,
     kind: PictureKind,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[allow(dead_code)] // Used by render, sequence and brute, which come with the lighting projection.
 enum PictureKind {
     Exr,
     Png,
@@ -200,7 +206,6 @@ enum PictureKind {
     Pfm,
 }
 
-#[allow(dead_code)] // Used by render, sequence and brute, which come with the lighting projection.
 impl OutputPicture {
     /// Checks the extension (.exr, .png, .hdr, .pfm) and that the folder exists, before any work is done.
     pub(crate) fn new(path: &Path) -> anyhow::Result<OutputPicture> {
@@ -222,7 +227,6 @@ impl OutputPicture {
     }
 }
 
-#[allow(dead_code)] // Used by render, sequence and brute, which come with the lighting projection.
 fn write_picture(
     path: &Path,
     kind: PictureKind,

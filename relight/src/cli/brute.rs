@@ -1,0 +1,80 @@
+//! `relight brute`: the reference relight by the direct sum over every light (eq. 3).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use iai_io::Orientation;
+use relight::{Background, Camera, FrameLayout, Sampling};
+
+use super::{BackgroundArg, EnvArgs, OutputPicture, Progress, open_iai, parse_background};
+
+/// Relight an `.iai` by the direct sum over all its lights, I = Σᵢ P(ωᵢ) L(ωᵢ) ΔΩᵢ (eq. 3): exact for the
+/// grid, slow (it reads every reference image), the reference to judge `relight render` against.
+///
+/// The `.iai` must be on a grid (isocube or cube map); one with explicit directions has no quadrature weights
+/// (build its lightmaps instead, which resamples it).
+#[derive(Debug, Args)]
+pub(crate) struct BruteArgs {
+    /// The illumination adjustable image (on a grid).
+    iai: PathBuf,
+    #[command(flatten)]
+    env: EnvArgs,
+    /// Turn the environment about the up axis (+z) by this many degrees.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG", allow_negative_numbers = true)]
+    rotate: f64,
+    /// How the environment is sampled on the grid: area, point or supersample:S.
+    #[arg(long, value_parser = super::render::parse_sampling_arg, default_value = "area", value_name = "SAMPLING")]
+    sampling: Sampling,
+    /// Exposure in stops for PNG output.
+    #[arg(long, default_value_t = 0.0, value_name = "EV", allow_negative_numbers = true)]
+    exposure: f32,
+    /// What pixels outside the scene show: env, black or R,G,B [default: env if the file has a camera, else
+    /// black].
+    #[arg(long, value_parser = parse_background, value_name = "BACKGROUND")]
+    background: Option<BackgroundArg>,
+    /// The picture to write: .exr, .png, .hdr or .pfm.
+    #[arg(short, long, value_name = "OUT")]
+    output: PathBuf,
+}
+
+pub(crate) fn run(a: &BruteArgs, progress: Progress) -> anyhow::Result<()> {
+    let out = OutputPicture::new(&a.output)?;
+    if !a.rotate.is_finite() {
+        bail!("--rotate {} is not a finite number of degrees", a.rotate);
+    }
+    let iai = open_iai(&a.iai)?;
+    let h = iai.header();
+    let camera = Camera::from_metadata(&h.metadata)
+        .with_context(|| format!("reading the camera of {}", a.iai.display()))?;
+    let env_map = a.env.read()?;
+    let rotation = a.rotate.to_radians();
+    let background = match (a.background, camera) {
+        (Some(BackgroundArg::Color(c)), _) => Background::Color(c),
+        (Some(BackgroundArg::Env), None) if h.mask.is_some() => bail!(
+            "{}: --background env needs the camera, and the file has no `camera` metadata",
+            a.iai.display()
+        ),
+        (Some(BackgroundArg::Env), _) | (None, Some(_)) => {
+            Background::Environment { env: &env_map, rotation: Orientation::rotation_z(rotation) }
+        }
+        (None, None) => Background::Color([0.0; 3]),
+    };
+    let bar = progress.bar(iai.direction_count() as u64, "summing");
+    bar.set_message("reference images");
+    let start = Instant::now();
+    let covered = relight::brute_force_env(&iai, &env_map, rotation, a.sampling)
+        .with_context(|| format!("relighting {} by brute force", a.iai.display()))?;
+    bar.finish_and_clear();
+    let elapsed = start.elapsed();
+    let image = FrameLayout::of_iai(&iai).compose(&covered, &background)?;
+    out.write(&image, a.exposure)?;
+    eprintln!(
+        "{}: the sum over all {} lights in {:.1} ms",
+        a.output.display(),
+        iai.direction_count(),
+        elapsed.as_secs_f64() * 1e3
+    );
+    Ok(())
+}

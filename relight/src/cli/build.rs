@@ -1,0 +1,183 @@
+//! `relight build`: an `.iai` → an `.lmap` (Haar wavelets on the isocube or the cube map, or SH).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use iai_io::{Basis, Codec, LmapWriteOptions, QuantScale, Quantization, Sparsity};
+use relight::{BuildOptions, DEFAULT_BLOCK_PIXELS, Grid, ResampleOptions, Weighting};
+
+use super::{Progress, check_folder, open_iai};
+
+/// Build the lightmaps of an `.iai` once; `relight render` and `relight sequence` then relight from them.
+///
+/// Each covered pixel's transport over the M light directions is transformed (Haar on each of the six faces of
+/// the grid, or projected on SH) and coefficient k goes into lightmap k. An `.iai` already on the basis's grid is
+/// used as is; one with explicit directions (a light stage, an RTI dome) or on another grid is resampled onto the
+/// grid by nearest direction, leaving dark the texels farther than --max-angle-deg from every capture.
+#[derive(Debug, Args)]
+pub(crate) struct BuildArgs {
+    /// The illumination adjustable image.
+    iai: PathBuf,
+    /// The `.lmap` to write (replaced atomically when complete).
+    #[arg(short, long, value_name = "SCENE.lmap")]
+    output: PathBuf,
+    /// The basis: `isohaar` (Haar wavelets on the equal-area isocube), `cubehaar` (on the cube map) or
+    /// `sh:ORDER` (real spherical harmonics of degree 0..=ORDER) [default: Haar on the .iai's own grid; isohaar
+    /// for explicit directions].
+    #[arg(long, value_parser = parse_basis, value_name = "BASIS")]
+    basis: Option<BasisArg>,
+    /// Texels per face edge N of the Haar grid (M = 6N², a power of two) [default: the .iai's N; 32 for explicit
+    /// directions]. For SH, the quadrature grid of explicit-direction captures.
+    #[arg(long, value_name = "N")]
+    n: Option<u32>,
+    /// Drop the transport coefficients c_k of a pixel and channel with |c_k| < T·‖c‖₂ (Ng et al.'s non-linear
+    /// approximation: smaller, faster, less exact lightmaps). 0 keeps everything.
+    #[arg(long, default_value_t = 0.0, value_name = "T")]
+    threshold: f64,
+    /// Storage of the lightmap values: f32 (lossless), f16 (half the size; relative error ≤ 2⁻¹¹ per value)
+    /// or q8 (dithered 8-bit integers × a per-block step, stored sparse: the smallest and fastest).
+    #[arg(long, value_enum, default_value_t = Precision::F16)]
+    precision: Precision,
+    /// Where the texel solid angles ΔΩ go: into the lighting (Ng et al.'s practice) or into the transport.
+    #[arg(long, value_enum, default_value_t = WeightingArg::Lighting)]
+    weighting: WeightingArg,
+    /// Covered pixels per block, 1..=65536 (≤ 256 gives one-byte sparse indices).
+    #[arg(long, default_value_t = DEFAULT_BLOCK_PIXELS, value_name = "PIXELS")]
+    block_pixels: u32,
+    /// Resampling of explicit directions: texels farther than this from every capture stay dark [default: 1.5 ×
+    /// the median spacing of the captures].
+    #[arg(long, value_name = "DEGREES")]
+    max_angle_deg: Option<f64>,
+}
+
+/// The `--basis` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum BasisArg {
+    IsoHaar,
+    CubeHaar,
+    Sh(u32),
+}
+
+fn parse_basis(s: &str) -> Result<BasisArg, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "isohaar" => Ok(BasisArg::IsoHaar),
+        "cubehaar" => Ok(BasisArg::CubeHaar),
+        other => match other.strip_prefix("sh:").map(str::parse::<u32>) {
+            Some(Ok(order)) => Ok(BasisArg::Sh(order)),
+            _ => Err(format!("expected isohaar, cubehaar or sh:ORDER, found {s:?}")),
+        },
+    }
+}
+
+/// The `--precision` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Precision {
+    F32,
+    F16,
+    Q8,
+}
+
+/// The `--weighting` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum WeightingArg {
+    Lighting,
+    Transport,
+}
+
+pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
+    check_folder(&a.output)?;
+    let iai = open_iai(&a.iai)?;
+    let own = Grid::from_direction_source(&iai.header().directions);
+    let own_n = own.map(|g| relight::SphereGrid::n(&g));
+    let n = a.n.or(own_n).unwrap_or(32);
+    let basis = match a.basis {
+        None if a.n.is_none() => None,
+        None => Some(match own {
+            Some(Grid::Cubemap(_)) => Basis::CubeHaar { n },
+            _ => Basis::IsoHaar { n },
+        }),
+        Some(BasisArg::IsoHaar) => Some(Basis::IsoHaar { n }),
+        Some(BasisArg::CubeHaar) => Some(Basis::CubeHaar { n }),
+        Some(BasisArg::Sh(order)) => Some(Basis::Sh { order }),
+    };
+    let quadrature = match (a.basis, own) {
+        (Some(BasisArg::Sh(_)), None) => Some(Grid::isocube(n).context("the SH quadrature grid")?),
+        _ => None,
+    };
+    let codec = match a.precision {
+        Precision::F32 => Codec::F32,
+        Precision::F16 => Codec::F16,
+        Precision::Q8 => {
+            Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 0 })
+        }
+    };
+    let options = BuildOptions {
+        basis,
+        weighting: match a.weighting {
+            WeightingArg::Lighting => Weighting::Lighting,
+            WeightingArg::Transport => Weighting::Transport,
+        },
+        quadrature,
+        threshold: a.threshold,
+        write: LmapWriteOptions { codec, sparsity: Sparsity::Auto, zero_threshold: 0.0 },
+        block_pixels: a.block_pixels,
+        resample: ResampleOptions { max_angle: a.max_angle_deg.map(f64::to_radians) },
+    };
+    let start = Instant::now();
+    let mut bar = Bar(progress.bar(iai.covered_pixels() as u64, "building"));
+    bar.0.set_message("pixels");
+    let report = relight::build_lightmaps(&iai, &a.output, &options, &mut bar)
+        .with_context(|| format!("building {} from {}", a.output.display(), a.iai.display()))?;
+    bar.0.finish_and_clear();
+    let s = &report.summary;
+    eprintln!(
+        "{}: {} lightmaps ({:?}) over {} covered pixels in {:.1} s, {:.1} MB",
+        a.output.display(),
+        report.lightmaps,
+        report.basis,
+        report.covered_pixels,
+        start.elapsed().as_secs_f64(),
+        s.file_bytes as f64 / 1e6
+    );
+    eprintln!(
+        "  {} all-zero lightmaps (not stored); threshold dropped {} of {} entries ({:.2} %); largest storage \
+         error {:.3e}",
+        s.zero_lightmaps,
+        report.dropped_entries,
+        report.entries,
+        100.0 * report.dropped_entries as f64 / report.entries.max(1) as f64,
+        s.max_abs_error
+    );
+    if let Some(r) = &report.resample {
+        eprintln!(
+            "  resampled {} captures onto {} texels: {} texels dark (farther than {:.1}° from every capture), \
+             {} captures unused, median capture spacing {:.1}°",
+            r.captures,
+            r.texels,
+            r.dark_texels,
+            r.max_angle.to_degrees(),
+            r.unused_captures,
+            r.median_spacing.to_degrees()
+        );
+    }
+    Ok(())
+}
+
+/// `relight::Progress` over an indicatif bar.
+struct Bar(indicatif::ProgressBar);
+
+impl relight::Progress for Bar {
+    fn start(&mut self, total: u64) {
+        self.0.set_length(total);
+    }
+
+    fn advance(&mut self, done: u64) {
+        self.0.inc(done);
+    }
+
+    fn finish(&mut self) {
+        self.0.finish_and_clear();
+    }
+}

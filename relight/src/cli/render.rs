@@ -1,0 +1,286 @@
+//! `relight render` (one frame) and `relight sequence` (the environment turning about the up axis).
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use clap::{Args, ValueEnum};
+use iai_io::{Image, LmapReader, Orientation};
+use relight::{Background, Camera, FrameLayout, FrameTimings, Priority, Relighter, Sampling};
+
+use super::{BackgroundArg, EnvArgs, OutputPicture, Progress, open_lmap, parse_background};
+
+/// The options `render` and `sequence` share.
+#[derive(Debug, Args)]
+pub(crate) struct FrameArgs {
+    #[command(flatten)]
+    env: EnvArgs,
+    /// The term budget M′: how many lighting coefficients (and so lightmaps) each frame uses.
+    #[arg(long, default_value_t = 100, value_name = "M'")]
+    coeffs: usize,
+    /// The selection priority: area (|μ_k|·A_k, the paper's area-weighted scheme), magnitude (|μ_k|) or
+    /// transport (|μ_k|·‖λ_k‖).
+    #[arg(long, value_enum, default_value_t = SelectArg::Area)]
+    select: SelectArg,
+    /// How the environment is sampled on the grid: area (the average over each texel: no aliasing of a small
+    /// sun), point (at texel centres, as the paper does) or supersample:S (S×S samples per texel).
+    #[arg(long, value_parser = parse_sampling_arg, default_value = "area", value_name = "SAMPLING")]
+    sampling: Sampling,
+    /// Exposure in stops for PNG output (values × 2^EV before the sRGB curve); EXR, HDR and PFM keep radiance.
+    #[arg(long, default_value_t = 0.0, value_name = "EV", allow_negative_numbers = true)]
+    exposure: f32,
+    /// What pixels outside the scene show: env (the environment along the camera ray, needs the camera in the
+    /// file's metadata), black, or a linear colour R,G,B [default: env if the file has a camera, else black].
+    #[arg(long, value_parser = parse_background, value_name = "BACKGROUND")]
+    background: Option<BackgroundArg>,
+}
+
+/// The `--select` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum SelectArg {
+    Area,
+    Magnitude,
+    Transport,
+}
+
+impl From<SelectArg> for Priority {
+    fn from(s: SelectArg) -> Priority {
+        match s {
+            SelectArg::Area => Priority::Area,
+            SelectArg::Magnitude => Priority::Magnitude,
+            SelectArg::Transport => Priority::Transport,
+        }
+    }
+}
+
+pub(crate) fn parse_sampling_arg(s: &str) -> Result<Sampling, String> {
+    s.parse::<Sampling>().map_err(|e| e.to_string())
+}
+
+/// Relight a lightmap set under an environment map: one frame.
+///
+/// The environment is projected on the lightmaps' basis, the M′ most important coefficients are kept, and the
+/// frame is the sum of their lightmaps weighted by the coefficients (eq. 14). Only the selected lightmaps are
+/// read from the file.
+#[derive(Debug, Args)]
+pub(crate) struct RenderArgs {
+    /// The lightmap set (from `relight build`).
+    lmap: PathBuf,
+    #[command(flatten)]
+    frame: FrameArgs,
+    /// Turn the environment about the up axis (+z) by this many degrees: a feature at longitude φ moves to
+    /// φ + DEG.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG", allow_negative_numbers = true)]
+    rotate: f64,
+    /// The picture to write: .exr (f32), .png (8-bit sRGB, see --exposure), .hdr or .pfm.
+    #[arg(short, long, value_name = "OUT")]
+    output: PathBuf,
+}
+
+/// Render a sequence of frames with the environment turning about the up axis, the lightmaps read once.
+///
+/// Frame t turns the environment by START + t·STEP degrees. Each frame projects, selects and renders anew (the
+/// selection follows the lighting); timings per stage are printed at the end. Frames are written as
+/// DIR/frame_0000.exr (or .png), …; all of them appear in DIR only when the whole sequence is complete.
+#[derive(Debug, Args)]
+pub(crate) struct SequenceArgs {
+    /// The lightmap set (from `relight build`).
+    lmap: PathBuf,
+    #[command(flatten)]
+    frame: FrameArgs,
+    /// The number of frames.
+    #[arg(long, default_value_t = 120)]
+    frames: usize,
+    /// Degrees the environment turns from one frame to the next.
+    #[arg(long, default_value_t = 3.0, value_name = "DEG", allow_negative_numbers = true)]
+    step_deg: f64,
+    /// The rotation of frame 0, in degrees.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG", allow_negative_numbers = true)]
+    start_deg: f64,
+    /// The picture format of the frames.
+    #[arg(long, value_enum, default_value_t = FrameFormat::Exr)]
+    format: FrameFormat,
+    /// The folder to write the frames into (created if missing; its parent must exist).
+    #[arg(short, long, value_name = "DIR")]
+    output: PathBuf,
+}
+
+/// The `--format` values of `sequence`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FrameFormat {
+    Exr,
+    Png,
+    Hdr,
+    Pfm,
+}
+
+impl FrameFormat {
+    fn extension(self) -> &'static str {
+        match self {
+            FrameFormat::Exr => "exr",
+            FrameFormat::Png => "png",
+            FrameFormat::Hdr => "hdr",
+            FrameFormat::Pfm => "pfm",
+        }
+    }
+}
+
+/// What background pixels show, resolved against the file's metadata.
+fn resolve_background(
+    lmap: &LmapReader,
+    arg: Option<BackgroundArg>,
+) -> anyhow::Result<Option<[f32; 3]>> {
+    let h = lmap.header();
+    let camera = Camera::from_metadata(&h.metadata)
+        .with_context(|| format!("reading the camera of {}", lmap.path().display()))?;
+    Ok(match arg {
+        Some(BackgroundArg::Color(c)) => Some(c),
+        Some(BackgroundArg::Env) if camera.is_none() && h.mask.is_some() => bail!(
+            "{}: --background env needs the camera, and the file has no `camera` metadata",
+            lmap.path().display()
+        ),
+        Some(BackgroundArg::Env) => None,
+        None if camera.is_some() => None,
+        None => Some([0.0; 3]),
+    })
+}
+
+fn relighter<'a>(lmap: &'a LmapReader, a: &FrameArgs) -> anyhow::Result<Relighter<'a>> {
+    Relighter::builder()
+        .terms(a.coeffs)
+        .select(a.select.into())
+        .sampling(a.sampling)
+        .build(lmap)
+        .with_context(|| format!("preparing {}", lmap.path().display()))
+}
+
+pub(crate) fn run_render(a: &RenderArgs) -> anyhow::Result<()> {
+    let out = OutputPicture::new(&a.output)?;
+    if !a.rotate.is_finite() {
+        bail!("--rotate {} is not a finite number of degrees", a.rotate);
+    }
+    let lmap = open_lmap(&a.lmap)?;
+    let flat = resolve_background(&lmap, a.frame.background)?;
+    let env_map = a.frame.env.read()?;
+    let mut relighter = relighter(&lmap, &a.frame)?;
+    let t0 = Instant::now();
+    let env = relighter
+        .environment(&env_map)
+        .with_context(|| format!("preparing the environment map {}", a.frame.env.env.display()))?;
+    let prepare = t0.elapsed();
+    let rotation = a.rotate.to_radians();
+    let (image, timings) = relighter
+        .relight(&env, rotation, flat)
+        .with_context(|| format!("rendering {}", a.lmap.display()))?;
+    let cost = relighter.renderer().cost(relighter.terms())?;
+    out.write(&image, a.frame.exposure)?;
+    eprintln!(
+        "{}: {} terms of {} ({}), read {:.1} MB of lightmaps; sampler setup {:.1} ms, projection {:.2} ms, \
+         selection {:.2} ms, render {:.2} ms",
+        a.output.display(),
+        relighter.terms().len(),
+        lmap.lightmap_count(),
+        a.frame.select.to_possible_value().map(|v| v.get_name().to_owned()).unwrap_or_default(),
+        cost.bytes_read() as f64 / 1e6,
+        ms(prepare),
+        ms(timings.projection),
+        ms(timings.selection),
+        ms(timings.render)
+    );
+    Ok(())
+}
+
+pub(crate) fn run_sequence(a: &SequenceArgs, progress: Progress) -> anyhow::Result<()> {
+    if !(a.step_deg.is_finite() && a.start_deg.is_finite()) {
+        bail!("--step-deg and --start-deg must be finite");
+    }
+    let parent = a.output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        bail!("{}: the folder {} does not exist", a.output.display(), parent.display());
+    }
+    let lmap = open_lmap(&a.lmap)?;
+    let flat = resolve_background(&lmap, a.frame.background)?;
+    let env_map = a.frame.env.read()?;
+    let mut relighter = relighter(&lmap, &a.frame)?;
+    let env = relighter
+        .environment(&env_map)
+        .with_context(|| format!("preparing the environment map {}", a.frame.env.env.display()))?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("creating {}", a.output.display()))?;
+    // Frames go to a temporary folder inside DIR and are moved into place once all are written.
+    let scratch = tempfile::Builder::new()
+        .prefix(".relight-sequence-")
+        .tempdir_in(&a.output)
+        .with_context(|| format!("creating a temporary folder in {}", a.output.display()))?;
+    let ext = a.format.extension();
+    let name = |t: usize| format!("frame_{t:04}.{ext}");
+    let bar = progress.bar(a.frames as u64, "frames");
+    let layout = FrameLayout::of_lmap(&lmap);
+    let mut covered = vec![0.0; relighter.output_len()];
+    let (w, h) = (lmap.header().width, lmap.header().height);
+    let mut image = Image::from_fn(w, h, 3, |_, _, _| {});
+    let mut stats = Vec::with_capacity(a.frames);
+    let start = Instant::now();
+    for t in 0..a.frames {
+        let rotation = (a.start_deg + t as f64 * a.step_deg).to_radians();
+        let timings = relighter
+            .relight_into(&env, rotation, &mut covered)
+            .with_context(|| format!("rendering frame {t} of {}", a.lmap.display()))?;
+        let t_write = Instant::now();
+        let background = match flat {
+            Some(c) => Background::Color(c),
+            None => Background::Environment {
+                env: &env_map,
+                rotation: Orientation::rotation_z(rotation),
+            },
+        };
+        layout.compose_into(&covered, &background, &mut image)?;
+        let path = scratch.path().join(name(t));
+        OutputPicture::new(&path)?.write(&image, a.frame.exposure)?;
+        stats.push((timings, t_write.elapsed()));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    for t in 0..a.frames {
+        let (from, to) = (scratch.path().join(name(t)), a.output.join(name(t)));
+        std::fs::rename(&from, &to)
+            .with_context(|| format!("moving {} to {}", from.display(), to.display()))?;
+    }
+    let total = start.elapsed();
+    eprintln!(
+        "{}: {} frames ({} terms each, {}) in {:.2} s, {:.1} frames/s including writing",
+        a.output.display(),
+        a.frames,
+        relighter.term_budget(),
+        ext,
+        total.as_secs_f64(),
+        a.frames as f64 / total.as_secs_f64().max(1e-9)
+    );
+    print_timings(&stats);
+    Ok(())
+}
+
+/// Median and maximum of each stage over the frames.
+fn print_timings(stats: &[(FrameTimings, Duration)]) {
+    if stats.is_empty() {
+        return;
+    }
+    let stage = |name: &str, f: &dyn Fn(&(FrameTimings, Duration)) -> Duration| {
+        let mut v: Vec<Duration> = stats.iter().map(f).collect();
+        v.sort();
+        eprintln!(
+            "  {name:<11} median {:>8.2} ms   max {:>8.2} ms",
+            ms(v[v.len() / 2]),
+            ms(v[v.len() - 1])
+        );
+    };
+    stage("projection", &|s| s.0.projection);
+    stage("selection", &|s| s.0.selection);
+    stage("render", &|s| s.0.render);
+    stage("frame", &|s| s.0.total());
+    stage("writing", &|s| s.1);
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
