@@ -1,20 +1,22 @@
-//! Render time against bytes read and error, on a synthetic 256×256 RGB scene with M = 6144 (isocube N = 32),
-//! for dense f32, dense f16, sparse f16 and quantized 8-bit lightmaps, against the machine's streaming-read
-//! bandwidth measured in the same run.
+//! Render time against bytes read and image error, on a synthetic 256×256 RGB scene with M = 6144 (isocube
+//! N = 32), for dense f32, dense f16, sparse f16 and quantized 8-bit lightmaps, against brute force (eq. 3 from
+//! the `.iai`) and spherical harmonics with the same number of terms, and the machine's streaming-read bandwidth,
+//! all measured in the same run; plus lighting projection and selection per frame.
 //!
-//! Run: `cargo bench -p relight --bench render`. The run first writes the four lightmap sets (about 7.7 GB, in a
-//! temporary directory deleted at the end; set `RELIGHT_BENCH_DIR=DIR` to keep them there and reuse them on the
-//! next run). It ends with a Markdown table on stderr: median time per frame, bytes read, the fraction of the
-//! streaming bandwidth those bytes imply, and the image error against the dense f32 render with all M terms.
-//! The machine is shared: read ratios between rows of one run, not absolute times.
+//! Run: `cargo bench -p relight --bench render`. The run first writes the scene's `.iai` (f16, 2.4 GB) and
+//! builds its lightmap sets with `relight::build_lightmaps` (about 6 GB more), in a temporary directory deleted at
+//! the end; set `RELIGHT_BENCH_DIR=DIR` to keep them there and reuse them on the next run. It ends with Markdown
+//! tables on stderr: median time and CPU time per frame, bytes read, the fraction of the streaming bandwidth
+//! those bytes imply, and the image error (relative L2, eq. 16's square root) against brute force.
+//! The machine is shared: compare rows of one run, not runs.
 //!
 //! The scene: an orthographic top view of a unit square of diffuse checkered ground with a hemispherical bump and
 //! a floating spherical occluder, plus a white Phong lobe (exponent 20); transport
-//! P(x, ω) = (albedo(x)/π · max(n·ω, 0) + 0.3 · max(r·ω, 0)²⁰) · V(x, ω). Each pixel's 6144 values are
-//! transformed with haar2d on the 6 isocube faces; the sparse and quantized sets drop coefficients below a
-//! threshold chosen so that 11 % of them survive (Ng et al. 2003 report 10–12 % at 6×32×32).
-//! The lighting: a sky gradient plus a sun 10⁴ times brighter, projected at texel centres (× ΔΩ = 4π/M) and
-//! transformed; terms are the top M′ by |μ_k|·A_k (luminance of |μ_k|).
+//! P(x, ω) = (albedo(x)/π · max(n·ω, 0) + 0.3 · max(r·ω, 0)²⁰) · V(x, ω), stored as f16 for the 6144 isocube
+//! directions. The sparse and quantized sets drop the coefficients c_k of each pixel and channel with
+//! |c_k| < T·‖c‖, T chosen so that 11 % of the pixel-lightmap entries survive (Ng et al. 2003 report 10–12 % at
+//! 6×32×32). The lighting: a sky gradient plus a sun 10⁴ times brighter (a 512×256 lat-long map), area-sampled;
+//! wavelet terms are the top M′ by |μ_k|·A_k, SH terms the top M′ of degree ≤ 19 (400 coefficients) by |μ_k|.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -25,18 +27,27 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, Throughput};
 use glam::{DVec3, Vec3};
 use iai_io::{
-    Basis, Channels, Codec, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter, QuantScale,
-    Quantization, Sparsity,
+    Basis, Channels, Codec, DirectionSource, EnvLayout, EnvMap, IaiHeader, IaiReader, IaiWriter,
+    LmapReader, LmapWriteOptions, Orientation, QuantScale, Quantization, SampleType, Sparsity,
 };
 use rayon::prelude::*;
-use relight::{RenderOptions, Renderer, Term, Verify};
+use relight::metrics::relative_l2_error;
+use relight::{
+    BuildOptions, NoProgress, Priority, Projector, RenderOptions, Renderer, Sampling, Selector,
+    Term, Verify, WaveletBasis, brute_force_env,
+};
 
 const WIDTH: u32 = 256;
 const N: u32 = 32;
 const M: usize = 6 * (N * N) as usize;
-const BLOCK: u32 = 256;
-/// Bump this when the scene or the encodings change, so cached sets are rebuilt.
-const DATA_VERSION: &str = "v1";
+/// Pixels per block: `relight build`'s default. Blocks of 256 (Ng et al.'s, with one-byte indices) were measured
+/// slower here: four times as many payloads to start per frame, and a four times larger index table.
+const BLOCK: u32 = relight::DEFAULT_BLOCK_PIXELS;
+/// The SH degree of the baseline: (19 + 1)² = 400 coefficients, the largest budget below M.
+const SH_ORDER: u32 = 19;
+/// Bump these when the scene or the lightmap sets change, so cached files are rebuilt.
+const SCENE_VERSION: &str = "v2";
+const DATA_VERSION: &str = "v3";
 const TERM_COUNTS: [usize; 6] = [25, 50, 100, 200, 400, 6144];
 
 /// Per-call wall times and per-batch CPU times per call, recorded inside the criterion loops (seconds), by case.
@@ -120,211 +131,216 @@ impl Sphere {
     }
 }
 
+/// What pixel (x, y) sees: its surface point, normal, mirror direction of the view, albedo, and whether it lies
+/// on the ground (which the bump can shadow).
+struct Surface {
+    p: Vec3,
+    n: Vec3,
+    r: Vec3,
+    albedo: [f32; 3],
+    ground: bool,
+}
+
 struct Scene {
-    dirs: Vec<Vec3>,
     bump: Sphere,
     occluder: Sphere,
+    surfaces: Vec<Surface>,
 }
 
 impl Scene {
     fn new() -> Scene {
-        let grid = isocube::Isocube::new(N).unwrap();
-        let dirs = grid.texel_iter().map(|t| grid.texel_center(t).as_vec3()).collect();
-        Scene {
-            dirs,
-            bump: Sphere { center: Vec3::new(0.5, 0.5, 0.0), radius: 0.3 },
-            occluder: Sphere { center: Vec3::new(0.78, 0.28, 0.45), radius: 0.12 },
-        }
+        let bump = Sphere { center: Vec3::new(0.5, 0.5, 0.0), radius: 0.3 };
+        let occluder = Sphere { center: Vec3::new(0.78, 0.28, 0.45), radius: 0.12 };
+        let r2 = bump.radius * bump.radius;
+        let surfaces = (0..WIDTH * WIDTH)
+            .map(|i| {
+                let (x, y) = (i % WIDTH, i / WIDTH);
+                let u = (x as f32 + 0.5) / WIDTH as f32;
+                let v = 1.0 - (y as f32 + 0.5) / WIDTH as f32;
+                let d2 = (u - 0.5).powi(2) + (v - 0.5).powi(2);
+                let checker = ((u * 8.0) as i32 + (v * 8.0) as i32) % 2 == 0;
+                let (p, n, albedo, ground) = if d2 < r2 {
+                    let p = Vec3::new(u, v, (r2 - d2).sqrt());
+                    (p, (p - bump.center).normalize(), [0.7, 0.7, 0.65], false)
+                } else {
+                    let albedo = if checker { [0.8, 0.35, 0.2] } else { [0.25, 0.5, 0.8] };
+                    (Vec3::new(u, v, 0.0), Vec3::Z, albedo, true)
+                };
+                Surface { p, n, r: (2.0 * n.z * n - Vec3::Z).normalize(), albedo, ground }
+            })
+            .collect();
+        Scene { bump, occluder, surfaces }
     }
 
-    /// The surface point, normal and albedo seen by pixel (x, y).
-    fn surface(&self, x: u32, y: u32) -> (Vec3, Vec3, [f32; 3]) {
-        let u = (x as f32 + 0.5) / WIDTH as f32;
-        let v = 1.0 - (y as f32 + 0.5) / WIDTH as f32;
-        let d2 = (u - 0.5).powi(2) + (v - 0.5).powi(2);
-        let r2 = self.bump.radius * self.bump.radius;
-        let checker = ((u * 8.0) as i32 + (v * 8.0) as i32) % 2 == 0;
-        let albedo = if checker { [0.8, 0.35, 0.2] } else { [0.25, 0.5, 0.8] };
-        if d2 < r2 {
-            let p = Vec3::new(u, v, (r2 - d2).sqrt());
-            (p, (p - self.bump.center).normalize(), [0.7, 0.7, 0.65])
-        } else {
-            (Vec3::new(u, v, 0.0), Vec3::Z, albedo)
-        }
-    }
-
-    /// The pixel's transport over all M directions: `out[c][i]`, the diffuse part per channel plus the lobe.
-    fn transport(&self, x: u32, y: u32, out: &mut [Vec<f32>; 3]) {
-        let (p, n, albedo) = self.surface(x, y);
-        let on_ground = n == Vec3::Z;
-        let r = (2.0 * n.z * n - Vec3::Z).normalize(); // mirror of the view direction +z
-        for (i, &w) in self.dirs.iter().enumerate() {
-            let cos = n.dot(w);
-            let visible =
-                cos > 0.0 && !(on_ground && self.bump.blocks(p, w)) && !self.occluder.blocks(p, w);
+    /// Reference image of light direction `w`: every pixel's RGB transport.
+    fn image(&self, w: Vec3, out: &mut [f32]) {
+        for (s, px) in self.surfaces.iter().zip(out.chunks_exact_mut(3)) {
+            let cos = s.n.dot(w);
+            let visible = cos > 0.0
+                && !(s.ground && self.bump.blocks(s.p, w))
+                && !self.occluder.blocks(s.p, w);
             let (diffuse, spec) = if visible {
-                (cos / std::f32::consts::PI, 0.3 * r.dot(w).max(0.0).powi(20))
+                (cos / std::f32::consts::PI, 0.3 * s.r.dot(w).max(0.0).powi(20))
             } else {
                 (0.0, 0.0)
             };
-            for c in 0..3 {
-                out[c][i] = albedo[c] * diffuse + spec;
+            for (v, a) in px.iter_mut().zip(s.albedo) {
+                *v = a * diffuse + spec;
             }
         }
     }
 }
 
-/// The lighting: a sky gradient and a small sun 10⁴ times brighter, RGB.
-fn sky(d: DVec3) -> [f32; 3] {
+/// The lighting: a sky gradient and a small sun 10⁴ times brighter.
+fn sky() -> EnvMap {
     let sun = DVec3::new(0.4, -0.3, 0.87).normalize();
-    let up = d.z.max(0.0) as f32;
-    let base = [0.3 + 0.5 * up, 0.4 + 0.5 * up, 0.6 + 0.6 * up];
-    let s = if d.dot(sun) > 0.995 { 1e4 } else { 0.0 };
-    [base[0] + s, base[1] + 0.9 * s, base[2] + 0.8 * s]
-}
-
-/// Lighting coefficients μ (RGB) on the isocube grid: point samples × ΔΩ, Haar per face.
-fn lighting() -> Vec<[f32; 3]> {
-    let grid = isocube::Isocube::new(N).unwrap();
-    let d_omega = (4.0 * std::f64::consts::PI / M as f64) as f32;
-    let haar = haar2d::Haar2d::new(N as usize).unwrap();
-    let mut planes = [vec![0f32; M], vec![0f32; M], vec![0f32; M]];
-    for (i, t) in grid.texel_iter().enumerate() {
-        let l = sky(grid.texel_center(t));
-        for c in 0..3 {
-            planes[c][i] = l[c] * d_omega;
-        }
-    }
-    for p in &mut planes {
-        haar.forward_batch(p);
-    }
-    (0..M).map(|k| [planes[0][k], planes[1][k], planes[2][k]]).collect()
-}
-
-/// The top `count` terms by area-weighted priority |μ_k|·A_k (isocube: A_k = texels of the support × ΔΩ).
-fn select(mu: &[[f32; 3]], count: usize) -> Vec<Term> {
-    let haar = haar2d::Haar2d::new(N as usize).unwrap();
-    let face = (N * N) as usize;
-    let mut order: Vec<(f32, usize)> = mu
-        .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            let lum = 0.2126 * m[0].abs() + 0.7152 * m[1].abs() + 0.0722 * m[2].abs();
-            (lum * haar.support(k % face).texel_count() as f32, k)
-        })
-        .collect();
-    order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    order.iter().take(count).map(|&(_, k)| Term { k: k as u32, weight: mu[k] }).collect()
+    EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, |d| {
+        let d = DVec3::from_array(d);
+        let up = d.z.max(0.0) as f32;
+        let base = [0.3 + 0.5 * up, 0.4 + 0.5 * up, 0.6 + 0.6 * up];
+        let s = if d.dot(sun) > 0.995 { 1e4 } else { 0.0 };
+        [base[0] + s, base[1] + 0.9 * s, base[2] + 0.8 * s]
+    })
+    .unwrap()
 }
 
 // ---------------------------------------------------------------------------------------------------------------
-// The lightmap sets.
+// The files.
 
-struct Encoding {
-    name: &'static str,
-    options: LmapWriteOptions,
-}
-
-fn encodings(threshold: f32) -> Vec<Encoding> {
-    let o = |codec, sparsity, zero_threshold| LmapWriteOptions { codec, sparsity, zero_threshold };
-    vec![
-        Encoding { name: "dense f32", options: o(Codec::F32, Sparsity::Dense, 0.0) },
-        Encoding { name: "dense f16", options: o(Codec::F16, Sparsity::Dense, 0.0) },
-        Encoding { name: "sparse f16", options: o(Codec::F16, Sparsity::Auto, threshold) },
-        Encoding {
-            name: "quantized 8-bit",
-            options: o(
-                Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 1 }),
-                Sparsity::Auto,
-                threshold,
-            ),
-        },
-    ]
-}
-
-/// One pixel's coefficients `[c][k]`: the transport transformed per face.
-fn coefficients(scene: &Scene, haar: &haar2d::Haar2d, x: u32, y: u32, out: &mut [Vec<f32>; 3]) {
-    scene.transport(x, y, out);
-    for plane in out.iter_mut() {
-        haar.forward_batch(plane);
+/// Writes the scene's `.iai` (f16, isocube N = 32), images computed in parallel batches.
+fn write_iai(path: &Path, scene: &Scene) {
+    let grid = isocube::Isocube::new(N).unwrap();
+    let dirs: Vec<Vec3> = grid.texel_iter().map(|t| grid.texel_center(t).as_vec3()).collect();
+    let header = IaiHeader::new(
+        WIDTH,
+        WIDTH,
+        Channels::Rgb,
+        SampleType::F16,
+        DirectionSource::Isocube { n: N },
+    );
+    let mut w = IaiWriter::create(path, &header).unwrap();
+    let per = header.samples_per_image();
+    let mut batch = vec![0f32; 32 * per];
+    for chunk in dirs.chunks(32) {
+        batch[..chunk.len() * per]
+            .par_chunks_mut(per)
+            .zip(chunk)
+            .for_each(|(img, &d)| scene.image(d, img));
+        for img in batch[..chunk.len() * per].chunks_exact(per) {
+            w.write_image(img).unwrap();
+        }
     }
+    w.finish().unwrap();
 }
 
-/// The threshold that keeps `keep` of the coefficients (max over channels), from every 61st pixel.
-fn threshold_for(scene: &Scene, keep: f64) -> f32 {
-    let haar = haar2d::Haar2d::new(N as usize).unwrap();
-    let pixels: Vec<u32> = (0..WIDTH * WIDTH).step_by(61).collect();
-    let mut mags: Vec<f32> = pixels
+/// The relative threshold T that keeps `keep` of the pixel-lightmap entries: the quantile of
+/// max over channels of |c_k| / ‖c‖ over every 61st pixel.
+fn threshold_for(iai: &IaiReader, keep: f64) -> f64 {
+    let basis = WaveletBasis::from_basis(Basis::IsoHaar { n: N }).unwrap();
+    let p = iai.covered_pixels();
+    let pixels: Vec<usize> = (0..p).step_by(61).collect();
+    let mut ratios: Vec<f64> = pixels
         .par_iter()
-        .flat_map_iter(|&i| {
-            let mut out = [vec![0f32; M], vec![0f32; M], vec![0f32; M]];
-            coefficients(scene, &haar, i % WIDTH, i / WIDTH, &mut out);
-            (0..M).map(move |k| out[0][k].abs().max(out[1][k].abs()).max(out[2][k].abs()))
+        .flat_map_iter(|&px| {
+            let mut tile = vec![0f32; 3 * M];
+            iai.read_tile_into(px..px + 1, &mut tile).unwrap();
+            let mut planes: Vec<Vec<f64>> = (0..3)
+                .map(|c| tile[c * M..(c + 1) * M].iter().map(|&v| v as f64).collect())
+                .collect();
+            let norms: Vec<f64> = planes
+                .iter_mut()
+                .map(|v| {
+                    basis.forward(v);
+                    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+                })
+                .collect();
+            (0..M).map(move |k| {
+                (0..3)
+                    .map(|c| if norms[c] > 0.0 { planes[c][k].abs() / norms[c] } else { 0.0 })
+                    .fold(0.0, f64::max)
+            })
         })
         .collect();
-    let at = ((1.0 - keep) * mags.len() as f64) as usize;
-    let (_, t, _) = mags.select_nth_unstable_by(at, f32::total_cmp);
+    let at = ((1.0 - keep) * ratios.len() as f64) as usize;
+    let (_, t, _) = ratios.select_nth_unstable_by(at, f64::total_cmp);
     *t
 }
 
-/// Writes the four sets into `dir` (or reuses them if a previous run of this version wrote them).
-fn lightmap_sets(dir: &Path) -> Vec<(&'static str, PathBuf)> {
-    let scene = Scene::new();
-    let marker = dir.join(format!("complete-{DATA_VERSION}"));
-    let threshold = if marker.exists() {
-        std::fs::read_to_string(&marker).unwrap().trim().parse().unwrap()
+struct Set {
+    name: &'static str,
+    path: PathBuf,
+}
+
+/// Writes the `.iai` and builds the lightmap sets into `dir`, reusing those an earlier run of the same version
+/// left there (every writer renames its file into place only when it is complete).
+fn files(dir: &Path) -> (PathBuf, Vec<Set>, PathBuf) {
+    let iai_path = dir.join(format!("scene-{SCENE_VERSION}.iai"));
+    let name = |n: &str| dir.join(format!("{}-{DATA_VERSION}.lmap", n.replace(' ', "-")));
+    let names = ["dense f32", "dense f16", "sparse f16", "quantized 8-bit"];
+    let sets: Vec<Set> = names.iter().map(|&n| Set { name: n, path: name(n) }).collect();
+    let sh_path = name("sh");
+    if iai_path.exists() {
+        eprintln!("reusing {}", iai_path.display());
     } else {
-        threshold_for(&scene, 0.11)
+        let t0 = Instant::now();
+        eprintln!("writing {} …", iai_path.display());
+        write_iai(&iai_path, &Scene::new());
+        eprintln!("  {:.0} s", t0.elapsed().as_secs_f64());
+    }
+    // SAFETY: the benchmark owns these files and nothing modifies them while they are mapped.
+    let iai = unsafe { IaiReader::open_mmap(&iai_path) }.unwrap();
+    let threshold = std::sync::OnceLock::new();
+    let threshold = || {
+        *threshold.get_or_init(|| {
+            let t = threshold_for(&iai, 0.11);
+            eprintln!("  relative threshold for 11 % non-zeros: {t:.4e}");
+            t
+        })
     };
-    let encs = encodings(threshold);
-    let paths: Vec<(&'static str, PathBuf)> = encs
-        .iter()
-        .map(|e| (e.name, dir.join(format!("{}-{DATA_VERSION}.lmap", e.name.replace(' ', "-")))))
-        .collect();
-    if marker.exists() {
-        eprintln!("reusing the lightmap sets in {} (threshold {threshold:e})", dir.display());
-        return paths;
-    }
-    eprintln!("writing the lightmap sets to {} (threshold {threshold:e}) …", dir.display());
-    let t0 = Instant::now();
-    let solid = (4.0 * std::f64::consts::PI / M as f64) as f32;
-    let haar = haar2d::Haar2d::new(N as usize).unwrap();
-    let supports: Vec<f32> =
-        (0..M).map(|k| haar.support(k % (N * N) as usize).texel_count() as f32 * solid).collect();
-    let header =
-        LmapHeader::new(Basis::IsoHaar { n: N }, WIDTH, WIDTH, Channels::Rgb, BLOCK, supports);
-    let mut writers: Vec<LmapWriter> = encs
-        .iter()
-        .zip(&paths)
-        .map(|(e, (_, p))| LmapWriter::create(p, &header, &e.options).unwrap())
-        .collect();
-    let mut tile = vec![0f32; BLOCK as usize * 3 * M];
-    for b in 0..header.block_count() {
-        let r = header.block_range(b);
-        tile[..r.len() * 3 * M].par_chunks_mut(3 * M).enumerate().for_each_init(
-            || [vec![0f32; M], vec![0f32; M], vec![0f32; M]],
-            |planes, (j, px)| {
-                let i = (r.start + j) as u32;
-                coefficients(&scene, &haar, i % WIDTH, i / WIDTH, planes);
-                for c in 0..3 {
-                    px[c * M..(c + 1) * M].copy_from_slice(&planes[c]);
-                }
-            },
-        );
-        let tile = &tile[..r.len() * 3 * M];
-        writers.par_iter_mut().for_each(|w| w.write_tile(b, tile).unwrap());
-    }
-    for (w, (name, _)) in writers.into_iter().zip(&paths) {
-        let s = w.finish().unwrap();
+    let q8 = Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 1 });
+    let o = |codec, sparsity| LmapWriteOptions { codec, sparsity, zero_threshold: 0.0 };
+    let builds = [
+        (o(Codec::F32, Sparsity::Dense), false),
+        (o(Codec::F16, Sparsity::Dense), false),
+        (o(Codec::F16, Sparsity::Auto), true),
+        (o(q8, Sparsity::Auto), true),
+    ];
+    for (set, (write, sparse)) in sets.iter().zip(builds) {
+        if set.path.exists() {
+            eprintln!("reusing {}", set.path.display());
+            continue;
+        }
+        let t = Instant::now();
+        let threshold = if sparse { threshold() } else { 0.0 };
+        let options =
+            BuildOptions { write, threshold, block_pixels: BLOCK, ..BuildOptions::default() };
+        let r = relight::build_lightmaps(&iai, &set.path, &options, &mut NoProgress).unwrap();
         eprintln!(
-            "  {name}: {:.1} MB, blocks by encoding {:?}",
-            s.file_bytes as f64 / 1e6,
-            s.blocks_by_encoding
+            "  {}: {:.1} MB in {:.0} s, {:.1} % entries dropped, blocks by encoding {:?}",
+            set.name,
+            r.summary.file_bytes as f64 / 1e6,
+            t.elapsed().as_secs_f64(),
+            100.0 * r.dropped_entries as f64 / r.entries as f64,
+            r.summary.blocks_by_encoding
         );
     }
-    std::fs::write(&marker, threshold.to_string()).unwrap();
-    eprintln!("  written in {:.0} s", t0.elapsed().as_secs_f64());
-    paths
+    if sh_path.exists() {
+        eprintln!("reusing {}", sh_path.display());
+    } else {
+        let t = Instant::now();
+        let options = BuildOptions {
+            basis: Some(Basis::Sh { order: SH_ORDER }),
+            block_pixels: BLOCK,
+            ..BuildOptions::default()
+        };
+        let r = relight::build_lightmaps(&iai, &sh_path, &options, &mut NoProgress).unwrap();
+        eprintln!(
+            "  sh (degree {SH_ORDER}): {:.1} MB in {:.0} s",
+            r.summary.file_bytes as f64 / 1e6,
+            t.elapsed().as_secs_f64()
+        );
+    }
+    (iai_path, sets, sh_path)
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -333,12 +349,13 @@ fn lightmap_sets(dir: &Path) -> Vec<(&'static str, PathBuf)> {
 /// Bytes of the buffer the bandwidth baseline streams: far beyond any cache of this machine.
 const STREAM_BYTES: usize = 2 << 30;
 
-fn bandwidth(c: &mut Criterion, buf: &[f32]) {
+fn bandwidth(c: &mut Criterion) {
+    let buf = vec![1f32; STREAM_BYTES / 4];
     let mut g = c.benchmark_group("streaming read");
     g.sample_size(10).measurement_time(Duration::from_secs(5));
     g.throughput(Throughput::Bytes(STREAM_BYTES as u64));
     bench(&mut g, "sum 2 GiB f32, 1 thread", || {
-        black_box(sum(black_box(buf)));
+        black_box(sum(black_box(&buf)));
     });
     bench(&mut g, "sum 2 GiB f32, 2 threads", || {
         let s: f32 = buf.par_chunks(1 << 20).map(sum).sum();
@@ -370,18 +387,9 @@ fn reference_render(lmap: &LmapReader, terms: &[Term], out: &mut [f32]) {
     });
 }
 
-fn relative_l2(a: &[f32], reference: &[f32]) -> f64 {
-    let (mut num, mut den) = (0f64, 0f64);
-    for (&x, &r) in a.iter().zip(reference) {
-        num += (x as f64 - r as f64).powi(2);
-        den += (r as f64).powi(2);
-    }
-    (num / den).sqrt()
-}
-
 struct Row {
     case: String,
-    encoding: &'static str,
+    what: String,
     terms: usize,
     bytes: u64,
     error: f64,
@@ -393,56 +401,141 @@ fn main() {
     let temp = tempfile::tempdir().unwrap();
     let dir = keep.clone().unwrap_or_else(|| temp.path().to_owned());
     std::fs::create_dir_all(&dir).unwrap();
-    let sets = lightmap_sets(&dir);
-
-    let stream = vec![1f32; STREAM_BYTES / 4];
-    bandwidth(&mut c, &stream);
-    drop(stream);
-
-    let mu = lighting();
-    let term_sets: Vec<Vec<Term>> = TERM_COUNTS.iter().map(|&n| select(&mu, n)).collect();
+    let (iai_path, sets, sh_path) = files(&dir);
+    let env = sky();
     let mut rows = Vec::new();
-    let mut reference_all: Option<Vec<f32>> = None;
-    for (name, path) in &sets {
-        // SAFETY: the benchmark owns these files and nothing modifies them while they are mapped.
-        let lmap = unsafe { LmapReader::open_mmap(path) }.unwrap();
+
+    bandwidth(&mut c);
+
+    // Brute force, the reference of every error.
+    // SAFETY: as above.
+    let iai = unsafe { IaiReader::open_mmap(&iai_path) }.unwrap();
+    let brute = brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap();
+    {
+        let mut g = c.benchmark_group("brute force 256x256 rgb");
+        g.sample_size(10)
+            .measurement_time(Duration::from_secs(10))
+            .warm_up_time(Duration::from_secs(1));
+        let bytes = (iai.direction_count() * iai.covered_pixels() * 3 * 2) as u64;
+        g.throughput(Throughput::Bytes(bytes));
+        let case = "brute force eq. 3, f16 .iai".to_owned();
+        bench(&mut g, &case, || {
+            black_box(brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap());
+        });
+        rows.push(Row { case, what: "brute force (eq. 3)".into(), terms: M, bytes, error: 0.0 });
+        g.finish();
+    }
+
+    // Lighting projection and selection per frame, on the wavelet grid.
+    let first =
+        LmapReader::open_with(&sets[0].path, &iai_io::ReadOptions::structure_only()).unwrap();
+    {
+        let mut g = c.benchmark_group("lighting per frame, isocube N=32");
+        g.sample_size(20)
+            .measurement_time(Duration::from_secs(2))
+            .warm_up_time(Duration::from_millis(500));
+        for sampling in [Sampling::Area, Sampling::Point] {
+            let projector = Projector::for_lmap(first.header(), &env, sampling).unwrap();
+            let mut lighting = projector.new_lighting();
+            let mut selector = Selector::for_lmap(Priority::Area, &first);
+            let mut terms = Vec::new();
+            let mut t = 0.0;
+            let case = format!("project ({sampling} sampling) + select 200");
+            bench(&mut g, &case, || {
+                t += 0.05;
+                projector.project_into(t, &mut lighting).unwrap();
+                selector.select_into(lighting.coefficients(), 200, &mut terms).unwrap();
+                black_box(&terms);
+            });
+            rows.push(Row {
+                case,
+                what: format!("projection ({sampling}) + selection"),
+                terms: 200,
+                bytes: 0,
+                error: f64::NAN,
+            });
+        }
+        g.finish();
+    }
+
+    // The wavelet renders.
+    let projector = Projector::for_lmap(first.header(), &env, Sampling::Area).unwrap();
+    let mu = projector.project(0.0).unwrap();
+    let mut selector = Selector::for_lmap(Priority::Area, &first);
+    let term_sets: Vec<Vec<Term>> =
+        TERM_COUNTS.iter().map(|&n| selector.select(mu.coefficients(), n).unwrap()).collect();
+    drop(first);
+    for set in &sets {
+        // SAFETY: as above.
+        let lmap = unsafe { LmapReader::open_mmap(&set.path) }.unwrap();
         let renderer = Renderer::with_options(&lmap, RenderOptions { verify: Verify::Never });
         let mut out = vec![0f32; renderer.output_len()];
-        if reference_all.is_none() {
-            // The first set is dense f32: its render with all M terms is the reference of every error.
-            renderer.render_into(&term_sets[TERM_COUNTS.len() - 1], &mut out).unwrap();
-            reference_all = Some(out.clone());
-        }
-        let reference = reference_all.as_ref().unwrap();
-        let mut g = c.benchmark_group(format!("render 256x256 rgb, {name}"));
+        let mut g = c.benchmark_group(format!("render 256x256 rgb, {}", set.name));
         g.sample_size(10)
             .measurement_time(Duration::from_secs(3))
             .warm_up_time(Duration::from_millis(500));
         for (terms, &n) in term_sets.iter().zip(&TERM_COUNTS) {
             let cost = renderer.cost(terms).unwrap();
             g.throughput(Throughput::Bytes(cost.bytes_read()));
-            let case = format!("{name}, M'={n}");
+            let case = format!("{}, M'={n}", set.name);
             bench(&mut g, &case, || renderer.render_into(black_box(terms), &mut out).unwrap());
             renderer.render_into(terms, &mut out).unwrap();
+            let error = relative_l2_error(&out, &brute).unwrap();
             rows.push(Row {
                 case,
-                encoding: name,
+                what: set.name.into(),
                 terms: n,
                 bytes: cost.bytes_read(),
-                error: relative_l2(&out, reference),
+                error,
             });
             if n == 200 {
-                let case = format!("{name}, M'={n}, iai-io accumulate_into");
+                let case = format!("{}, M'={n}, iai-io accumulate_into", set.name);
                 bench(&mut g, &case, || reference_render(&lmap, black_box(terms), &mut out));
             }
         }
         g.finish();
     }
-    c.final_summary();
 
-    // The report.
+    // Spherical harmonics with the same number of terms.
+    {
+        // SAFETY: as above.
+        let lmap = unsafe { LmapReader::open_mmap(&sh_path) }.unwrap();
+        let renderer = Renderer::with_options(&lmap, RenderOptions { verify: Verify::Never });
+        let projector = Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap();
+        let mu = projector.project(0.0).unwrap();
+        let mut selector = Selector::for_lmap(Priority::Magnitude, &lmap);
+        let mut out = vec![0f32; renderer.output_len()];
+        let mut g = c.benchmark_group("render 256x256 rgb, SH");
+        g.sample_size(10)
+            .measurement_time(Duration::from_secs(3))
+            .warm_up_time(Duration::from_millis(500));
+        for &n in TERM_COUNTS.iter().filter(|&&n| n <= lmap.lightmap_count()) {
+            let terms = selector.select(mu.coefficients(), n).unwrap();
+            let cost = renderer.cost(&terms).unwrap();
+            g.throughput(Throughput::Bytes(cost.bytes_read()));
+            let case = format!("SH degree {SH_ORDER}, M'={n}");
+            bench(&mut g, &case, || renderer.render_into(black_box(&terms), &mut out).unwrap());
+            renderer.render_into(&terms, &mut out).unwrap();
+            let error = relative_l2_error(&out, &brute).unwrap();
+            rows.push(Row {
+                case,
+                what: "SH (dense f32)".into(),
+                terms: n,
+                bytes: cost.bytes_read(),
+                error,
+            });
+        }
+        g.finish();
+    }
+    c.final_summary();
+    report(&rows);
+    drop(temp);
+}
+
+fn report(rows: &[Row]) {
     let bw1 = medians("sum 2 GiB f32, 1 thread").map(|t| STREAM_BYTES as f64 / t.0);
     let bw2 = medians("sum 2 GiB f32, 2 threads").map(|t| STREAM_BYTES as f64 / t.0);
+    let brute = medians("brute force eq. 3, f16 .iai").map(|t| t.0);
     eprintln!();
     eprintln!(
         "streaming read bandwidth: {:.1} GB/s (1 thread), {:.1} GB/s (2 threads)",
@@ -451,27 +544,43 @@ fn main() {
     );
     eprintln!();
     eprintln!(
-        "| lightmaps | M′ | time per frame | CPU per frame | bytes read | GB/s | % of 2-thread bandwidth | vs iai-io kernel | image error |"
+        "| method | M′ | time per frame | CPU per frame | speed-up vs brute force | bytes read | GB/s | % of 2-thread bandwidth | vs iai-io kernel | image error |"
     );
-    eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for r in &rows {
+    eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rows {
         let Some((t, cpu)) = medians(&r.case) else { continue };
-        let gbs = r.bytes as f64 / t;
+        let (gbs, pct) = if r.bytes > 0 {
+            let gbs = r.bytes as f64 / t;
+            (format!("{:.1}", gbs / 1e9), format!("{:.0} %", 100.0 * gbs / bw2.unwrap_or(f64::NAN)))
+        } else {
+            (String::new(), String::new())
+        };
         let vs = medians(&format!("{}, iai-io accumulate_into", r.case))
-            .map(|t0| format!("{:.2}× faster", t0.0 / t))
+            .map(|t0| format!("{:.2}×", t0.0 / t))
             .unwrap_or_default();
+        let error = if r.error.is_nan() { String::new() } else { format!("{:.2e}", r.error) };
         eprintln!(
-            "| {} | {} | {:.2} ms | {:.2} ms | {:.1} MB | {:.1} | {:.0} % | {} | {:.2e} |",
-            r.encoding,
+            "| {} | {} | {} | {} | {:.1}× | {} | {} | {} | {} | {} |",
+            r.what,
             r.terms,
-            t * 1e3,
-            cpu * 1e3,
-            r.bytes as f64 / 1e6,
-            gbs / 1e9,
-            100.0 * gbs / bw2.unwrap_or(f64::NAN),
+            fmt_time(t),
+            fmt_time(cpu),
+            brute.unwrap_or(f64::NAN) / t,
+            if r.bytes > 0 { format!("{:.1} MB", r.bytes as f64 / 1e6) } else { String::new() },
+            gbs,
+            pct,
             vs,
-            r.error
+            error
         );
     }
-    drop(temp);
+}
+
+fn fmt_time(t: f64) -> String {
+    if t >= 1.0 {
+        format!("{t:.2} s")
+    } else if t >= 1e-3 {
+        format!("{:.2} ms", t * 1e3)
+    } else {
+        format!("{:.0} µs", t * 1e6)
+    }
 }
