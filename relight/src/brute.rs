@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::grid::{Grid, SphereGrid};
+use crate::resample::{ResampleOptions, Resampling};
 use crate::sample::{GridSampler, Sampling};
 
 /// Covered pixels per parallel work item (the f64 accumulator of a chunk stays in L2).
@@ -131,12 +132,16 @@ pub fn brute_force(iai: &IaiReader, weights: &[[f64; 3]]) -> Result<Vec<f32>> {
     Ok(out)
 }
 
-/// Relights a grid `.iai` under `env` rotated by `rotation` radians about +z: the environment is sampled on the
-/// IAI's own grid with `sampling` and weighted by ΔΩ (eq. 3 as the quadrature of ARCHITECTURE.md).
+/// Relights `iai` under `env` rotated by `rotation` radians about +z by eq. 3.
+///
+/// A grid `.iai`: the environment is sampled on the IAI's own grid with `sampling` and weighted by ΔΩ (the
+/// quadrature of ARCHITECTURE.md). An explicit-direction `.iai` (light stage, RTI dome): the environment is
+/// sampled on the isocube N = 32 and each texel's Lᵢ ΔΩᵢ goes to the capture nearest it (the
+/// [`Resampling::for_iai`] with default options that lightmap construction uses), so brute force equals the
+/// full-coefficient relight of lightmaps built with default options; dark texels contribute nothing.
 ///
 /// # Errors
-/// [`Error::Unsupported`] for an explicit-direction `.iai` (resample it, or call [`brute_force`] with your own
-/// weights); as [`GridSampler::new`] and [`brute_force_into`].
+/// As [`GridSampler::new`], [`Resampling::nearest`] and [`brute_force_into`].
 ///
 /// # Examples
 /// ```
@@ -159,16 +164,26 @@ pub fn brute_force_env(
     rotation: f64,
     sampling: Sampling,
 ) -> Result<Vec<f32>> {
-    let grid = Grid::from_direction_source(&iai.header().directions).ok_or_else(|| {
-        Error::Unsupported {
-            what: format!(
-                "{}: brute force from an explicit-direction IAI (resample it onto a grid first)",
-                iai.path().display()
-            ),
+    match Grid::from_direction_source(&iai.header().directions) {
+        Some(grid) => {
+            let radiance = GridSampler::new(grid, env, sampling)?.sample(rotation)?;
+            brute_force(iai, &quadrature_weights(&grid, &radiance)?)
         }
-    })?;
-    let radiance = GridSampler::new(grid, env, sampling)?.sample(rotation)?;
-    brute_force(iai, &quadrature_weights(&grid, &radiance)?)
+        None => {
+            let grid = Grid::isocube(32)?;
+            let resampling = Resampling::for_iai(iai, &grid, &ResampleOptions::default())?;
+            let radiance = GridSampler::new(grid, env, sampling)?.sample(rotation)?;
+            let mut weights = vec![[0.0; 3]; iai.direction_count()];
+            for (t, w) in quadrature_weights(&grid, &radiance)?.iter().enumerate() {
+                if let Some(j) = resampling.source(t) {
+                    for c in 0..3 {
+                        weights[j][c] += w[c];
+                    }
+                }
+            }
+            brute_force(iai, &weights)
+        }
+    }
 }
 
 #[cfg(test)]

@@ -88,6 +88,9 @@ pub struct BuildReport {
     pub dropped_entries: u64,
     /// All entries, P × C × M.
     pub entries: u64,
+    /// Entries that were not zero before the threshold (so `dropped_entries / nonzero_entries` is the share
+    /// the threshold removed).
+    pub nonzero_entries: u64,
     /// What resampling did, if the IAI was not on the basis's grid.
     pub resample: Option<ResampleReport>,
     /// What the writer reports (file size, blocks per encoding, zero lightmaps, encoding errors).
@@ -132,6 +135,7 @@ struct Slot {
     scratch: Vec<f64>,
     pixels: usize,
     dropped: u64,
+    nonzero: u64,
 }
 
 impl Context<'_> {
@@ -140,6 +144,7 @@ impl Context<'_> {
         let rows = range.len() * self.channels;
         slot.pixels = range.len();
         slot.dropped = 0;
+        slot.nonzero = 0;
         let (m, m_src) = (self.m, self.m_src);
         match &self.resampling {
             None => {
@@ -171,7 +176,9 @@ impl Context<'_> {
                             .for_each(|(s, (&v, w))| *s = v as f64 * w),
                     }
                     basis.forward(s.as_mut_slice());
-                    slot.dropped += drop_small(s, self.threshold);
+                    let (d, nz) = drop_small(s, self.threshold);
+                    slot.dropped += d;
+                    slot.nonzero += nz;
                     row.iter_mut().zip(s.iter()).for_each(|(r, &v)| *r = v as f32);
                 }
             }
@@ -182,12 +189,16 @@ impl Context<'_> {
                 let mut c = ArrayViewMut2::from_shape((rows, *k), &mut slot.output[..])
                     .expect("output shape");
                 ndarray::linalg::general_mat_mul(1.0, &a, &y, 0.0, &mut c);
-                if self.threshold > 0.0 {
+                if self.threshold == 0.0 {
+                    slot.nonzero = slot.output.iter().filter(|v| **v != 0.0).count() as u64;
+                } else {
                     slot.scratch.resize(*k, 0.0);
                     for row in slot.output.chunks_exact_mut(*k) {
                         let s = &mut slot.scratch;
                         s.iter_mut().zip(row.iter()).for_each(|(s, &v)| *s = v as f64);
-                        slot.dropped += drop_small(s, self.threshold);
+                        let (d, nz) = drop_small(s, self.threshold);
+                        slot.dropped += d;
+                        slot.nonzero += nz;
                         row.iter_mut().zip(s.iter()).for_each(|(r, &v)| *r = v as f32);
                     }
                 }
@@ -240,20 +251,23 @@ impl Slot {
     }
 }
 
-/// Zeroes entries with |v| < threshold·‖v‖₂; returns how many non-zero entries it zeroed.
-fn drop_small(v: &mut [f64], threshold: f64) -> u64 {
+/// Zeroes entries with |v| < threshold·‖v‖₂; returns (entries zeroed, entries non-zero before).
+fn drop_small(v: &mut [f64], threshold: f64) -> (u64, u64) {
     if threshold <= 0.0 {
-        return 0;
+        return (0, v.iter().filter(|x| **x != 0.0).count() as u64);
     }
     let cutoff = threshold * v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let mut dropped = 0;
+    let (mut dropped, mut nonzero) = (0, 0);
     for x in v.iter_mut() {
-        if *x != 0.0 && x.abs() < cutoff {
-            *x = 0.0;
-            dropped += 1;
+        if *x != 0.0 {
+            nonzero += 1;
+            if x.abs() < cutoff {
+                *x = 0.0;
+                dropped += 1;
+            }
         }
     }
-    dropped
+    (dropped, nonzero)
 }
 
 /// Builds the lightmaps of `iai` into a new `.lmap` at `path` (written atomically by `iai-io`: nothing appears
@@ -407,28 +421,31 @@ pub fn build_lightmaps(
     let mut next: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
     let mut blocks = 0..wave.min(nb);
     compute(blocks.clone(), &mut current)?;
-    let mut dropped = 0u64;
+    let (mut dropped, mut nonzero) = (0u64, 0u64);
     while !blocks.is_empty() {
         let following = blocks.end..(blocks.end + wave).min(nb);
         let (written, computed) = rayon::join(
-            || -> Result<u64> {
-                let mut dropped = 0;
+            || -> Result<(u64, u64)> {
+                let (mut dropped, mut nonzero) = (0, 0);
                 for (slot, b) in current.iter().zip(blocks.clone()) {
                     writer.write_tile(b, slot.values(&ctx.transform))?;
                     progress.advance(slot.pixels as u64);
                     dropped += slot.dropped;
+                    nonzero += slot.nonzero;
                 }
-                Ok(dropped)
+                Ok((dropped, nonzero))
             },
             || compute(following.clone(), &mut next),
         );
-        dropped += written?;
+        let (d, nz) = written?;
+        (dropped, nonzero) = (dropped + d, nonzero + nz);
         computed?;
         std::mem::swap(&mut current, &mut next);
         blocks = following;
     }
     let summary = writer.finish()?;
     progress.finish();
+    let entries = (header.covered_pixels() * ctx.channels) as u64 * lightmaps as u64;
     Ok(BuildReport {
         basis,
         grid,
@@ -437,7 +454,8 @@ pub fn build_lightmaps(
         covered_pixels: header.covered_pixels(),
         blocks: nb,
         dropped_entries: dropped,
-        entries: (header.covered_pixels() * ctx.channels) as u64 * lightmaps as u64,
+        entries,
+        nonzero_entries: nonzero,
         resample: ctx.resampling.as_ref().map(|r| *r.report()),
         summary,
         tile_bytes,

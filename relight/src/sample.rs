@@ -3,6 +3,7 @@
 
 use std::f64::consts::{PI, TAU};
 use std::fmt;
+use std::ops::Range;
 use std::str::FromStr;
 
 use glam::DVec3;
@@ -29,13 +30,14 @@ pub enum Sampling {
     /// rotation about z (every map read with default options), the map, as a box function per pixel, is
     /// integrated over each texel's region (resolved far below a pixel: boundaries of constant latitude or
     /// longitude exactly, others to second order) by prefix sums along rows, and divided by the region's solid
-    /// angle.
-    /// No aliasing (a sun smaller than a texel counts with its true power, and the map's total power is kept
-    /// for every rotation), a constant map is exact, and a rotation about z is a shift along the rows: the cost
-    /// per frame is two prefix lookups per run of one texel along a map row, and two pixel reads per pixel where a
-    /// boundary runs nearly along a row. A texel without a
-    /// pixel (maps much coarser than the grid) is point-sampled. Other layouts, other orientations and analytic
-    /// lighting use `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`.
+    /// angle. No aliasing (a sun smaller than a texel counts with its true power, and the map's total power is
+    /// kept for every rotation), a constant map is exact, and a rotation about z is a shift along the rows: the
+    /// cost per frame is about two prefix lookups per run of one texel along a map row and two pixel reads per
+    /// pixel where a boundary runs nearly along a row. Maps with more than 64·N columns are first reduced by
+    /// 2×2 averaging with solid-angle weights (power kept exactly) to between 32·N and 64·N columns, at least
+    /// 8 pixels across a texel. A texel without a pixel (maps much coarser than the grid) is point-sampled.
+    /// Other layouts, other orientations and analytic lighting use
+    /// `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`.
     #[default]
     Area,
 }
@@ -113,7 +115,125 @@ impl fmt::Debug for GridSampler {
 #[derive(Clone)]
 enum Method {
     Directions(Directions),
+    Bilinear(Box<LatLongBilinear>),
     LatLong(Box<LatLongArea>),
+}
+
+/// The map's rotation β about z if its orientation is one (`Orientation::rotation_z(β)` or identity).
+fn z_rotation(env: &EnvMap) -> Option<f64> {
+    let m = env.orientation().world_to_map_matrix();
+    let tol = 1e-12;
+    let z_only = m[2] == [0.0, 0.0, 1.0] && m[0][2].abs() < tol && m[1][2].abs() < tol;
+    // Rows of rotation_z(β) are [[cos β, sin β, 0], [−sin β, cos β, 0], [0, 0, 1]].
+    z_only.then(|| m[0][1].atan2(m[0][0]))
+}
+
+/// Point and supersampled lookups in a lat-long map with every fetch coordinate precomputed: a rotation about
+/// z only shifts the column coordinate. Reproduces `EnvMap::radiance` (bilinear between pixel centres, wrapping
+/// across the seam, blending towards the row mean between the first or last row's centres and the pole).
+#[derive(Clone)]
+struct LatLongBilinear {
+    w: usize,
+    beta: f64,
+    /// The map's rows with a row of the north pole's value above and of the south pole's below.
+    padded: Vec<[f32; 3]>,
+    /// Per sample: the column coordinate u·w − ½ at zero rotation, and the two padded rows and the weight
+    /// of the second.
+    x_base: Vec<f64>,
+    rows: Vec<(u32, u32, f64)>,
+    weights: Vec<f64>,
+    per_texel: usize,
+}
+
+impl LatLongBilinear {
+    fn new(dirs: &Directions, env: &EnvMap) -> Option<LatLongBilinear> {
+        if env.layout() != EnvLayout::LatLong {
+            return None;
+        }
+        let beta = z_rotation(env)?;
+        let (w, h) = (env.width() as usize, env.height() as usize);
+        let px = env.pixels();
+        let row_mean = |y: usize| -> [f32; 3] {
+            let mut sum = [0f64; 3];
+            for x in 0..w {
+                for c in 0..3 {
+                    sum[c] += px[(y * w + x) * 3 + c] as f64;
+                }
+            }
+            sum.map(|s| (s / w as f64) as f32)
+        };
+        let mut padded = vec![row_mean(0); w];
+        padded.extend(px.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
+        padded.extend(std::iter::repeat_n(row_mean(h - 1), w));
+        let (wf, hf) = (w as f64, h as f64);
+        let mut x_base = Vec::with_capacity(dirs.dirs.len());
+        let mut rows = Vec::with_capacity(dirs.dirs.len());
+        for d in &dirs.dirs {
+            let d = d.normalize();
+            let u = 0.5 - d.y.atan2(d.x) / TAU;
+            let u = u - u.floor();
+            x_base.push(u * wf - 0.5);
+            let y = d.z.clamp(-1.0, 1.0).acos() / PI * hf - 0.5;
+            rows.push(if y < 0.0 {
+                (1, 0, (-y / 0.5).min(1.0))
+            } else if y > hf - 1.0 {
+                (h as u32, h as u32 + 1, ((y - (hf - 1.0)) / 0.5).min(1.0))
+            } else {
+                let y0 = y.floor();
+                let ya = y0 as usize;
+                (ya as u32 + 1, (ya + 1).min(h - 1) as u32 + 1, y - y0)
+            });
+        }
+        Some(LatLongBilinear {
+            w,
+            beta,
+            padded,
+            x_base,
+            rows,
+            weights: dirs.weights.clone(),
+            per_texel: dirs.per_texel,
+        })
+    }
+
+    fn sample(&self, rotation: f64, out: &mut [[f64; 3]]) {
+        let (w, wf) = (self.w, self.w as f64);
+        let turns = (rotation + self.beta) / TAU;
+        let shift = (turns - turns.floor()) * wf;
+        let lerp = |a: [f32; 3], b: [f32; 3], t: f64| -> [f32; 3] {
+            std::array::from_fn(|c| (a[c] as f64 + (b[c] as f64 - a[c] as f64) * t) as f32)
+        };
+        let pt = self.per_texel;
+        out.par_chunks_mut(64).enumerate().for_each(|(chunk, out)| {
+            for (o, t) in out.iter_mut().zip(chunk * 64..) {
+                let mut acc = [0.0; 3];
+                for s in t * pt..(t + 1) * pt {
+                    let x = self.x_base[s] + shift;
+                    let x0 = x.floor();
+                    let fx = x - x0;
+                    let xa = x0 as i64;
+                    let xa = if xa < 0 {
+                        xa + w as i64
+                    } else if xa >= w as i64 {
+                        xa - w as i64
+                    } else {
+                        xa
+                    };
+                    let xa = (xa as usize).min(w - 1);
+                    let xb = if xa + 1 == w { 0 } else { xa + 1 };
+                    let (ra, rb, ty) = self.rows[s];
+                    let (ra, rb) = (ra as usize * w, rb as usize * w);
+                    let top = lerp(self.padded[ra + xa], self.padded[ra + xb], fx);
+                    let bottom = lerp(self.padded[rb + xa], self.padded[rb + xb], fx);
+                    let l = lerp(top, bottom, ty);
+                    let wgt = self.weights[s];
+                    for c in 0..3 {
+                        acc[c] += wgt * l[c] as f64;
+                    }
+                }
+                *o = acc;
+            }
+        });
+    }
 }
 
 /// Weighted sample directions, `per_texel` consecutive samples per texel.
@@ -177,7 +297,8 @@ impl Directions {
 ///
 /// In the map's native frame at zero total rotation, each pixel row is cut into *bands* at the grid's boundaries
 /// of constant latitude. In a band, a pixel whose nine points (corners, edge midpoints, centre) lie in one texel
-/// is *steady*: consecutive steady pixels form *runs*. A pixel cut by a texel boundary is split by a quadtree:
+/// is *steady*, one crossed by a steep boundary (the texel changes along the row only) is cut on the band's
+/// centre line by bisection, and runs of such pixels form *runs* of one texel. Other pixels are split by a quadtree:
 /// a cell crossed by one boundary along one axis is cut exactly there (bisection on its centre line, so
 /// boundaries of constant latitude or longitude are exact and oblique ones exact to second order in the cell
 /// size), other cells are quartered, down to 1/8 pixel; this gives (texel, pixel, solid angle) *entries*.
@@ -191,6 +312,8 @@ impl Directions {
 struct LatLongArea {
     w: usize,
     beta: f64,
+    /// The (reduced) map's pixels, RGB, row-major.
+    pixels: Vec<f32>,
     /// Per map row: `w + 1` prefix sums of the row's pixels per channel, `prefix[(y·(w+1) + x)·3 + c]`.
     prefix: Vec<f64>,
     /// The bands: (map row, solid angle per unit of column).
@@ -198,8 +321,13 @@ struct LatLongArea {
     /// Runs (texel, x₀, x₁) in fractional native columns; band j's are `runs[band_start[j]..band_start[j + 1]]`.
     runs: Vec<Run>,
     band_start: Vec<usize>,
-    /// Entries (texel, row, column, solid angle).
-    entries: Vec<Entry>,
+    /// Pixels cut by texel boundaries: (map row, map column, end of its parts in `parts`), in band order.
+    cut_pixels: Vec<(u32, u32, u32)>,
+    /// The (texel, solid angle) parts of the cut pixels.
+    parts: Vec<(u32, f64)>,
+    /// Fixed work split for parallel frames: (bands, cut pixels) of each chunk, so sums do not depend on the
+    /// thread count.
+    chunks: Vec<(Range<usize>, Range<usize>)>,
     /// 1/Ω̃ᵢ, the reciprocal of the solid angle of texel i's region (0 for a texel without one).
     inv_area: Vec<f64>,
     /// Texels without a region (maps much coarser than the grid), point-sampled at their centres.
@@ -230,9 +358,9 @@ fn latitude_boundaries(grid: &Grid) -> Vec<f64> {
     }
 }
 
-/// Bisection between `lo` (where `inside` holds) and `hi` (where it does not), to 2⁻⁴⁰ of the interval.
+/// Bisection between `lo` (where `inside` holds) and `hi` (where it does not), to 2⁻²⁶ of the interval.
 fn bisect(mut lo: f64, mut hi: f64, inside: impl Fn(f64) -> bool) -> f64 {
-    for _ in 0..40 {
+    for _ in 0..26 {
         let mid = 0.5 * (lo + hi);
         if inside(mid) {
             lo = mid;
@@ -247,6 +375,9 @@ fn bisect(mut lo: f64, mut hi: f64, inside: impl Fn(f64) -> bool) -> f64 {
 fn band_omega(w: usize, t0: f64, t1: f64) -> f64 {
     TAU / w as f64 * 2.0 * ((t0 + t1) / 2.0).sin() * ((t1 - t0) / 2.0).sin()
 }
+
+/// Work items of a frame of area sampling (fixed, so results do not depend on the thread count).
+const FRAME_CHUNKS: usize = 4;
 
 /// A run: (texel, x₀, x₁) in fractional native columns.
 type Run = (u32, f64, f64);
@@ -267,46 +398,82 @@ fn band_parts(
         grid.texel_index(DVec3::new(st * cp, st * sp, ct)) as u32
     };
     let tc = 0.5 * (t0 + t1);
-    // A pixel is steady if nine points (corners, edge midpoints, centre, inset by a hair as in `Cell::nine`)
-    // share one texel; the columns' sin φ, cos φ come from the shared table.
+    // Nine points per pixel (corners, edge midpoints, centre, inset by a hair as in `Cell::nine`); the
+    // columns' sin φ, cos φ come from the shared table.
     let dt = (t1 - t0) * 1e-7;
     let lats = [t0 + dt, tc, t1 - dt].map(f64::sin_cos);
     let texel_col = |col: usize, (st, ct): (f64, f64)| {
         let (sp, cp) = columns[col];
         grid.texel_index(DVec3::new(st * cp, st * sp, ct)) as u32
     };
-    let steady: Vec<Option<u32>> = (0..w)
+    // A pixel is steady (one texel), crossed (the texel changes along the row only: left and right columns
+    // uniform down the band, a steep boundary between them, cut on the centre line like a run boundary), or
+    // cut (split by the quadtree into entries).
+    let kinds: Vec<PixelKind> = (0..w)
         .map(|x| {
-            let centre = texel_col(3 * x + 1, lats[1]);
-            let all = lats.iter().all(|&l| (0..3).all(|i| texel_col(3 * x + i, l) == centre));
-            all.then_some(centre)
+            let p: [u32; 9] = std::array::from_fn(|i| texel_col(3 * x + i % 3, lats[i / 3]));
+            if p.iter().all(|&t| t == p[4]) {
+                PixelKind::Steady(p[4])
+            } else if (0..3).all(|c| p[c] == p[3 + c] && p[3 + c] == p[6 + c])
+                && p[0] != p[2]
+                && (p[1] == p[0] || p[1] == p[2])
+            {
+                PixelKind::Crossed(p[0], p[2])
+            } else {
+                PixelKind::Cut
+            }
         })
         .collect();
     let (mut runs, mut entries) = (Vec::new(), Vec::new());
     let mut x = 0;
     while x < w {
-        let Some(first) = steady[x] else {
-            let mut parts = Vec::new();
-            Cell { x0: x as f64, x1: x as f64 + 1.0, t0, t1 }.split(w, &texel_at, 0, &mut parts);
-            entries.extend(parts.into_iter().map(|(t, omega)| (t, y, x as u32, omega)));
-            x += 1;
-            continue;
+        let (mut start, mut current) = match kinds[x] {
+            PixelKind::Cut => {
+                let mut parts = Vec::new();
+                Cell { x0: x as f64, x1: x as f64 + 1.0, t0, t1 }
+                    .split(w, &texel_at, 0, &mut parts);
+                entries.extend(parts.into_iter().map(|(t, omega)| (t, y, x as u32, omega)));
+                x += 1;
+                continue;
+            }
+            PixelKind::Steady(t) | PixelKind::Crossed(t, _) => (x as f64, t),
         };
-        let (start, current) = (x as f64, first);
-        let mut start = start;
-        let mut current = current;
-        x += 1;
-        while let Some(Some(t)) = steady.get(x) {
-            if *t != current {
-                let cut = bisect(x as f64 - 0.5, x as f64 + 0.5, |m| texel_at(m, tc) == current);
-                runs.push((current, start, cut));
-                (start, current) = (cut, *t);
+        loop {
+            match kinds.get(x) {
+                Some(&PixelKind::Steady(t)) => {
+                    if t != current {
+                        // Both neighbours steady: the boundary lies between their centres.
+                        let cut =
+                            bisect(x as f64 - 0.5, x as f64 + 0.5, |m| texel_at(m, tc) == current);
+                        runs.push((current, start, cut));
+                        (start, current) = (cut, t);
+                    }
+                }
+                Some(&PixelKind::Crossed(left, right)) => {
+                    if left != current {
+                        runs.push((current, start, x as f64));
+                        (start, current) = (x as f64, left);
+                    }
+                    let (a, b) = (x as f64 + 1e-7, x as f64 + 1.0 - 1e-7);
+                    let cut = bisect(a, b, |m| texel_at(m, tc) == left);
+                    runs.push((current, start, cut));
+                    (start, current) = (cut, right);
+                }
+                _ => break,
             }
             x += 1;
         }
         runs.push((current, start, x as f64));
     }
     (runs, entries)
+}
+
+/// How a pixel of a band is integrated (see [`band_parts`]).
+#[derive(Clone, Copy)]
+enum PixelKind {
+    Steady(u32),
+    Crossed(u32, u32),
+    Cut,
 }
 
 /// Levels of quadtree subdivision of a pixel cut by texel boundaries (1/8 pixel at the deepest).
@@ -383,22 +550,47 @@ impl Cell {
     }
 }
 
+/// The map reduced for area integration on a grid of resolution `n`: while it has at least twice the
+/// 32·N columns that put 8 pixels across a texel, 2×2 blocks are averaged with solid-angle weights, so every
+/// block keeps its power exactly (a sun stays as bright, placed within 1/8 texel). Returns (width, height,
+/// RGB pixels).
+fn reduce(env: &EnvMap, n: u32) -> (usize, usize, Vec<f32>) {
+    let (mut w, mut h) = (env.width() as usize, env.height() as usize);
+    let mut px = env.pixels().to_vec();
+    let target = 32 * n as usize;
+    while w >= 2 * target && w.is_multiple_of(2) && h.is_multiple_of(2) {
+        let (w2, h2) = (w / 2, h / 2);
+        let weight = |y: usize| {
+            let (t0, t1) = (PI * y as f64 / h as f64, PI * (y + 1) as f64 / h as f64);
+            ((t0 + t1) / 2.0).sin() * ((t1 - t0) / 2.0).sin()
+        };
+        let mut out = vec![0.0f32; w2 * h2 * 3];
+        for y in 0..h2 {
+            let (wa, wb) = (weight(2 * y), weight(2 * y + 1));
+            for x in 0..w2 {
+                for c in 0..3 {
+                    let at = |yy: usize, xx: usize| px[(yy * w + xx) * 3 + c] as f64;
+                    let top = at(2 * y, 2 * x) + at(2 * y, 2 * x + 1);
+                    let bottom = at(2 * y + 1, 2 * x) + at(2 * y + 1, 2 * x + 1);
+                    out[(y * w2 + x) * 3 + c] =
+                        ((wa * top + wb * bottom) / (2.0 * (wa + wb))) as f32;
+                }
+            }
+        }
+        (w, h, px) = (w2, h2, out);
+    }
+    (w, h, px)
+}
+
 impl LatLongArea {
     /// `None` if the map is not lat-long or its orientation is not a rotation about z.
     fn new(grid: &Grid, env: &EnvMap) -> Option<LatLongArea> {
         if env.layout() != EnvLayout::LatLong {
             return None;
         }
-        let m = env.orientation().world_to_map_matrix();
-        let tol = 1e-12;
-        let z_only = m[2] == [0.0, 0.0, 1.0] && m[0][2].abs() < tol && m[1][2].abs() < tol;
-        if !z_only {
-            return None;
-        }
-        // Rows of rotation_z(β) are [[cos β, sin β, 0], [−sin β, cos β, 0], [0, 0, 1]].
-        let beta = m[0][1].atan2(m[0][0]);
-        let (w, h) = (env.width() as usize, env.height() as usize);
-        let px = env.pixels();
+        let beta = z_rotation(env)?;
+        let (w, h, pixels) = reduce(env, grid.n());
+        let px = &pixels[..];
         let mut prefix = vec![0.0; h * (w + 1) * 3];
         for y in 0..h {
             let row = &mut prefix[y * (w + 1) * 3..(y + 1) * (w + 1) * 3];
@@ -443,7 +635,7 @@ impl LatLongArea {
             }
             runs.extend(r);
             band_start.push(runs.len());
-            entries.extend(e);
+            entries.extend(e.into_iter().map(|e| (bands.len() - 1, e)));
         }
         let mut inv_area = vec![0.0; area.len()];
         let mut point_texels = Vec::new();
@@ -454,21 +646,46 @@ impl LatLongArea {
                 point_texels.push((t as u32, grid.texel_center(t)));
             }
         }
+        // Group the entries by pixel, and record which band each group came from.
+        let mut cut_pixels: Vec<(u32, u32, u32)> = Vec::new();
+        let mut parts = Vec::with_capacity(entries.len());
+        let mut cut_band: Vec<usize> = Vec::new();
+        for &(band, (t, y, x, a)) in &entries {
+            let same = cut_band.last() == Some(&band)
+                && cut_pixels.last().is_some_and(|&(cy, cx, _)| (cy, cx) == (y, x));
+            if !same {
+                cut_pixels.push((y, x, 0));
+                cut_band.push(band);
+            }
+            parts.push((t, a));
+            cut_pixels.last_mut().expect("pushed").2 = parts.len() as u32;
+        }
+        let chunks = (0..FRAME_CHUNKS)
+            .map(|c| {
+                let (b0, b1) =
+                    (bands.len() * c / FRAME_CHUNKS, bands.len() * (c + 1) / FRAME_CHUNKS);
+                let p0 = cut_band.partition_point(|&b| b < b0);
+                let p1 = cut_band.partition_point(|&b| b < b1);
+                (b0..b1, p0..p1)
+            })
+            .collect();
         Some(LatLongArea {
             w,
             beta,
+            pixels,
             prefix,
             bands,
             runs,
             band_start,
-            entries,
+            cut_pixels,
+            parts,
+            chunks,
             inv_area,
             point_texels,
         })
     }
 
     fn sample(&self, env: &EnvMap, rotation: f64, out: &mut [[f64; 3]]) {
-        out.iter_mut().for_each(|o| *o = [0.0; 3]);
         let w = self.w;
         let wf = w as f64;
         let turns = (rotation + self.beta) / TAU;
@@ -478,45 +695,68 @@ impl LatLongArea {
         }
         let k = (s as usize).min(w - 1);
         let f = s - k as f64;
-        let px = env.pixels();
-        for (j, &(y, omega)) in self.bands.iter().enumerate() {
-            let y = y as usize;
-            let prefix = &self.prefix[y * (w + 1) * 3..(y + 1) * (w + 1) * 3];
-            let total = [prefix[w * 3], prefix[w * 3 + 1], prefix[w * 3 + 2]];
-            let row = &px[y * w * 3..(y + 1) * w * 3];
-            // The periodic prefix integral at native column x ∈ [0, 2w).
-            let big_f = |x: f64| -> [f64; 3] {
-                let (x, wrap) = if x >= wf { (x - wf, 1.0) } else { (x, 0.0) };
-                let i = (x as usize).min(w - 1);
-                let frac = x - i as f64;
-                std::array::from_fn(|c| {
-                    prefix[i * 3 + c] + frac * row[i * 3 + c] as f64 + wrap * total[c]
-                })
-            };
-            for &(t, x0, x1) in &self.runs[self.band_start[j]..self.band_start[j + 1]] {
-                let (a, b) = (big_f(x0 + s), big_f(x1 + s));
-                let o = &mut out[t as usize];
+        let px = &self.pixels[..];
+        // Each chunk sums into its own accumulator; the chunks are added in order.
+        let sums: Vec<Vec<[f64; 3]>> = self
+            .chunks
+            .par_iter()
+            .map(|(bands, cut)| {
+                let mut acc = vec![[0.0f64; 3]; out.len()];
+                for j in bands.clone() {
+                    let (y, omega) = self.bands[j];
+                    let y = y as usize;
+                    let prefix = &self.prefix[y * (w + 1) * 3..(y + 1) * (w + 1) * 3];
+                    let total = [prefix[w * 3], prefix[w * 3 + 1], prefix[w * 3 + 2]];
+                    let row = &px[y * w * 3..(y + 1) * w * 3];
+                    // The periodic prefix integral at native column x ∈ [0, 2w).
+                    let big_f = |x: f64| -> [f64; 3] {
+                        let (x, wrap) = if x >= wf { (x - wf, 1.0) } else { (x, 0.0) };
+                        let i = (x as usize).min(w - 1);
+                        let frac = x - i as f64;
+                        std::array::from_fn(|c| {
+                            prefix[i * 3 + c] + frac * row[i * 3 + c] as f64 + wrap * total[c]
+                        })
+                    };
+                    let (mut last_x, mut last_f) = (f64::NAN, [0.0; 3]);
+                    for &(t, x0, x1) in &self.runs[self.band_start[j]..self.band_start[j + 1]] {
+                        let a = if x0 == last_x { last_f } else { big_f(x0 + s) };
+                        let b = big_f(x1 + s);
+                        let o = &mut acc[t as usize];
+                        for c in 0..3 {
+                            o[c] += (b[c] - a[c]) * omega;
+                        }
+                        (last_x, last_f) = (x1, b);
+                    }
+                }
+                let mut start =
+                    if cut.start == 0 { 0 } else { self.cut_pixels[cut.start - 1].2 as usize };
+                for &(y, x, end) in &self.cut_pixels[cut.clone()] {
+                    let row = y as usize * w;
+                    let i = x as usize + k;
+                    let i = if i >= w { i - w } else { i };
+                    let j = if i + 1 == w { 0 } else { i + 1 };
+                    let (p, q) = (&px[(row + i) * 3..][..3], &px[(row + j) * 3..][..3]);
+                    let v: [f64; 3] =
+                        std::array::from_fn(|c| (1.0 - f) * p[c] as f64 + f * q[c] as f64);
+                    for &(t, a) in &self.parts[start..end as usize] {
+                        let o = &mut acc[t as usize];
+                        for c in 0..3 {
+                            o[c] += a * v[c];
+                        }
+                    }
+                    start = end as usize;
+                }
+                acc
+            })
+            .collect();
+        for (t, (o, &inv)) in out.iter_mut().zip(&self.inv_area).enumerate() {
+            let mut v = [0.0; 3];
+            for sum in &sums {
                 for c in 0..3 {
-                    o[c] += (b[c] - a[c]) * omega;
+                    v[c] += sum[t][c];
                 }
             }
-        }
-        for &(t, y, x, a) in &self.entries {
-            let row = y as usize * w;
-            let i = x as usize + k;
-            let i = if i >= w { i - w } else { i };
-            let j = if i + 1 == w { 0 } else { i + 1 };
-            let (p, q) =
-                (&px[(row + i) * 3..(row + i) * 3 + 3], &px[(row + j) * 3..(row + j) * 3 + 3]);
-            let o = &mut out[t as usize];
-            for c in 0..3 {
-                o[c] += a * ((1.0 - f) * p[c] as f64 + f * q[c] as f64);
-            }
-        }
-        for (o, &inv) in out.iter_mut().zip(&self.inv_area) {
-            for v in o.iter_mut() {
-                *v *= inv;
-            }
+            *o = v.map(|x| x * inv);
         }
         let (sr, cr) = (-rotation).sin_cos();
         for &(t, d) in &self.point_texels {
@@ -538,14 +778,19 @@ impl GridSampler {
     /// [`Error::Argument`] for a supersampling rate outside 1..=64; [`Error::Resolution`] if the refined grid
     /// exceeds the mappings' limit.
     pub fn new(grid: Grid, env: &EnvMap, sampling: Sampling) -> Result<GridSampler> {
+        let directions = |per_side: u32| -> Result<Method> {
+            let dirs = Directions::new(&grid, per_side)?;
+            Ok(match LatLongBilinear::new(&dirs, env) {
+                Some(table) => Method::Bilinear(Box::new(table)),
+                None => Method::Directions(dirs),
+            })
+        };
         let method = match sampling {
-            Sampling::Point => Method::Directions(Directions::new(&grid, 1)?),
-            Sampling::Supersample { per_side } => {
-                Method::Directions(Directions::new(&grid, per_side)?)
-            }
+            Sampling::Point => directions(1)?,
+            Sampling::Supersample { per_side } => directions(per_side)?,
             Sampling::Area => match LatLongArea::new(&grid, env) {
                 Some(table) => Method::LatLong(Box::new(table)),
-                None => Method::Directions(Directions::new(&grid, AREA_FALLBACK_PER_SIDE)?),
+                None => directions(AREA_FALLBACK_PER_SIDE)?,
             },
         };
         Ok(GridSampler { grid, sampling, env: env.clone(), method })
@@ -582,6 +827,7 @@ impl GridSampler {
         check_out(&self.grid, rotation, out)?;
         match &self.method {
             Method::LatLong(table) => table.sample(&self.env, rotation, out),
+            Method::Bilinear(table) => table.sample(rotation, out),
             Method::Directions(dirs) => {
                 let (s, c) = (-rotation).sin_cos();
                 let env = &self.env;

@@ -61,13 +61,24 @@ fn nan_in_an_iai_is_an_error() {
         Error::NonFinite { what, .. } => assert!(what.contains("reference image 5"), "{what}"),
         other => panic!("{other:?}"),
     }
-    let explicit = Scene::new(DirectionSource::Explicit(vec![[0.0, 0.0, 1.0]]));
+    assert!(brute_force(&iai, &[]).is_err());
+}
+
+#[test]
+fn explicit_directions_take_their_texels_weights() {
+    // One light at the zenith with the default maximum angle (π for one capture): every texel is lit by it,
+    // so a pixel of transport P under it sees P · ∫ L dω.
+    let (_dir, path) = scratch("s.iai");
+    let explicit =
+        Scene { masked: false, ..Scene::new(DirectionSource::Explicit(vec![[0.0, 0.0, 1.0]])) };
     write_iai(&path, &explicit, 11);
     let iai = IaiReader::open(&path).unwrap();
-    let env = hdr_env(32, [0.0, 0.0, 1.0], 0.1);
-    assert!(matches!(
-        brute_force_env(&iai, &env, 0.0, Sampling::Point),
-        Err(Error::Unsupported { .. })
-    ));
-    assert!(brute_force(&iai, &[]).is_err());
+    let env = hdr_env(64, [0.0, 0.0, 1.0], 0.1);
+    let got = brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap();
+    let grid = Grid::isocube(32).unwrap();
+    let radiance = GridSampler::new(grid, &env, Sampling::Area).unwrap().sample(0.0).unwrap();
+    let weights = quadrature_weights(&grid, &radiance).unwrap();
+    let total: [f64; 3] = std::array::from_fn(|c| weights.iter().map(|w| w[c]).sum());
+    let want = brute_force(&iai, &[total]).unwrap();
+    assert_eq!(got, want);
 }

@@ -150,6 +150,17 @@ fn zero_lightmaps_are_stored_as_nothing_and_skipped_by_transport_selection() {
     assert!(rel_l2(&naive_relight(&lmap, &exact), &brute) < 1e-5);
 }
 
+/// The non-zero stored values of a lightmap set.
+fn nnz_entries(lmap: &LmapReader) -> f64 {
+    let mut v = vec![0.0; lmap.covered_pixels() * lmap.channels()];
+    (0..lmap.lightmap_count())
+        .map(|k| {
+            lmap.read_lightmap_into(k, &mut v).unwrap();
+            v.iter().filter(|x| **x != 0.0).count() as f64
+        })
+        .sum()
+}
+
 #[test]
 fn threshold_trades_entries_for_error() {
     let (dir, iai_path) = scratch("s.iai");
@@ -167,8 +178,10 @@ fn threshold_trades_entries_for_error() {
             Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.0).unwrap();
         let e = rel_l2(&naive_relight(&lmap, &lighting.all_terms()), &brute);
         let nnz: u64 = lmap.coefficients().iter().map(|r| r.nnz).sum();
+        assert!(report.nonzero_entries > 0 && report.nonzero_entries < report.entries);
         if threshold == 0.0 {
             assert_eq!(report.dropped_entries, 0);
+            assert_eq!(report.nonzero_entries as f64, nnz_entries(&lmap));
             assert!(e < 1e-5);
         } else {
             assert!(

@@ -204,7 +204,11 @@ fn area_and_point_agree_with_env_lookups_under_rotation() {
         let (s, co) = (-alpha).sin_cos();
         let want = env.radiance([co * c.x - s * c.y, s * c.x + co * c.y, c.z]);
         for ch in 0..3 {
-            assert_eq!(l[ch], want[ch] as f64);
+            // The fast path shifts precomputed map coordinates instead of rotating the direction.
+            assert!(
+                (l[ch] - want[ch] as f64).abs() <= 1e-6 * l[ch].abs().max(1.0),
+                "{l:?} vs {want:?}"
+            );
         }
     }
 }
@@ -266,5 +270,21 @@ fn area_regions_match_texel_solid_angles() {
             );
             assert!(table.point_texels.is_empty());
         }
+    }
+}
+
+#[test]
+fn area_sampling_does_not_depend_on_the_thread_count() {
+    let env = EnvMap::from_fn(EnvLayout::LatLong, 256, 128, Orientation::IDENTITY, smooth).unwrap();
+    for kind in GridKind::ALL {
+        let s = GridSampler::new(Grid::new(kind, 8).unwrap(), &env, Sampling::Area).unwrap();
+        let runs: Vec<Vec<[f64; 3]>> = [1, 2, 3]
+            .iter()
+            .map(|&n| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+                pool.install(|| s.sample(0.77).unwrap())
+            })
+            .collect();
+        assert!(runs.iter().all(|r| r == &runs[0]), "{kind}");
     }
 }
