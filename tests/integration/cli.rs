@@ -354,8 +354,12 @@ fn captured_pictures_import_and_resample_onto_the_grid() {
         d,
         &["render", "dome.lmap", "--env", "sky.exr", "--background", "env", "-o", "bg.exr"],
     );
-    // Brute force needs a grid.
-    fails(d, &["brute", "dome.iai", "--env", "sky.exr", "-o", "b.exr"], &["dome.iai", "explicit"]);
+    // Brute force of explicit directions goes through the same default resampling (isocube N = 32).
+    succeeds(d, &["brute", "dome.iai", "--env", "sky.exr", "-o", "b.exr"]);
+    assert_eq!(
+        read_rgb(&d.join("b.exr")).pixels().len(),
+        read_rgb(&d.join("dome.exr")).pixels().len()
+    );
 }
 
 #[test]

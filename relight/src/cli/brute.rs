@@ -13,11 +13,11 @@ use super::{BackgroundArg, EnvArgs, OutputPicture, Progress, open_iai, parse_bac
 /// Relight an `.iai` by the direct sum over all its lights, I = Σᵢ P(ωᵢ) L(ωᵢ) ΔΩᵢ (eq. 3): exact for the
 /// grid, slow (it reads every reference image), the reference to judge `relight render` against.
 ///
-/// The `.iai` must be on a grid (isocube or cube map); one with explicit directions has no quadrature weights
-/// (build its lightmaps instead, which resamples it).
+/// A grid `.iai` (isocube or cube map) is summed on its own grid; one with explicit directions gets each
+/// isocube N = 32 texel's L ΔΩ at the capture nearest it, the default resampling `relight build` uses.
 #[derive(Debug, Args)]
 pub(crate) struct BruteArgs {
-    /// The illumination adjustable image (on a grid).
+    /// The illumination adjustable image.
     iai: PathBuf,
     #[command(flatten)]
     env: EnvArgs,

@@ -214,4 +214,20 @@ fn mismatches_and_overflow_are_errors() {
     let mut out = vec![[0.0; 3]; 96];
     let bad = [Term { k: 96, weight: [1.0; 3] }];
     assert!(t.reconstruct(&bad, &mut out).is_err());
+    // NaN radiance (e.g. from analytic lighting) is an error naming the texel, not a NaN coefficient.
+    let mut radiance = vec![[1.0; 3]; 96];
+    radiance[17][2] = f64::NAN;
+    let mut l = pa.new_lighting();
+    match t.forward(&radiance, &mut l) {
+        Err(Error::NonFinite { what, .. }) => {
+            assert!(what.contains("texel 17 channel 2"), "{what}")
+        }
+        other => panic!("{other:?}"),
+    }
+    // Environment maps cannot hold NaN: iai-io rejects them when the map is made.
+    let mut px = vec![1.0f32; 32 * 16 * 3];
+    px[100] = f32::NAN;
+    assert!(
+        iai_io::EnvMap::from_pixels(EnvLayout::LatLong, 32, 16, px, Orientation::IDENTITY).is_err()
+    );
 }
