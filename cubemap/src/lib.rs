@@ -46,6 +46,7 @@
 //!   The major component is never zero there, so its sign picks the face without ambiguity.
 //! - **Degenerate input.** [`Cubemap::texel`] and [`Cubemap::face_uv`] never panic: the zero vector and vectors with a NaN component give the direction +z (face 4, uv = (½, ½)); infinite components give the limit direction (each infinite component ±1, the finite ones 0).
 //!   [`Cubemap::try_texel`] returns an error for all of these.
+//!   The batch lookups [`Cubemap::texels`] and [`Cubemap::texels_f64`] follow the same contract element by element: `out[k]` is always a valid index (below 6N²), equal to the single lookup of `dirs[k]`, so the zero vector and NaN directions give the index of the +z centre texel; they never panic, overflow checks on or off.
 //!   Lengths from 1e-308 to 1e308 are fine: the input is first scaled by an exact power of two.
 //!
 //! # Examples
@@ -508,6 +509,9 @@ impl Cubemap {
 
     /// Texel indices of many directions at once, computed in f32: `out[k] = texel_index_f32(dirs[k])`.
     ///
+    /// Never panics on any direction: zero, NaN, tiny, huge and infinite ones give what the single lookup gives
+    /// (see the crate docs' degenerate input).
+    ///
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] if the slices differ in length; `out` is then untouched.
@@ -519,7 +523,8 @@ impl Cubemap {
         Ok(())
     }
 
-    /// Texel indices of many directions at once, in f64: `out[k] = texel_index(dirs[k])`.
+    /// Texel indices of many directions at once, in f64: `out[k] = texel_index(dirs[k])`; never panics, as
+    /// the f32 batch.
     ///
     /// # Errors
     ///
@@ -539,28 +544,39 @@ impl Cubemap {
         (edge(t.i), edge(t.i + 1), edge(t.j), edge(t.j + 1))
     }
 
-    /// ⌊cN⌋ clamped to N − 1, for c ∈ [0, 1].
+    /// ⌊cN⌋ clamped to 0..=N − 1, for any c: NaN gives 0, so the result is always a valid cell.
     ///
     /// Computed without a float-to-integer conversion, whose saturating semantics the compiler does not vectorise:
     /// adding 2⁵² rounds x = cN to the nearest integer k in the low mantissa bits, and k − 1 is taken where k > x.
+    /// The batch loops rely on the range: a chunk's discarded fast-path result (NaN for a zero direction) must not
+    /// make the index arithmetic overflow.
     #[inline(always)]
     fn cell_f64(&self, c: f64) -> u32 {
         const MAGIC: f64 = 4_503_599_627_370_496.0; // 2⁵²
-        let x = (c * f64::from(self.n)).clamp(0.0, f64::from(self.n - 1));
+        let x = clamp_cell(c * f64::from(self.n), f64::from(self.n - 1));
         let t = x + MAGIC;
         let k = (t.to_bits() - MAGIC.to_bits()) as u32;
         k - u32::from(t - MAGIC > x)
     }
 
-    /// ⌊cN⌋ clamped to N − 1 in f32, as [`Self::cell_f64`] with 2²³.
+    /// ⌊cN⌋ clamped to 0..=N − 1 in f32 (NaN gives 0), as [`Self::cell_f64`] with 2²³.
     #[inline(always)]
     fn cell_f32(&self, c: f32) -> u32 {
         const MAGIC: f32 = 8_388_608.0; // 2²³
-        let x = (c * self.n as f32).clamp(0.0, (self.n - 1) as f32);
+        let x = clamp_cell(c * self.n as f32, (self.n - 1) as f32);
         let t = x + MAGIC;
         let k = t.to_bits() - MAGIC.to_bits();
         k - u32::from(t - MAGIC > x)
     }
+}
+
+/// `x` clamped to [0, `hi`], with NaN (and −0) giving +0: two selects, which compile to one `max` and one `min`
+/// instruction each (x86's `maxps` returns its second operand when either is NaN), unlike `clamp` (NaN stays NaN)
+/// or `f32::max` (IEEE maxNum, a compare and a blend more).
+#[inline(always)]
+fn clamp_cell<F: PartialOrd + Copy + Default>(x: F, hi: F) -> F {
+    let x = if x > F::default() { x } else { F::default() };
+    if x < hi { x } else { hi }
 }
 
 /// The forward map (face, u, v); one body for f64 and f32.

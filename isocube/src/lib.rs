@@ -62,6 +62,7 @@
 //! - **Ties.** A direction exactly on a seam φ = fπ/2 + π/4 goes to the face it starts (u = 0), one exactly on |z| = 2/3 to the equatorial face; on the circles |z| = 2/3 the test is made on the f64 value of z/|d|, so a direction within an ulp of the circle may land on either side, where both answers agree to rounding.
 //! - **Degenerate input.** [`Isocube::texel`] and [`Isocube::face_uv`] never panic: the zero vector and any vector with a NaN component give the north pole (face 4, uv = (½, ½)); a vector with infinite components gives the limit direction (each infinite component becomes ±1, the finite ones 0).
 //!   [`Isocube::try_texel`] returns an error for all of these.
+//!   The batch lookups [`Isocube::texels`] and [`Isocube::texels_f64`] follow the same contract element by element: `out[k]` is always a valid index (below 6N²), equal to the single lookup of `dirs[k]`, so the zero vector and NaN directions give the index of the north-pole texel; they never panic, overflow checks on or off.
 //!
 //! Both directions of the map are numerically careful: going forward, 1 − |z| is computed as (x² + y²)/(1 + |z|) (never by cancellation) and the longitude comes from a ratio of the horizontal components; going back, sin θ is √(τ(2 − τ)) with τ = r²/3, and the quarter-turn rotations between faces are exact.
 //! Round trips are accurate to about 1e-15 rad everywhere, including at the poles, on the circles z = ±2/3 and on the seams.
@@ -522,6 +523,9 @@ impl Isocube {
 
     /// Texel indices of many directions at once, computed in f32: `out[k] = texel_index_f32(dirs[k])`.
     ///
+    /// Never panics on any direction: zero, NaN, tiny, huge and infinite ones give what the single lookup gives
+    /// (see the crate docs' degenerate input).
+    ///
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] if the slices differ in length; `out` is then untouched.
@@ -545,7 +549,8 @@ impl Isocube {
         Ok(())
     }
 
-    /// Texel indices of many directions at once, in f64: `out[k] = texel_index(dirs[k])`.
+    /// Texel indices of many directions at once, in f64: `out[k] = texel_index(dirs[k])`; never panics, as
+    /// the f32 batch.
     ///
     /// # Errors
     ///
@@ -558,28 +563,39 @@ impl Isocube {
         Ok(())
     }
 
-    /// ⌊cN⌋ clamped to N − 1, for c ∈ [0, 1].
+    /// ⌊cN⌋ clamped to 0..=N − 1, for any c: NaN gives 0, so the result is always a valid cell.
     ///
     /// Computed without a float-to-integer conversion, whose saturating semantics the compiler does not vectorise:
     /// adding 2⁵² rounds x = cN to the nearest integer k in the low mantissa bits, and k − 1 is taken where k > x.
+    /// The batch loops rely on the range: a chunk's discarded fast-path result (NaN for a zero or tiny direction) must
+    /// not make the index arithmetic overflow.
     #[inline(always)]
     fn cell_f64(&self, c: f64) -> u32 {
         const MAGIC: f64 = 4_503_599_627_370_496.0; // 2⁵²
-        let x = (c * f64::from(self.n)).clamp(0.0, f64::from(self.n - 1));
+        let x = clamp_cell(c * f64::from(self.n), f64::from(self.n - 1));
         let t = x + MAGIC;
         let k = (t.to_bits() - MAGIC.to_bits()) as u32;
         k - u32::from(t - MAGIC > x)
     }
 
-    /// ⌊cN⌋ clamped to N − 1 in f32, as [`Self::cell_f64`] with 2²³.
+    /// ⌊cN⌋ clamped to 0..=N − 1 in f32 (NaN gives 0), as [`Self::cell_f64`] with 2²³.
     #[inline(always)]
     fn cell_f32(&self, c: f32) -> u32 {
         const MAGIC: f32 = 8_388_608.0; // 2²³
-        let x = (c * self.n as f32).clamp(0.0, (self.n - 1) as f32);
+        let x = clamp_cell(c * self.n as f32, (self.n - 1) as f32);
         let t = x + MAGIC;
         let k = t.to_bits() - MAGIC.to_bits();
         k - u32::from(t - MAGIC > x)
     }
+}
+
+/// `x` clamped to [0, `hi`], with NaN (and −0) giving +0: two selects, which compile to one `max` and one `min`
+/// instruction each (x86's `maxps` returns its second operand when either is NaN), unlike `clamp` (NaN stays NaN)
+/// or `f32::max` (IEEE maxNum, a compare and a blend more).
+#[inline(always)]
+fn clamp_cell<F: PartialOrd + Copy + Default>(x: F, hi: F) -> F {
+    let x = if x > F::default() { x } else { F::default() };
+    if x < hi { x } else { hi }
 }
 
 /// The forward map (face, u, v); one body for f64 and f32.

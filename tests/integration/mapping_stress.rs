@@ -179,15 +179,7 @@ macro_rules! stress {
             let f32_dirs: Vec<Vec3> = dirs.iter().map(|d| d.as_vec3()).collect();
             let mut batch = vec![0u32; dirs.len()];
             let mut batch64 = vec![0u32; dirs.len()];
-            // Known bug (see `batch_lookups_of_degenerate_directions`): `Isocube::texels` panics under overflow
-            // checks on chunks with a zero, NaN or tiny direction; then only the single lookups are checked.
-            let batch_ok = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                m.texels(&f32_dirs, &mut batch).unwrap();
-            }))
-            .is_ok();
-            if !batch_ok {
-                eprintln!("KNOWN BUG: {} texels panicked at n {n}", stringify!($map));
-            }
+            m.texels(&f32_dirs, &mut batch).unwrap();
             m.texels_f64(dirs, &mut batch64).unwrap();
             for (k, &d) in dirs.iter().enumerate() {
                 let (face, uv) = m.face_uv(d);
@@ -224,7 +216,7 @@ macro_rules! stress {
                 );
                 let t32 = m.texel_f32(d32);
                 assert!(m.contains(t32));
-                assert!(!batch_ok || batch[k] as usize == m.texel_index_f32(d32), "texels {d32:?}");
+                assert_eq!(batch[k] as usize, m.texel_index_f32(d32), "texels {d32:?}");
                 assert_eq!(m.index(t32), m.texel_index_f32(d32));
                 let a = angle(m.dir(face32, uv32.as_dvec2()), f32_reference(d32));
                 worst.f32_angle = worst.f32_angle.max(a);
@@ -323,7 +315,8 @@ fn adversarial_directions_heavy() {
 
 /// Found by this suite: the batch lookups run every chunk of eight through the fast core first and redo the chunk
 /// exactly if any direction was out of its range; for a zero, NaN or infinite direction the discarded fast result
-/// is NaN, whose texel arithmetic overflows `u32` — a panic wherever overflow checks are on (debug builds, tests).
+/// is NaN, whose texel arithmetic overflowed `u32` — a panic wherever overflow checks are on (debug builds, tests).
+/// Fixed: the cell computation maps NaN to cell 0, so every batch result is a valid index equal to the single lookup.
 #[test]
 fn batch_lookups_of_degenerate_directions() {
     let degenerate = [
@@ -333,7 +326,6 @@ fn batch_lookups_of_degenerate_directions() {
         Vec3::new(1e-30, 0.0, 0.0),
         Vec3::new(1e30, 1e30, 0.0),
     ];
-    let mut known = Vec::new();
     for n in [1, 32, isocube::Isocube::MAX_N] {
         let iso = isocube::Isocube::new(n).unwrap();
         let cube = cubemap::Cubemap::new(n).unwrap();
@@ -342,9 +334,8 @@ fn batch_lookups_of_degenerate_directions() {
             let d64 = [d.as_dvec3(); 8];
             let run = |f: &dyn Fn(&mut [u32; 8])| {
                 let mut o = [0u32; 8];
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&mut o)))
-                    .ok()
-                    .map(|()| o)
+                f(&mut o);
+                o
             };
             let cases = [
                 ("isocube texels", run(&|o| iso.texels(&dirs, o).unwrap()), iso.texel_index_f32(d)),
@@ -365,19 +356,8 @@ fn batch_lookups_of_degenerate_directions() {
                 ),
             ];
             for (what, out, want) in cases {
-                match out {
-                    Some(out) => {
-                        assert!(out.iter().all(|&o| o as usize == want), "{what} {d:?} at n {n}")
-                    }
-                    None => known.push(format!("{what} of {d:?} at n {n}")),
-                }
+                assert!(out.iter().all(|&o| o as usize == want), "{what} {d:?} at n {n}");
             }
         }
-    }
-    if !known.is_empty() {
-        eprintln!(
-            "KNOWN BUG (batch lookups panic on degenerate directions with overflow checks on): {}",
-            known.join("; ")
-        );
     }
 }

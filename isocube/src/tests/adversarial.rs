@@ -188,3 +188,70 @@ fn non_finite_and_zero_input_is_defined() {
     assert_eq!(cube.dir(4, DVec2::new(-3.0, 7.0)), cube.dir(4, DVec2::new(0.0, 1.0)));
     assert_eq!(cube.dir(0, DVec2::new(f64::NAN, 0.5)), cube.dir(0, DVec2::new(0.0, 0.5)));
 }
+
+#[test]
+fn cells_of_any_coordinate_are_valid() {
+    for n in [1, 2, 3, 32, Isocube::MAX_N] {
+        let cube = Isocube::new(n).unwrap();
+        for (c, want) in [
+            (f64::NAN, 0),
+            (-f64::NAN, 0),
+            (-0.0, 0),
+            (-1e300, 0),
+            (f64::NEG_INFINITY, 0),
+            (0.0, 0),
+            (0.5, n / 2),
+            (1.0, n - 1),
+            (1e300, n - 1),
+            (f64::INFINITY, n - 1),
+        ] {
+            assert_eq!(cube.cell_f64(c), want, "cell_f64({c}) at n {n}");
+            assert_eq!(cube.cell_f32(c as f32), want, "cell_f32({c}) at n {n}");
+        }
+    }
+}
+
+/// A chunk of the batch holding a degenerate direction is redone one by one; the discarded fast-path result (NaN
+/// for zero, NaN and tiny vectors) must not overflow the index arithmetic (this test runs with overflow checks on).
+#[test]
+fn batch_lookups_with_degenerate_directions_in_a_chunk() {
+    let degenerate = [
+        DVec3::ZERO,
+        DVec3::NAN,
+        DVec3::new(1.0, f64::NAN, 0.0),
+        DVec3::new(1e-30, 0.0, 0.0),
+        DVec3::new(1e-40, -1e-41, 0.0),
+        DVec3::new(1e30, 1e30, 0.0),
+        DVec3::new(f64::INFINITY, 0.0, 1.0),
+        DVec3::new(0.0, 0.0, f64::NEG_INFINITY),
+    ];
+    for n in [1, 3, 32, Isocube::MAX_N] {
+        let cube = Isocube::new(n).unwrap();
+        for &bad in &degenerate {
+            for at in [0, 3, 7] {
+                // Nine directions: one full chunk with `bad` at `at`, and one in the remainder.
+                let mut dirs: Vec<DVec3> = (0..9)
+                    .map(|k| DVec3::new(0.3 + 0.1 * k as f64, -0.7, 0.2 * k as f64 - 0.8))
+                    .collect();
+                dirs[at] = bad;
+                dirs[8] = bad;
+                let dirs32: Vec<Vec3> = dirs.iter().map(|d| d.as_vec3()).collect();
+                let (mut out, mut out64) = (vec![0; 9], vec![0; 9]);
+                cube.texels(&dirs32, &mut out).unwrap();
+                cube.texels_f64(&dirs, &mut out64).unwrap();
+                for k in 0..9 {
+                    assert_eq!(
+                        out[k] as usize,
+                        cube.texel_index_f32(dirs32[k]),
+                        "{bad} at {at}, n {n}"
+                    );
+                    assert_eq!(
+                        out64[k] as usize,
+                        cube.texel_index(dirs[k]),
+                        "{bad} at {at}, n {n}"
+                    );
+                }
+            }
+        }
+    }
+}
