@@ -560,7 +560,7 @@ impl LmapWriter {
                 let qmax = qmax(q.bits);
                 for (r, a) in coeffs.iter_mut().zip(max_abs) {
                     let r: &mut CoefficientRecord = r;
-                    r.quant_scale = a / qmax;
+                    r.quant_scale = quant_step(*a, qmax);
                 }
             }
         }
@@ -742,7 +742,9 @@ impl LmapWriter {
             Codec::Quantized(q) => {
                 let qm = qmax(q.bits);
                 scale = match &q.scale {
-                    QuantScale::PerBlock => stored.iter().fold(0f32, |a, v| a.max(v.abs())) / qm,
+                    QuantScale::PerBlock => {
+                        quant_step(stored.iter().fold(0f32, |a, v| a.max(v.abs())), qm)
+                    }
                     QuantScale::PerLightmap(_) => rec.quant_scale,
                 };
                 quant.clear();
@@ -936,6 +938,16 @@ fn sum_sq_and_max(a: &[f32], b: &[f32], c: usize) -> ([f64; 3], f32) {
 
 fn qmax(bits: u8) -> f32 {
     ((1i32 << (bits - 1)) - 1) as f32
+}
+
+/// The largest quantization step: f32::MAX / 128 (exact), so that every stored byte, −128 included, decodes to
+/// a finite value. Readers reject larger steps.
+pub const MAX_QUANT_STEP: f32 = f32::MAX / 128.0;
+
+/// The quantization step for values up to `max_abs` with |q| ≤ `qm`: max_abs / qm, capped at [`MAX_QUANT_STEP`]
+/// (values above 127 · `MAX_QUANT_STEP` then clamp, and the error is recorded).
+fn quant_step(max_abs: f32, qm: f32) -> f32 {
+    (max_abs / qm).min(MAX_QUANT_STEP)
 }
 
 fn encode_prefix(
@@ -1404,6 +1416,8 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     let index_offset = lay.index_offset as usize;
     let entries: &[BlockEntry] =
         bytemuck::cast_slice(&bytes[index_offset..index_offset + 32 * m * nb]);
+    // Per lightmap: payload bytes, non-zero blocks and stored pixels, checked against its record below.
+    let mut counts = vec![(0u64, 0u32, 0u64); m];
     for (i, e) in entries.iter().enumerate() {
         let (k, b) = (i / nb, i % nb);
         let part = Part::Block { lightmap: k, block: b };
@@ -1444,14 +1458,92 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
             )));
         }
         if enc == BlockEncoding::QuantizedI8 {
-            if !(e.scale.is_finite() && e.scale > 0.0) {
-                return Err(invalid("a finite positive quantization step".into()));
+            if !(e.scale > 0.0 && e.scale <= MAX_QUANT_STEP) {
+                return Err(invalid(format!("a quantization step in (0, {MAX_QUANT_STEP:e}]")));
             }
         } else if e.scale.to_bits() != 0 {
             return Err(invalid("scale 0 for an unquantized block".into()));
         }
+        let count = &mut counts[k];
+        count.0 += u64::from(e.len);
+        count.1 += 1;
+        count.2 += u64::from(e.nnz);
+    }
+    check_no_overlap(file, entries, nb)?;
+    for (k, (r, &(bytes, blocks, stored))) in coeffs.iter().zip(&counts).enumerate() {
+        let zero = blocks == 0;
+        if r.stored_bytes != bytes
+            || r.nonzero_blocks != blocks
+            || r.is_zero() != zero
+            || r.nnz > stored
+            || (r.nnz == 0) != zero
+        {
+            return Err(Error::invalid(
+                file,
+                Part::CoefficientTable { lightmap: Some(k) },
+                format!(
+                    "the index's counts: {bytes} stored bytes, {blocks} non-zero blocks, at most {stored} \
+                     non-zero pixels (none if and only if every block is zero)"
+                ),
+                format!(
+                    "{} stored bytes, {} non-zero blocks, {} non-zero pixels, flags {}",
+                    r.stored_bytes, r.nonzero_blocks, r.nnz, r.flags
+                ),
+            ));
+        }
     }
     Ok(LmapReader { coeff_offset, index_offset, storage, path, header, m, nb, c, iw: iw as usize })
+}
+
+/// Rejects index entries whose payloads overlap (`Invalid { Block }` naming the later entry in file order).
+///
+/// The writer streams payloads in tile-major order (all lightmaps of block 0, then block 1, …), so the common case
+/// is one pass in that order; otherwise the non-zero entries are sorted by offset (16 bytes per entry, half the
+/// index's own size, so bounded by the file).
+fn check_no_overlap(file: &Path, entries: &[BlockEntry], nb: usize) -> Result<()> {
+    let overlap = |(i, a): (usize, &BlockEntry), (j, b): (usize, &BlockEntry)| {
+        Error::invalid(
+            file,
+            Part::Block { lightmap: j / nb, block: j % nb },
+            format!(
+                "a payload after the end {} of lightmap {} block {}",
+                a.offset + u64::from(a.len),
+                i / nb,
+                i % nb
+            ),
+            format!("offset {}", b.offset),
+        )
+    };
+    let m = entries.len() / nb.max(1);
+    let tile_major = (0..nb).flat_map(|b| (0..m).map(move |k| k * nb + b));
+    let mut prev: Option<(usize, &BlockEntry)> = None;
+    let mut sorted = true;
+    for (j, e) in tile_major.map(|j| (j, &entries[j])).filter(|(_, e)| e.len > 0) {
+        if let Some((i, p)) = prev {
+            if e.offset < p.offset {
+                sorted = false;
+                break;
+            }
+            if e.offset < p.offset + u64::from(p.len) {
+                return Err(overlap((i, p), (j, e)));
+            }
+        }
+        prev = Some((j, e));
+    }
+    if sorted {
+        return Ok(());
+    }
+    let mut order: Vec<(u64, usize)> =
+        entries.iter().enumerate().filter(|(_, e)| e.len > 0).map(|(j, e)| (e.offset, j)).collect();
+    order.sort_unstable();
+    for w in order.windows(2) {
+        let ((_, i), (_, j)) = (w[0], w[1]);
+        let (a, b) = (&entries[i], &entries[j]);
+        if b.offset < a.offset + u64::from(a.len) {
+            return Err(overlap((i, a), (j, b)));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -458,8 +458,7 @@ fn index_entries_pointing_outside_the_file() {
     tried("index entries outside");
 }
 
-/// Two index entries sharing one payload. FORMAT.md does not forbid it and the reader accepts it (both decode
-/// the same bytes, checksums pass); issue 8 lists overlapping offsets as damage to reject.
+/// Two index entries sharing one payload (checksums pass): the reader rejects overlapping payloads.
 #[test]
 fn overlapping_index_entries() {
     let f = fixtures::lmap(Codec::F32);
@@ -477,18 +476,13 @@ fn overlapping_index_entries() {
     let dst = f.entry_at(k1, b1);
     let entry = bytes[src..src + 32].to_vec();
     patch(&mut bytes, dst, &entry, lmap_field::DATA_OFFSET);
-    let result = read_lmap(&bytes);
-    let Err(e) = result else {
-        // Still holds: no panic, and lightmap k1 block b1 now decodes lightmap k0's bytes.
-        let r = result.unwrap();
-        assert_eq!(r.block(k1, b1).to_dense(), r.block(k0, b0).to_dense());
-        eprintln!(
-            "KNOWN GAP (overlapping .lmap index entries are accepted): entries ({k0}, {b0}) and ({k1}, {b1}) share \
-             one payload; see the reliability report"
-        );
-        return;
-    };
-    assert!(matches!(e, Error::Invalid { part: Part::Block { .. } | Part::IndexTable, .. }), "{e}");
+    let e = read_lmap(&bytes).unwrap_err();
+    assert!(
+        matches!(e, Error::Invalid { part: Part::Block { lightmap, block }, .. }
+            if (lightmap, block) == (k0, b0) || (lightmap, block) == (k1, b1)),
+        "{e}"
+    );
+    tried("overlapping index entries");
 }
 
 #[test]
@@ -801,8 +795,9 @@ fn default_limits_bound_lying_pictures_by_the_file() {
 // Known bugs found by fuzzing (regression tests; see the reliability report)
 // ------------------------------------------------------------------------------------------------------------
 
-/// Found by `lmap_roundtrip`: the quantized codec's per-block step max|v|/127 rounds up, so 127 steps exceed a
-/// block maximum within a few ulps of f32::MAX and the stored value decodes to +∞ (and the recorded error is ∞).
+/// Found by `lmap_roundtrip`: the quantized codec's per-block step max|v|/127 rounded up, so 127 steps exceeded a
+/// block maximum within a few ulps of f32::MAX and the stored value decoded to +∞ (and the recorded error was ∞).
+/// Fixed: steps are capped at `MAX_QUANT_STEP` = f32::MAX/128; the value clamps, finite, within the recorded error.
 #[test]
 fn quantized_values_near_f32_max_stay_finite() {
     let mut header =
@@ -812,13 +807,9 @@ fn quantized_values_near_f32_max_stay_finite() {
     let bytes = fixtures::write_lmap(&header, &options, &[vec![f32::MAX, 1.0]]);
     let r = read_lmap(&bytes).unwrap();
     let v = lightmaps(&r)[0][0];
-    if !v.is_finite() {
-        eprintln!(
-            "KNOWN BUG (quantized step rounds up; f32::MAX decodes to {v}): see the reliability report"
-        );
-        return;
-    }
-    assert!(r.coefficient(0).max_abs_error.is_finite());
+    let err = r.coefficient(0).max_abs_error;
+    assert!(v.is_finite() && err.is_finite(), "f32::MAX decodes to {v}, recorded error {err}");
+    assert!((v - f32::MAX).abs() <= err, "f32::MAX decodes to {v:e}, recorded error {err:e}");
 }
 
 /// Found by `light_list`: the parser checks Σ c² (and the import divides by its root), which overflows for

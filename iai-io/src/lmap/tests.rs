@@ -620,3 +620,99 @@ fn reading_200_of_6144_lightmaps_touches_only_their_blocks() {
     }
     assert!(LmapReader::open(&path).is_err(), "full verification sees the damage");
 }
+
+/// Blocks whose maximum is at or near f32::MAX: the step is capped, every stored value is finite and within the
+/// recorded error, and the reader refuses a step whose −128 would decode to −∞.
+#[test]
+fn quantized_steps_near_f32_max_stay_finite() {
+    let (_d, path) = scratch("q.lmap");
+    let hd = header(Basis::Sh { order: 0 }, 4, 1, Channels::Mono, 4, None);
+    for top in [f32::MAX, f32::MAX.next_down(), -f32::MAX, 127.0 * MAX_QUANT_STEP] {
+        let maps = vec![vec![top, 1.0, -top / 3.0, 0.0]];
+        for kind in [2, 3] {
+            let options = make_options(kind, 8, 7, Sparsity::Auto, 0.0, &maps);
+            write(&path, &hd, &options, &maps);
+            let r = LmapReader::open(&path).unwrap();
+            let got = decode_all(&r);
+            let err = r.coefficient(0).max_abs_error;
+            assert!(err.is_finite(), "{top:e}, codec {kind}: recorded error {err}");
+            for (g, v) in got[0].iter().zip(&maps[0]) {
+                assert!(g.is_finite(), "{top:e}, codec {kind}: {v:e} decodes to {g}");
+                assert!(
+                    ((g - v).abs()) <= err,
+                    "{top:e}, codec {kind}: {v:e} → {g:e}, error {err:e}"
+                );
+            }
+        }
+    }
+    // A crafted step just above the cap.
+    let maps = vec![vec![1.0, 0.5, -1.0, 0.0]];
+    write(&path, &hd, &make_options(2, 8, 7, Sparsity::Auto, 0.0, &maps), &maps);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let index_offset = field_u64(&bytes, 96) as usize;
+    patch(&mut bytes, index_offset + 24, &MAX_QUANT_STEP.next_up().to_le_bytes());
+    let e = LmapReader::from_bytes(&bytes).unwrap_err();
+    assert!(matches!(e, Error::Invalid { part: Part::Block { lightmap: 0, block: 0 }, .. }), "{e}");
+}
+
+/// Two index entries sharing payload bytes are refused, whether the entries are in the writer's order or not.
+#[test]
+fn overlapping_index_entries_are_rejected() {
+    let (hd, _, good) = small_file();
+    let nb = hd.block_count();
+    let index_offset = field_u64(&good, 96) as usize;
+    let entry = |b: &[u8], i: usize| -> BlockEntry {
+        bytemuck::pod_read_unaligned(&b[index_offset + 32 * i..][..32])
+    };
+    let nonzero: Vec<usize> = (0..6 * nb).filter(|&i| entry(&good, i).len > 0).collect();
+    assert!(nonzero.len() >= 3);
+    // One entry's offset moved onto another's payload (its length stays consistent with its encoding), later
+    // onto earlier, earlier onto later, and out of the writer's order.
+    for (src, dst) in [(nonzero[0], nonzero[1]), (nonzero[2], nonzero[0]), (nonzero[1], nonzero[2])]
+    {
+        let mut x = good.clone();
+        let (s, d) = (entry(&x, src), entry(&x, dst));
+        let mut moved = d;
+        moved.offset = s.offset;
+        patch(&mut x, index_offset + 32 * dst, bytemuck::bytes_of(&moved));
+        let e = LmapReader::from_bytes_with(&x, &ReadOptions::structure_only()).unwrap_err();
+        assert!(matches!(e, Error::Invalid { part: Part::Block { .. }, .. }), "{src} {dst}: {e}");
+        assert!(e.to_string().contains("after the end"), "{e}");
+    }
+}
+
+/// A coefficient record whose counters disagree with the index is refused, naming the lightmap.
+#[test]
+fn coefficient_counters_are_checked_against_the_index() {
+    let (hd, _, good) = small_file();
+    let nb = hd.block_count();
+    let coeff_offset = field_u64(&good, 88) as usize;
+    let index_offset = field_u64(&good, 96) as usize;
+    let k = (0..6)
+        .find(|&k| {
+            (0..nb).any(|b| {
+                bytemuck::pod_read_unaligned::<BlockEntry>(
+                    &good[index_offset + 32 * (k * nb + b)..][..32],
+                )
+                .len > 0
+            })
+        })
+        .unwrap();
+    let r: CoefficientRecord = bytemuck::pod_read_unaligned(&good[coeff_offset + 64 * k..][..64]);
+    let damaged = [
+        CoefficientRecord { stored_bytes: r.stored_bytes + 1, ..r },
+        CoefficientRecord { nonzero_blocks: r.nonzero_blocks - 1, ..r },
+        CoefficientRecord { nnz: 0, ..r },
+        CoefficientRecord { nnz: 1 << 40, ..r },
+        CoefficientRecord { flags: 1, ..r },
+    ];
+    for (n, d) in damaged.iter().enumerate() {
+        let mut x = good.clone();
+        patch(&mut x, coeff_offset + 64 * k, bytemuck::bytes_of(d));
+        let e = LmapReader::from_bytes_with(&x, &ReadOptions::structure_only()).unwrap_err();
+        assert!(
+            matches!(e, Error::Invalid { part: Part::CoefficientTable { lightmap: Some(l) }, .. } if l == k),
+            "case {n}: {e}"
+        );
+    }
+}
