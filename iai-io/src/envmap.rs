@@ -180,6 +180,34 @@ fn normalize(d: [f64; 3]) -> Option<[f64; 3]> {
     (n.is_finite() && n > 0.0).then(|| d.map(|c| c / n))
 }
 
+/// `d` scaled by a power of two (exact) so that squaring its components can neither overflow nor underflow:
+/// unchanged when its largest component lies in [2⁻⁵⁰⁰, 2⁵⁰⁰], else brought into [1, 2). `None` for the zero vector
+/// and for non-finite components. Normalise the result, never `d` itself.
+pub(crate) fn prescale(d: [f64; 3]) -> Option<[f64; 3]> {
+    if !d.iter().all(|c| c.is_finite()) {
+        return None;
+    }
+    let m = d.iter().fold(0f64, |a, c| a.max(c.abs()));
+    if m == 0.0 {
+        return None;
+    }
+    const LO: f64 = 3.054936363499605e-151; // 2⁻⁵⁰⁰
+    const HI: f64 = 3.273390607896142e150; // 2⁵⁰⁰
+    if (LO..=HI).contains(&m) {
+        return Some(d);
+    }
+    // 2^(−e) for m = 2^e · f, f ∈ [1, 2); split in two factors so that neither over- nor underflows.
+    let e = m.log2().floor() as i32;
+    let half = |k: i32| 2f64.powi(k);
+    let (a, b) = (-e / 2, -e - (-e / 2));
+    Some(d.map(|c| c * half(a) * half(b)))
+}
+
+/// The unit vector along `d` for any finite non-zero `d`, whatever its length (see [`prescale`]).
+pub(crate) fn unit(d: [f64; 3]) -> Option<[f64; 3]> {
+    normalize(prescale(d)?)
+}
+
 /// An environment map: radiance (linear RGB, the file's units) as a function of world direction.
 ///
 /// # Examples
@@ -405,10 +433,10 @@ impl EnvMap {
         Some(self.orientation.to_world(d))
     }
 
-    /// The radiance arriving from world direction `dir` (need not be unit length), bilinearly interpolated.
-    /// A zero or non-finite `dir` gives 0.
+    /// The radiance arriving from world direction `dir` (any finite non-zero length, 5e-324 to 1.8e308: it is
+    /// first scaled by an exact power of two), bilinearly interpolated. A zero or non-finite `dir` gives 0.
     pub fn radiance(&self, dir: [f64; 3]) -> [f32; 3] {
-        let Some(d) = normalize(self.orientation.to_map(dir)) else {
+        let Some(d) = prescale(dir).and_then(|d| normalize(self.orientation.to_map(d))) else {
             return [0.0; 3];
         };
         match self.layout {

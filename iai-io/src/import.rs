@@ -50,8 +50,7 @@ pub fn parse_light_list(file: &Path, text: &str) -> Result<Vec<LightEntry>> {
         parse_lp(file, text)?
     };
     for (i, e) in entries.iter().enumerate() {
-        let n2: f64 = e.direction.iter().map(|c| c * c).sum();
-        if !(n2.is_finite() && n2 > 0.0) {
+        if crate::envmap::unit(e.direction).is_none() {
             return Err(Error::invalid(
                 file,
                 Part::Line { line: i + 1 },
@@ -207,8 +206,8 @@ pub fn import_captured(
     let directions: Vec<[f32; 3]> = lights
         .iter()
         .map(|l| {
-            let n = l.direction.iter().map(|c| c * c).sum::<f64>().sqrt();
-            let d = l.direction.map(|c| c / n);
+            // Checked by `parse_light_list`: finite and non-zero, of any length.
+            let d = crate::envmap::unit(l.direction).unwrap_or([0.0, 0.0, 1.0]);
             let w: [f64; 3] =
                 std::array::from_fn(|i| r[i][0] * d[0] + r[i][1] * d[1] + r[i][2] * d[2]);
             let n = w.iter().map(|c| c * c).sum::<f64>().sqrt();

@@ -812,28 +812,21 @@ fn quantized_values_near_f32_max_stay_finite() {
     assert!((v - f32::MAX).abs() <= err, "f32::MAX decodes to {v:e}, recorded error {err:e}");
 }
 
-/// Found by `light_list`: the parser checks Σ c² (and the import divides by its root), which overflows for
-/// components above ~1.3e154 and underflows for components below ~1e-162, so valid finite non-zero directions are
-/// rejected as "not finite non-zero".
+/// Found by `light_list`: the parser checked Σ c² (and the import divided by its root), which overflowed for
+/// components above ~1.3e154 and underflowed for components below ~1e-162, so valid finite non-zero directions
+/// were rejected. Fixed: directions are scaled by an exact power of two before normalising.
 #[test]
 fn light_lists_accept_any_finite_nonzero_direction() {
     for d in ["1e200 0 0", "0 -1e-170 0", "3e300 4e300 0", "5e-324 0 0"] {
         let text = format!("1\nimg.exr {d}\n");
-        match iai_io::import::parse_light_list(Path::new("l.lp"), &text) {
-            Ok(list) => assert_eq!(list.len(), 1),
-            Err(e) => {
-                assert!(matches!(e, Error::Invalid { part: Part::Line { line: 1 }, .. }), "{e}");
-                eprintln!(
-                    "KNOWN BUG (light list direction {d} rejected: {e}): see the reliability report"
-                );
-                return;
-            }
-        }
+        let list = iai_io::import::parse_light_list(Path::new("l.lp"), &text)
+            .unwrap_or_else(|e| panic!("{d}: {e}"));
+        assert_eq!(list.len(), 1);
     }
 }
 
-/// Found while writing the stress suite: `EnvMap::radiance` accepts directions of any length, but squares them
-/// first, so finite directions above ~1e154 or below ~1e-162 in length give 0 instead of the map's radiance.
+/// Found while writing the stress suite: `EnvMap::radiance` squared directions first, so finite directions above
+/// ~1e154 or below ~1e-162 in length gave 0 instead of the map's radiance. Fixed as the light lists.
 #[test]
 fn envmap_lookups_do_not_depend_on_the_direction_length() {
     let map = EnvMap::from_fn(EnvLayout::LatLong, 16, 8, Orientation::IDENTITY, |d| {
@@ -844,11 +837,8 @@ fn envmap_lookups_do_not_depend_on_the_direction_length() {
     let unit = map.radiance(d);
     for s in [1e-170, 1e-300, 1e170, 1e300] {
         let got = map.radiance(d.map(|c| c * s));
-        if got != unit {
-            eprintln!(
-                "KNOWN BUG (EnvMap::radiance of a direction of length {s:e} is {got:?}, not {unit:?}): see the reliability report"
-            );
-            return;
+        for (g, u) in got.iter().zip(unit) {
+            assert!((g - u).abs() <= 1e-6 * u, "length {s:e}: {got:?}, not {unit:?}");
         }
     }
 }

@@ -102,8 +102,9 @@ proptest! {
             }
             let got = map.radiance(d);
             let want = smooth(d);
-            // At the 8 cube corners three faces meet and the fourth texel of the footprint is approximated.
-            let corner = snap == 3 && matches!(map.layout(), EnvLayout::VerticalCross | EnvLayout::HorizontalCross);
+            // At the 8 cube corners three faces meet and the fourth texel of the footprint is approximated; snap 2
+            // (a cube edge, |x| = |y|) comes within 1e-4 of a corner when |z| ≈ |x| (a saved regression).
+            let corner = (snap == 2 || snap == 3) && matches!(map.layout(), EnvLayout::VerticalCross | EnvLayout::HorizontalCross);
             let eps = if corner { 5e-3 } else { 2e-3 };
             for c in 0..3 {
                 prop_assert!((got[c] - want[c]).abs() < eps, "{:?} at {d:?}: {got:?} vs {want:?}", map.layout());
@@ -291,5 +292,30 @@ fn a_radiance_hdr_lat_long_reads_like_its_pixels() {
         for (a, b) in pa.iter().zip(pb) {
             assert!((a - b).abs() <= max / 128.0, "{a} vs {b}");
         }
+    }
+}
+
+/// Lookups do not depend on the direction's length, from subnormal to near f64::MAX, in every
+/// orientation (the rotation runs after the exact power-of-two scaling, so it cannot overflow either).
+#[test]
+fn lookups_at_any_length_equal_the_unit_lookup() {
+    let f = |d: [f64; 3]| [1.0 + d[0] as f32, 1.0 + d[1] as f32, 2.0 + d[2] as f32];
+    for orientation in [Orientation::IDENTITY, Orientation::rotation_z(0.7)] {
+        let map = EnvMap::from_fn(EnvLayout::LatLong, 32, 16, orientation, f).unwrap();
+        for d in [[0.5f64, -0.5, 0.7], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]] {
+            let unit = map.radiance(d);
+            for s in [2f64.powi(-1020), 1e-300, 1e-170, 1e170, 1e300, 2f64.powi(1023)] {
+                let got = map.radiance(d.map(|c| c * s));
+                assert!(got.iter().all(|v| v.is_finite()), "{d:?} × {s:e}: {got:?}");
+                for (g, u) in got.iter().zip(unit) {
+                    assert!((g - u).abs() <= 1e-5 * u.abs(), "{d:?} × {s:e}: {got:?} vs {unit:?}");
+                }
+            }
+        }
+        // The smallest subnormal along an axis is that axis.
+        assert_eq!(map.radiance([0.0, 0.0, -5e-324]), map.radiance([0.0, 0.0, -1.0]));
+        assert_eq!(map.radiance([0.0; 3]), [0.0; 3]);
+        assert_eq!(map.radiance([f64::NAN, 0.0, 1.0]), [0.0; 3]);
+        assert_eq!(map.radiance([f64::INFINITY, 0.0, 1.0]), [0.0; 3]);
     }
 }

@@ -135,3 +135,29 @@ fn mismatched_pictures_are_named() {
     let report = import_captured(&json, &out, &ImportOptions::default()).unwrap();
     assert_eq!(report.channels, Channels::Mono);
 }
+
+/// Any finite non-zero direction is a light, whatever its length: components are scaled by a power of two
+/// before squaring, so 1e200 or 5e-324 neither overflow nor underflow; zero and non-finite ones are refused.
+#[test]
+fn directions_of_any_finite_length_parse_and_normalise() {
+    let f = Path::new("l.lp");
+    for d in ["1e200 0 0", "0 -1e-170 0", "3e300 4e300 0", "5e-324 0 0", "1.7e308 -1.7e308 1.7e308"]
+    {
+        let list = parse_light_list(f, &format!("1\nimg.exr {d}\n")).unwrap();
+        let u = crate::envmap::unit(list[0].direction).unwrap();
+        let n = u.iter().map(|c| c * c).sum::<f64>().sqrt();
+        assert!((n - 1.0).abs() < 1e-15, "{d}: |unit| = {n}");
+    }
+    let u = crate::envmap::unit([3e300, 4e300, 0.0]).unwrap();
+    assert_close(&u.map(|c| c as f32), &[0.6, 0.8, 0.0], 1e-7);
+    for d in ["0 0 0", "nan 0 1", "inf 0 0", "1e309 0 0"] {
+        let e = parse_light_list(f, &format!("1\nimg.exr {d}\n")).unwrap_err();
+        assert!(matches!(e, Error::Invalid { part: Part::Line { line: 1 }, .. }), "{d}: {e}");
+    }
+    // JSON too.
+    let list = parse_light_list(
+        Path::new("l.json"),
+        r#"[{"file": "a.exr", "direction": [0, 1e300, 1e300]}]"#,
+    );
+    assert_eq!(list.unwrap().len(), 1);
+}
