@@ -108,12 +108,32 @@ impl Image {
     /// Writes an OpenEXR file (ZIP-compressed, lossless for the chosen precision), atomically. Channels are named
     /// `Y`, or `R`, `G`, `B` (and `A`).
     ///
+    /// At [`ExrPrecision::F16`] values round to nearest; a finite value beyond the f16 range (|v| > 65504) is an
+    /// error rather than a stored ±∞ (scale the image, or write F32). Nothing is written then.
+    ///
     /// # Errors
-    /// `Error::Exr`, `Error::Io`.
+    /// `Error::BadSample { Sample { x, y, channel } }` naming the first value beyond the f16 range at F16
+    /// precision; `Error::Exr`, `Error::Io`.
     pub fn write_exr(&self, path: impl AsRef<Path>, precision: ExrPrecision) -> Result<()> {
         use exr::prelude as ex;
         use exr::prelude::{AnyChannel, FlatSamples, f16};
         let path = path.as_ref();
+        if precision == ExrPrecision::F16
+            && let Some(i) = self.data.iter().position(|v| v.abs() > f16::MAX.to_f32())
+        {
+            let (px, channel) = (i / self.channels, i % self.channels);
+            let w = self.width as usize;
+            return Err(Error::BadSample {
+                file: path.into(),
+                part: Part::Sample {
+                    x: (px % w) as u32,
+                    y: (px / w) as u32,
+                    channel: channel as u32,
+                },
+                value: self.data[i],
+                reason: "beyond the f16 range (±65504)",
+            });
+        }
         let names: &[&str] = match self.channels {
             1 => &["Y"],
             3 => &["R", "G", "B"],

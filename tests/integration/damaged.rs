@@ -843,20 +843,22 @@ fn envmap_lookups_do_not_depend_on_the_direction_length() {
     }
 }
 
-/// Found while writing `picture_roundtrip`: `Image::write_exr` with f16 precision turns finite values beyond ±65504
-/// into ±∞ without an error, so the file it writes is one `read_picture` rejects by default.
+/// Found while writing `picture_roundtrip`: `Image::write_exr` with f16 precision turned finite values beyond
+/// ±65504 into ±∞ without an error, so `read_picture` rejected the file it wrote. Fixed: a typed error naming the
+/// first such sample, and nothing written.
 #[test]
 fn f16_exr_of_values_beyond_the_f16_range() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("sun.exr");
-    let image = Image::from_pixels(2, 1, 3, vec![1e6, 1.0, 0.5, 0.25, 0.0, 70000.0]).unwrap();
-    match image.write_exr(&path, iai_io::picture::ExrPrecision::F16) {
-        Err(e) => assert!(matches!(e, Error::BadSample { .. } | Error::Argument { .. }), "{e}"),
-        Ok(()) => match iai_io::read_picture(&path, &PictureOptions::default()) {
-            Ok(p) => assert!(p.image.pixels().iter().all(|v| v.is_finite())),
-            Err(e) => eprintln!(
-                "KNOWN BUG (write_exr(F16) stores 1e6 as infinity; reading it back fails: {e}): see the reliability report"
-            ),
-        },
-    }
+    let image = Image::from_pixels(2, 1, 3, vec![1.0, 1.0, 0.5, 0.25, 0.0, 70000.0]).unwrap();
+    let e = image.write_exr(&path, iai_io::picture::ExrPrecision::F16).unwrap_err();
+    assert!(
+        matches!(e, Error::BadSample { part: Part::Sample { x: 1, y: 0, channel: 2 }, value, .. } if value == 70000.0),
+        "{e}"
+    );
+    assert!(!path.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "a temporary file was left");
+    image.write_exr(&path, iai_io::picture::ExrPrecision::F32).unwrap();
+    let p = iai_io::read_picture(&path, &PictureOptions::default()).unwrap();
+    assert_eq!(p.image.pixels(), image.pixels());
 }

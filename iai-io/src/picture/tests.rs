@@ -187,3 +187,30 @@ fn damaged_and_foreign_pictures_are_errors_not_panics() {
         Err(Error::Io { .. })
     ));
 }
+
+/// At f16 precision a finite value beyond ±65504 is an error naming the sample, and nothing is written; 65504
+/// itself is stored.
+#[test]
+fn f16_exr_refuses_values_beyond_the_f16_range() {
+    let (dir, path) = scratch("sun.exr");
+    let ok = Image::from_pixels(2, 1, 1, vec![65504.0, 1.0]).unwrap();
+    ok.write_exr(&path, ExrPrecision::F16).unwrap();
+    assert_eq!(read_picture(&path, &PictureOptions::default()).unwrap().image, ok);
+    std::fs::remove_file(&path).unwrap();
+    for (i, v) in [(0, 1e6f32), (5, -65505.0), (11, f32::MAX)] {
+        let mut data = vec![0.5f32; 12];
+        data[i] = v;
+        let im = Image::from_pixels(2, 2, 3, data).unwrap();
+        let e = im.write_exr(&path, ExrPrecision::F16).unwrap_err();
+        let (x, y, channel) = ((i / 3 % 2) as u32, (i / 6) as u32, (i % 3) as u32);
+        assert!(
+            matches!(e, Error::BadSample { part: Part::Sample { x: ex, y: ey, channel: ec }, value, .. }
+                if (ex, ey, ec) == (x, y, channel) && value == v),
+            "{v} at {i}: {e}"
+        );
+        assert!(e.to_string().contains("f16"), "{e}");
+        assert!(dir_entries(dir.path()).is_empty(), "{v}: something was written");
+        im.write_exr(&path, ExrPrecision::F32).unwrap();
+        std::fs::remove_file(&path).unwrap();
+    }
+}
