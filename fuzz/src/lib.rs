@@ -978,6 +978,7 @@ pub fn picture(data: &[u8]) {
         non_finite: policy(0x10),
         negative: policy(0x20),
         limits: Limits { max_alloc: PICTURE_LIMIT },
+        ..PictureOptions::default()
     };
     match decode_picture(Path::new("fuzz"), &bytes, &options) {
         Ok(pic) => {

@@ -356,6 +356,13 @@ pub struct PictureOptions {
     pub negative: SamplePolicy,
     /// Allocation caps for decoding.
     pub limits: Limits,
+    /// The most pixels a picture may declare per byte of its file, checked from the header before anything is
+    /// decoded (a floor of [`PictureOptions::MIN_PIXEL_BUDGET`] pixels applies to tiny files). Decoding allocates
+    /// at most about 32 bytes per pixel, so this bounds memory by the file's size: a lying header over a few
+    /// bytes cannot make the decoder allocate gigabytes. Default 4096 (a 2048×1024 constant-colour picture from
+    /// this crate's writers holds 15–140 pixels per byte, zlib's best case about 1000, the shipped DWAB maps 1–6);
+    /// raise it (up to `u64::MAX`, no bound) for extremely compressible files.
+    pub max_pixels_per_byte: u64,
 }
 
 impl Default for PictureOptions {
@@ -365,11 +372,50 @@ impl Default for PictureOptions {
             non_finite: SamplePolicy::Reject,
             negative: SamplePolicy::Reject,
             limits: Limits::default(),
+            max_pixels_per_byte: PictureOptions::DEFAULT_PIXELS_PER_BYTE,
         }
     }
 }
 
 impl PictureOptions {
+    /// The default of [`PictureOptions::max_pixels_per_byte`].
+    pub const DEFAULT_PIXELS_PER_BYTE: u64 = 4096;
+
+    /// Pictures of up to this many pixels (256 × 256) pass the pixels-per-byte check whatever their file size.
+    pub const MIN_PIXEL_BUDGET: u64 = 1 << 16;
+
+    /// The most pixels a file of `file_bytes` bytes may declare under these options.
+    pub fn pixel_budget(&self, file_bytes: u64) -> u64 {
+        file_bytes.saturating_mul(self.max_pixels_per_byte).max(Self::MIN_PIXEL_BUDGET)
+    }
+
+    /// `Error::Limit` if `w × h` pixels exceed the budget of a `file_bytes`-byte file; the error counts bytes of
+    /// decoded RGBA f32 (16 per pixel).
+    fn check_pixels(
+        &self,
+        file: &Path,
+        format: &str,
+        w: u64,
+        h: u64,
+        file_bytes: u64,
+    ) -> Result<()> {
+        let pixels = w.saturating_mul(h);
+        let budget = self.pixel_budget(file_bytes);
+        if pixels > budget {
+            return Err(Error::Limit {
+                file: file.into(),
+                what: format!(
+                    "decoding a {w}x{h} {format} from a {file_bytes}-byte file (at most {} pixels per byte of \
+                     file, PictureOptions::max_pixels_per_byte)",
+                    self.max_pixels_per_byte
+                ),
+                needed: pixels.saturating_mul(16),
+                limit: budget.saturating_mul(16),
+            });
+        }
+        Ok(())
+    }
+
     /// Clamp-and-count for both non-finite and negative samples.
     pub fn clamping() -> PictureOptions {
         PictureOptions {
@@ -461,7 +507,7 @@ pub fn read_picture(path: impl AsRef<Path>, options: &PictureOptions) -> Result<
 /// As [`read_picture`].
 pub fn decode_picture(file: &Path, bytes: &[u8], options: &PictureOptions) -> Result<Picture> {
     let mut image = match sniff(bytes) {
-        Some(Format::Exr) => decode_exr(file, bytes, &options.limits)?,
+        Some(Format::Exr) => decode_exr(file, bytes, options)?,
         Some(Format::Hdr) => decode_image_crate(file, bytes, image::ImageFormat::Hdr, options)?,
         Some(Format::Png) => decode_image_crate(file, bytes, image::ImageFormat::Png, options)?,
         Some(Format::Pfm) => decode_pfm(file, bytes)?,
@@ -515,7 +561,8 @@ pub(crate) fn check_samples(
     Ok(report)
 }
 
-fn decode_exr(file: &Path, bytes: &[u8], limits: &Limits) -> Result<Image> {
+fn decode_exr(file: &Path, bytes: &[u8], options: &PictureOptions) -> Result<Image> {
+    let limits = &options.limits;
     use exr::prelude::traits::*;
     let exr_err = |source| Error::Exr { file: file.into(), source };
     let meta =
@@ -524,6 +571,7 @@ fn decode_exr(file: &Path, bytes: &[u8], limits: &Limits) -> Result<Image> {
         return Err(Error::invalid(file, Part::File, "at least one EXR header", "none"));
     };
     let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
+    options.check_pixels(file, "EXR", w, h, bytes.len() as u64)?;
     let needed =
         w.saturating_mul(h).saturating_mul(header.channels.list.len() as u64).saturating_mul(8);
     if needed > limits.max_alloc {
@@ -599,11 +647,17 @@ fn decode_image_crate(
     options: &PictureOptions,
 ) -> Result<Image> {
     use image::DynamicImage as D;
+    let err = |source| Error::Image { file: file.into(), source };
+    // The header alone first: refuse a size the file cannot plausibly hold before the decoder allocates for it.
+    let (w, h) = image::ImageReader::with_format(Cursor::new(bytes), format)
+        .into_dimensions()
+        .map_err(err)?;
+    let name = if format == image::ImageFormat::Png { "PNG" } else { "Radiance HDR" };
+    options.check_pixels(file, name, w.into(), h.into(), bytes.len() as u64)?;
     let mut reader = image::ImageReader::with_format(Cursor::new(bytes), format);
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(options.limits.max_alloc);
     reader.limits(limits);
-    let err = |source| Error::Image { file: file.into(), source };
     let decoded = reader.decode().map_err(err)?;
     let (w, h) = (decoded.width(), decoded.height());
     let lut8: Vec<f32> =

@@ -765,30 +765,38 @@ fn png_header(w: u32, h: u32) -> Vec<u8> {
     out
 }
 
-/// With the default limits (8 GiB), how much a tiny lying picture header makes the decoders allocate.
+/// With the default options, a tiny lying picture header makes the decoders allocate at most 32 bytes per pixel
+/// of the file's budget (`PictureOptions::pixel_budget`: 4096 pixels per byte of file, at least 65 536), and the
+/// error is `Limit`. Before the fix, a 53-byte HDR header allocated 4.8 GB (up to the 8 GiB `Limits::max_alloc`).
 #[test]
 fn default_limits_bound_lying_pictures_by_the_file() {
+    let mut exr = Vec::new();
+    exr.extend_from_slice(&[0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0]);
     let cases: Vec<(&str, Vec<u8>)> = vec![
         ("hdr 20000²", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 20000 +X 20000\n".to_vec()),
+        (
+            "hdr 30000² with a run",
+            b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 30000 +X 30000\n\x02\x02\x75\x30".to_vec(),
+        ),
+        ("hdr 2000²", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2000 +X 2000\n".to_vec()),
         ("png 20000²", png_header(20000, 20000)),
+        ("png 3000²", png_header(3000, 3000)),
+        ("pfm 100000²", b"PF\n100000 100000\n-1.0\n\0\0\0\0".to_vec()),
+        ("exr", exr),
     ];
+    let options = PictureOptions::default();
     let mut report = Vec::new();
-    let mut worst = 0;
     for (what, bytes) in cases {
-        let (r, peak) =
-            peak_during(|| decode_picture(Path::new(what), &bytes, &PictureOptions::default()));
-        assert!(r.is_err(), "{what}");
-        report.push(format!("{what}: {peak} bytes for {} bytes of file", bytes.len()));
-        worst = worst.max(peak);
+        let (r, peak) = peak_during(|| decode_picture(Path::new(what), &bytes, &options));
+        let e = r.expect_err(what);
+        let bound = 32 * options.pixel_budget(bytes.len() as u64) + (1 << 20);
+        report.push(format!("{what}: {peak} bytes for {} bytes of file ({e})", bytes.len()));
+        assert!(peak <= bound, "{what}: {peak} bytes allocated, bound {bound}: {e}");
+        if what.starts_with("hdr") {
+            assert!(matches!(e, Error::Limit { .. }), "{what}: {e}");
+        }
     }
-    if worst > 1 << 30 {
-        eprintln!(
-            "KNOWN GAP (picture decoders allocate from the declared size up to Limits::max_alloc, 8 GiB by default): {}",
-            report.join("; ")
-        );
-        return;
-    }
-    assert!(worst <= 1 << 30, "{}", report.join("; "));
+    eprintln!("lying pictures under the default options: {}", report.join("; "));
 }
 
 // ------------------------------------------------------------------------------------------------------------

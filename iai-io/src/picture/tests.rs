@@ -214,3 +214,56 @@ fn f16_exr_refuses_values_beyond_the_f16_range() {
         std::fs::remove_file(&path).unwrap();
     }
 }
+
+/// A header declaring more pixels than its file could plausibly hold is refused before decoding, in every
+/// format; a constant-colour 2048×1024 picture (the most compressible kind) from each writer reads with the
+/// default options.
+#[test]
+fn declared_sizes_are_bounded_by_the_file() {
+    let (_dir, path) = scratch("c");
+    let im = Image::from_fn(2048, 1024, 3, |_, _, px| px.fill(0.5));
+    type Writer<'a> = &'a dyn Fn(&Path) -> Result<()>;
+    let writers: [Writer<'_>; 5] = [
+        &|p| im.write_png(p, &PngOptions::default()),
+        &|p| im.write_png(p, &PngOptions { bits: PngBits::Sixteen, ..Default::default() }),
+        &|p| im.write_exr(p, ExrPrecision::F16),
+        &|p| im.write_hdr(p),
+        &|p| im.write_pfm(p),
+    ];
+    for (i, write) in writers.iter().enumerate() {
+        write(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let options = PictureOptions { response: Response::Linear, ..Default::default() };
+        let back = decode_picture(&path, &bytes, &options).unwrap();
+        assert_eq!((back.image.width(), back.image.height()), (2048, 1024), "writer {i}");
+        // At one pixel per byte the compressed formats are refused, by `Limit`, before decoding.
+        let strict = PictureOptions { max_pixels_per_byte: 1, ..options };
+        match decode_picture(&path, &bytes, &strict) {
+            Err(Error::Limit { needed, limit, .. }) => {
+                let budget = (bytes.len() as u64).max(PictureOptions::MIN_PIXEL_BUDGET);
+                assert_eq!((needed, limit), (2048 * 1024 * 16, budget * 16), "writer {i}")
+            }
+            Ok(_) => assert!(bytes.len() >= 2048 * 1024, "writer {i}: {} bytes", bytes.len()),
+            Err(e) => panic!("writer {i}: {e}"),
+        }
+    }
+    // Lying headers: a PNG IHDR and a Radiance header over a few bytes.
+    let mut chunk = b"IHDR".to_vec();
+    chunk.extend_from_slice(&60000u32.to_be_bytes());
+    chunk.extend_from_slice(&60000u32.to_be_bytes());
+    chunk.extend_from_slice(&[8, 2, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend_from_slice(&13u32.to_be_bytes());
+    png.extend_from_slice(&chunk);
+    png.extend_from_slice(&crc32fast::hash(&chunk).to_be_bytes());
+    let idat = b"IDAT\x78\x9c\x03\x00";
+    png.extend_from_slice(&4u32.to_be_bytes());
+    png.extend_from_slice(idat);
+    png.extend_from_slice(&crc32fast::hash(idat).to_be_bytes());
+    let hdr = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 20000 +X 20000\n".to_vec();
+    for bytes in [png, hdr] {
+        let e = decode_picture(&path, &bytes, &PictureOptions::default()).unwrap_err();
+        assert!(matches!(e, Error::Limit { .. }), "{e}");
+        assert!(e.to_string().contains("max_pixels_per_byte"), "{e}");
+    }
+}
