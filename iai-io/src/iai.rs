@@ -373,7 +373,10 @@ impl IaiWriter {
         header.validate(path)?;
         let m = header.direction_count();
         let mut file = AtomicFile::create(path)?;
-        let prefix = encode_prefix(header, &vec![0; m]);
+        // A provisional header with a zero magic: a temporary file left by a crashed writer is refused as
+        // `Magic` by every reader (as the `.lmap` writer's reserved zeros are); `finish` writes the real one.
+        let mut prefix = encode_prefix(header, &vec![0; m]);
+        prefix[..IAI_MAGIC.len()].fill(0);
         file.write_all(&prefix)?;
         let samples = header.samples_per_image();
         let bytes = samples * header.sample_type.size();

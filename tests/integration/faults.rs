@@ -193,7 +193,7 @@ fn dropping_a_writer_without_finish_keeps_the_old_file_or_none() {
 }
 
 /// The temporary file on disk during a write is never a file a reader accepts: the `.lmap` writer reserves zeros
-/// for its header, the `.iai` writer's provisional header has a zero checksum table and the final length.
+/// for its header, the `.iai` writer's provisional header has a zero magic (and a zero checksum table).
 #[test]
 fn a_reader_never_accepts_a_half_written_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -210,9 +210,10 @@ fn a_reader_never_accepts_a_half_written_file() {
         w.write_image(im).unwrap();
         let bytes = std::fs::read(temp(dir.path()).expect("a temporary file")).unwrap();
         seen_data |= bytes.len() > 128;
-        assert!(IaiReader::from_bytes(&bytes).is_err(), "{} bytes on disk accepted", bytes.len());
-        let lazy = IaiReader::from_bytes_with(&bytes, &ReadOptions::structure_only());
-        assert!(lazy.is_err(), "{} bytes on disk accepted without payload checks", bytes.len());
+        let e = IaiReader::from_bytes(&bytes).unwrap_err();
+        assert!(matches!(e, Error::Magic { .. }), "{} bytes on disk: {e}", bytes.len());
+        let e = IaiReader::from_bytes_with(&bytes, &ReadOptions::structure_only()).unwrap_err();
+        assert!(matches!(e, Error::Magic { .. }), "{} bytes on disk: {e}", bytes.len());
     }
     assert!(seen_data, "the writer never flushed: the test checks nothing");
     w.finish().unwrap();
@@ -391,7 +392,7 @@ fn a_crashed_writer_keeps_the_old_file_and_leaves_an_unreadable_temporary() {
     let bytes = std::fs::read(dir.path().join(&left[0])).unwrap();
     assert!(bytes.len() > 128, "the crash left {} bytes", bytes.len());
     let e = IaiReader::from_bytes_with(&bytes, &ReadOptions::structure_only()).unwrap_err();
-    assert!(matches!(e, Error::Truncated { .. }), "{e}");
+    assert!(matches!(e, Error::Magic { .. }), "{e}");
     assert!(IaiReader::from_bytes(&bytes).is_err());
 }
 

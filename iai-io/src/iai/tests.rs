@@ -224,6 +224,19 @@ fn drop_without_finish_keeps_the_old_file_and_leaves_no_temp() {
     assert!(r.is_err());
     assert_eq!(std::fs::read(&path).unwrap(), before);
     assert_eq!(dir_entries(dir.path()), ["keep.iai"]);
+    // A crashed writer's temporary file (here: flushed by hand) is refused by its magic.
+    let mut w = IaiWriter::create(&path, &header).unwrap();
+    for im in &images {
+        w.write_image(im).unwrap();
+    }
+    std::io::Write::flush(w.file.writer()).unwrap();
+    let temp = dir_entries(dir.path()).into_iter().find(|n| n.ends_with(".tmp")).unwrap();
+    let bytes = std::fs::read(dir.path().join(temp)).unwrap();
+    assert!(bytes.len() > 128);
+    let e = IaiReader::from_bytes_with(&bytes, &ReadOptions::structure_only()).unwrap_err();
+    assert!(matches!(e, Error::Magic { .. }), "{e}");
+    w.finish().unwrap();
+    assert_eq!(std::fs::read(&path).unwrap(), before, "the same images give the same file");
     // finish() with missing images fails and also keeps the old file.
     let mut w = IaiWriter::create(&path, &header).unwrap();
     w.write_image(&images[0]).unwrap();
