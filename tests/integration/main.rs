@@ -5,3 +5,4 @@ mod damaged;
 mod faults;
 mod fuzz_replay;
 mod mapping_stress;
+mod relight_stress;
