@@ -613,16 +613,6 @@ fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, 
             Codec::Quantized(Quantization { bits, scale, seed: u.arbitrary()? })
         }
     };
-    let mut maps = maps;
-    if matches!(codec, Codec::Quantized(_)) {
-        // Known bug (see tests/integration/damaged.rs, `quantized_values_near_f32_max_stay_finite`): a block
-        // whose largest value is within a few ulps of f32::MAX decodes to infinity. Stay below it.
-        maps.iter_mut().flatten().for_each(|v| {
-            if v.is_finite() {
-                *v = v.clamp(-3e38, 3e38);
-            }
-        });
-    }
     let sparsity = *u.choose(&[Sparsity::Dense, Sparsity::Sparse, Sparsity::Auto])?;
     let zero_threshold = *u.choose(&[0.0f32, 0.0, 0.01, 1.0])?;
     Ok((header, LmapWriteOptions { codec, sparsity, zero_threshold }, maps))
@@ -798,8 +788,8 @@ pub fn light_list(data: &[u8]) {
         if let Ok(list) = parse_light_list(file, &text) {
             assert!(!list.is_empty());
             for e in &list {
-                let n2: f64 = e.direction.iter().map(|c| c * c).sum();
-                assert!(n2.is_finite() && n2 > 0.0, "{:?}", e.direction);
+                let d = e.direction;
+                assert!(d.iter().all(|c| c.is_finite()) && d.iter().any(|&c| c != 0.0), "{d:?}");
             }
         }
         return;
@@ -841,17 +831,6 @@ pub fn light_list(data: &[u8]) {
         }
         t
     };
-    // Known bug (see tests/integration/damaged.rs, `light_lists_accept_any_finite_nonzero_direction`): the
-    // parser squares components before normalising, so it rejects valid directions whose squared length
-    // overflows or underflows. Such lists must at least be rejected cleanly.
-    let representable = lights.iter().all(|(_, d)| {
-        let n2: f64 = d.iter().map(|c| c * c).sum();
-        n2.is_finite() && n2 > 0.0
-    });
-    if !representable {
-        assert!(parse_light_list(file, &text).is_err());
-        return;
-    }
     let parsed = parse_light_list(file, &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(parsed.len(), lights.len());
     for (p, (f, d)) in parsed.iter().zip(&lights) {
