@@ -55,6 +55,11 @@
 
 #![deny(unsafe_code)]
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 mod atomic;
 mod block;
 pub mod envmap;
