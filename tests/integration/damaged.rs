@@ -458,8 +458,7 @@ fn index_entries_pointing_outside_the_file() {
     tried("index entries outside");
 }
 
-/// Two index entries sharing one payload. FORMAT.md does not forbid it and the reader accepts it (both decode
-/// the same bytes, checksums pass); issue 8 lists overlapping offsets as damage to reject.
+/// Two index entries sharing one payload (checksums pass): the reader rejects overlapping payloads.
 #[test]
 fn overlapping_index_entries() {
     let f = fixtures::lmap(Codec::F32);
@@ -477,18 +476,13 @@ fn overlapping_index_entries() {
     let dst = f.entry_at(k1, b1);
     let entry = bytes[src..src + 32].to_vec();
     patch(&mut bytes, dst, &entry, lmap_field::DATA_OFFSET);
-    let result = read_lmap(&bytes);
-    let Err(e) = result else {
-        // Still holds: no panic, and lightmap k1 block b1 now decodes lightmap k0's bytes.
-        let r = result.unwrap();
-        assert_eq!(r.block(k1, b1).to_dense(), r.block(k0, b0).to_dense());
-        eprintln!(
-            "KNOWN GAP (overlapping .lmap index entries are accepted): entries ({k0}, {b0}) and ({k1}, {b1}) share \
-             one payload; see the reliability report"
-        );
-        return;
-    };
-    assert!(matches!(e, Error::Invalid { part: Part::Block { .. } | Part::IndexTable, .. }), "{e}");
+    let e = read_lmap(&bytes).unwrap_err();
+    assert!(
+        matches!(e, Error::Invalid { part: Part::Block { lightmap, block }, .. }
+            if (lightmap, block) == (k0, b0) || (lightmap, block) == (k1, b1)),
+        "{e}"
+    );
+    tried("overlapping index entries");
 }
 
 #[test]
@@ -771,38 +765,47 @@ fn png_header(w: u32, h: u32) -> Vec<u8> {
     out
 }
 
-/// With the default limits (8 GiB), how much a tiny lying picture header makes the decoders allocate.
+/// With the default options, a tiny lying picture header makes the decoders allocate at most 32 bytes per pixel
+/// of the file's budget (`PictureOptions::pixel_budget`: 4096 pixels per byte of file, at least 65 536), and the
+/// error is `Limit`. Before the fix, a 53-byte HDR header allocated 4.8 GB (up to the 8 GiB `Limits::max_alloc`).
 #[test]
 fn default_limits_bound_lying_pictures_by_the_file() {
+    let mut exr = Vec::new();
+    exr.extend_from_slice(&[0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0]);
     let cases: Vec<(&str, Vec<u8>)> = vec![
         ("hdr 20000²", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 20000 +X 20000\n".to_vec()),
+        (
+            "hdr 30000² with a run",
+            b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 30000 +X 30000\n\x02\x02\x75\x30".to_vec(),
+        ),
+        ("hdr 2000²", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2000 +X 2000\n".to_vec()),
         ("png 20000²", png_header(20000, 20000)),
+        ("png 3000²", png_header(3000, 3000)),
+        ("pfm 100000²", b"PF\n100000 100000\n-1.0\n\0\0\0\0".to_vec()),
+        ("exr", exr),
     ];
+    let options = PictureOptions::default();
     let mut report = Vec::new();
-    let mut worst = 0;
     for (what, bytes) in cases {
-        let (r, peak) =
-            peak_during(|| decode_picture(Path::new(what), &bytes, &PictureOptions::default()));
-        assert!(r.is_err(), "{what}");
-        report.push(format!("{what}: {peak} bytes for {} bytes of file", bytes.len()));
-        worst = worst.max(peak);
+        let (r, peak) = peak_during(|| decode_picture(Path::new(what), &bytes, &options));
+        let e = r.expect_err(what);
+        let bound = 32 * options.pixel_budget(bytes.len() as u64) + (1 << 20);
+        report.push(format!("{what}: {peak} bytes for {} bytes of file ({e})", bytes.len()));
+        assert!(peak <= bound, "{what}: {peak} bytes allocated, bound {bound}: {e}");
+        if what.starts_with("hdr") {
+            assert!(matches!(e, Error::Limit { .. }), "{what}: {e}");
+        }
     }
-    if worst > 1 << 30 {
-        eprintln!(
-            "KNOWN GAP (picture decoders allocate from the declared size up to Limits::max_alloc, 8 GiB by default): {}",
-            report.join("; ")
-        );
-        return;
-    }
-    assert!(worst <= 1 << 30, "{}", report.join("; "));
+    eprintln!("lying pictures under the default options: {}", report.join("; "));
 }
 
 // ------------------------------------------------------------------------------------------------------------
 // Known bugs found by fuzzing (regression tests; see the reliability report)
 // ------------------------------------------------------------------------------------------------------------
 
-/// Found by `lmap_roundtrip`: the quantized codec's per-block step max|v|/127 rounds up, so 127 steps exceed a
-/// block maximum within a few ulps of f32::MAX and the stored value decodes to +∞ (and the recorded error is ∞).
+/// Found by `lmap_roundtrip`: the quantized codec's per-block step max|v|/127 rounded up, so 127 steps exceeded a
+/// block maximum within a few ulps of f32::MAX and the stored value decoded to +∞ (and the recorded error was ∞).
+/// Fixed: steps are capped at `MAX_QUANT_STEP` = f32::MAX/128; the value clamps, finite, within the recorded error.
 #[test]
 fn quantized_values_near_f32_max_stay_finite() {
     let mut header =
@@ -812,37 +815,26 @@ fn quantized_values_near_f32_max_stay_finite() {
     let bytes = fixtures::write_lmap(&header, &options, &[vec![f32::MAX, 1.0]]);
     let r = read_lmap(&bytes).unwrap();
     let v = lightmaps(&r)[0][0];
-    if !v.is_finite() {
-        eprintln!(
-            "KNOWN BUG (quantized step rounds up; f32::MAX decodes to {v}): see the reliability report"
-        );
-        return;
-    }
-    assert!(r.coefficient(0).max_abs_error.is_finite());
+    let err = r.coefficient(0).max_abs_error;
+    assert!(v.is_finite() && err.is_finite(), "f32::MAX decodes to {v}, recorded error {err}");
+    assert!((v - f32::MAX).abs() <= err, "f32::MAX decodes to {v:e}, recorded error {err:e}");
 }
 
-/// Found by `light_list`: the parser checks Σ c² (and the import divides by its root), which overflows for
-/// components above ~1.3e154 and underflows for components below ~1e-162, so valid finite non-zero directions are
-/// rejected as "not finite non-zero".
+/// Found by `light_list`: the parser checked Σ c² (and the import divided by its root), which overflowed for
+/// components above ~1.3e154 and underflowed for components below ~1e-162, so valid finite non-zero directions
+/// were rejected. Fixed: directions are scaled by an exact power of two before normalising.
 #[test]
 fn light_lists_accept_any_finite_nonzero_direction() {
     for d in ["1e200 0 0", "0 -1e-170 0", "3e300 4e300 0", "5e-324 0 0"] {
         let text = format!("1\nimg.exr {d}\n");
-        match iai_io::import::parse_light_list(Path::new("l.lp"), &text) {
-            Ok(list) => assert_eq!(list.len(), 1),
-            Err(e) => {
-                assert!(matches!(e, Error::Invalid { part: Part::Line { line: 1 }, .. }), "{e}");
-                eprintln!(
-                    "KNOWN BUG (light list direction {d} rejected: {e}): see the reliability report"
-                );
-                return;
-            }
-        }
+        let list = iai_io::import::parse_light_list(Path::new("l.lp"), &text)
+            .unwrap_or_else(|e| panic!("{d}: {e}"));
+        assert_eq!(list.len(), 1);
     }
 }
 
-/// Found while writing the stress suite: `EnvMap::radiance` accepts directions of any length, but squares them
-/// first, so finite directions above ~1e154 or below ~1e-162 in length give 0 instead of the map's radiance.
+/// Found while writing the stress suite: `EnvMap::radiance` squared directions first, so finite directions above
+/// ~1e154 or below ~1e-162 in length gave 0 instead of the map's radiance. Fixed as the light lists.
 #[test]
 fn envmap_lookups_do_not_depend_on_the_direction_length() {
     let map = EnvMap::from_fn(EnvLayout::LatLong, 16, 8, Orientation::IDENTITY, |d| {
@@ -853,29 +845,28 @@ fn envmap_lookups_do_not_depend_on_the_direction_length() {
     let unit = map.radiance(d);
     for s in [1e-170, 1e-300, 1e170, 1e300] {
         let got = map.radiance(d.map(|c| c * s));
-        if got != unit {
-            eprintln!(
-                "KNOWN BUG (EnvMap::radiance of a direction of length {s:e} is {got:?}, not {unit:?}): see the reliability report"
-            );
-            return;
+        for (g, u) in got.iter().zip(unit) {
+            assert!((g - u).abs() <= 1e-6 * u, "length {s:e}: {got:?}, not {unit:?}");
         }
     }
 }
 
-/// Found while writing `picture_roundtrip`: `Image::write_exr` with f16 precision turns finite values beyond ±65504
-/// into ±∞ without an error, so the file it writes is one `read_picture` rejects by default.
+/// Found while writing `picture_roundtrip`: `Image::write_exr` with f16 precision turned finite values beyond
+/// ±65504 into ±∞ without an error, so `read_picture` rejected the file it wrote. Fixed: a typed error naming the
+/// first such sample, and nothing written.
 #[test]
 fn f16_exr_of_values_beyond_the_f16_range() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("sun.exr");
-    let image = Image::from_pixels(2, 1, 3, vec![1e6, 1.0, 0.5, 0.25, 0.0, 70000.0]).unwrap();
-    match image.write_exr(&path, iai_io::picture::ExrPrecision::F16) {
-        Err(e) => assert!(matches!(e, Error::BadSample { .. } | Error::Argument { .. }), "{e}"),
-        Ok(()) => match iai_io::read_picture(&path, &PictureOptions::default()) {
-            Ok(p) => assert!(p.image.pixels().iter().all(|v| v.is_finite())),
-            Err(e) => eprintln!(
-                "KNOWN BUG (write_exr(F16) stores 1e6 as infinity; reading it back fails: {e}): see the reliability report"
-            ),
-        },
-    }
+    let image = Image::from_pixels(2, 1, 3, vec![1.0, 1.0, 0.5, 0.25, 0.0, 70000.0]).unwrap();
+    let e = image.write_exr(&path, iai_io::picture::ExrPrecision::F16).unwrap_err();
+    assert!(
+        matches!(e, Error::BadSample { part: Part::Sample { x: 1, y: 0, channel: 2 }, value, .. } if value == 70000.0),
+        "{e}"
+    );
+    assert!(!path.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "a temporary file was left");
+    image.write_exr(&path, iai_io::picture::ExrPrecision::F32).unwrap();
+    let p = iai_io::read_picture(&path, &PictureOptions::default()).unwrap();
+    assert_eq!(p.image.pixels(), image.pixels());
 }
