@@ -13,12 +13,13 @@ use iai_io::{
 };
 
 /// The `relight` binary, built once per test run by cargo (the `tests` package cannot name another package's
-/// binary directly).
+/// binary directly), in the test profile: it reuses the optimised `relight` library this test binary was
+/// linked with, so only the command's own code is compiled and the tests run an optimised command.
 fn relight_exe() -> &'static Path {
     static EXE: OnceLock<PathBuf> = OnceLock::new();
     EXE.get_or_init(|| {
         let out = Command::new(env!("CARGO"))
-            .args(["build", "--quiet", "-p", "relight", "--bin", "relight"])
+            .args(["build", "--quiet", "--profile", "test", "-p", "relight", "--bin", "relight"])
             .arg("--message-format=json-render-diagnostics")
             .current_dir(env!("CARGO_MANIFEST_DIR"))
             .output()
