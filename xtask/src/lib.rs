@@ -1,8 +1,9 @@
 //! The project's automation as a library, so that `cargo xtask` stays a thin command line over it:
-//! scene capture ([`capture`]) now, the paper's experiments later.
+//! scene capture ([`capture`]), the paper's experiments ([`paper`]), the report toolkit ([`report`]) and fuzzing ([`fuzz`]).
 
 pub mod capture;
 pub mod fuzz;
+pub mod paper;
 pub mod report;
 
 /// The repository root (the parent of this crate's directory), found from `CARGO_MANIFEST_DIR`.

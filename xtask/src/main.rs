@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use xtask::capture::bench::{self, BenchOptions};
 use xtask::capture::mesh::UpAxis;
 use xtask::capture::{CaptureConfig, DENSE_FULL, DENSE_QUICK, Progress, Scale};
+use xtask::paper::PaperConfig;
 
 /// Project automation for the isocube relighting workspace.
 #[derive(Parser)]
@@ -32,12 +33,24 @@ enum Up {
 enum Command {
     /// Reproduce the seed paper's experiments and write `target/paper/report.md`.
     Paper {
-        /// The quick scale (the default).
-        #[arg(long, conflicts_with = "full")]
+        /// The quick scale (the default): 128² images, N = 32 (and 64 for TEAPOT), T = 120 frames.
+        #[arg(long, conflicts_with_all = ["full", "smoke"])]
         quick: bool,
-        /// The paper's scale (256² images, 120-frame sequences) instead of the quick default.
-        #[arg(long)]
+        /// The paper's scale (256² images, controls at D = 81,920, every frame) instead of the quick default.
+        #[arg(long, conflicts_with = "smoke")]
         full: bool,
+        /// A tiny pipeline check: 16² images, N = 4 and 8, 3 frames (what the smoke test runs).
+        #[arg(long)]
+        smoke: bool,
+        /// Rebuild the captures and lightmaps even if cached ones exist.
+        #[arg(long)]
+        fresh: bool,
+        /// Output directory (default: `<repo>/target/paper`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Hide the progress bars.
+        #[arg(long)]
+        quiet: bool,
     },
     /// Capture every dataset of the experiments (IAIs, lighting sequences, control images) into
     /// `target/paper/data/`, reusing what an earlier run with the same parameters made.
@@ -95,16 +108,15 @@ fn main() {
 fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Paper { quick: _, full } => {
-            let scale = if full { "full" } else { "quick" };
-            println!("cargo xtask paper ({scale}): not implemented yet.");
-            println!("It will capture TEAPOT and BUNNY on the isocube and the cube map (N = 32),");
-            println!("render the dense 81,920-light controls and the rotating HDR sequences,");
-            println!(
-                "build IsoSW, CSW and SH lightmaps, and reproduce Figs. 1 and 13-18 of the paper"
-            );
-            println!("in target/paper/report.md with plots.");
-            println!("The datasets are ready: `cargo xtask capture` (xtask::capture::ensure).");
+        Command::Paper { quick: _, full, smoke, fresh, out, quiet } => {
+            let scale = if full {
+                Scale::Full
+            } else if smoke {
+                Scale::Smoke
+            } else {
+                Scale::Quick
+            };
+            paper(scale, fresh, out, quiet)?;
         }
         Command::Capture { quick: _, full, smoke, fresh, out, mesh, up, quiet } => {
             let scale = if full {
@@ -198,6 +210,31 @@ fn capture(
     }
     println!("\nindex: {}", datasets.out_dir.join("datasets.json").display());
     println!("wall time: {:.1} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn paper(scale: Scale, fresh: bool, out: Option<PathBuf>, quiet: bool) -> anyhow::Result<()> {
+    let root = xtask::repo_root();
+    let mut config = PaperConfig::new(scale, &root);
+    config.fresh = fresh;
+    if let Some(out) = out {
+        config = config.with_out_dir(&out);
+    }
+    let progress = if quiet { Progress::Hidden } else { Progress::Bars };
+    let outcome = xtask::paper::run(&config, progress)?;
+    println!("# cargo xtask paper ({scale:?}), {} threads\n", rayon::current_num_threads());
+    println!("| stage | seconds |");
+    println!("|---|---|");
+    for s in &outcome.stages {
+        println!("| {} | {:.1} |", s.name, s.seconds);
+    }
+    println!();
+    println!("{}", xtask::paper::write::headline_table(&config, &outcome.results));
+    for w in &outcome.warnings {
+        println!("warning: {w}");
+    }
+    println!("report: {}", outcome.report.display());
+    println!("wall time: {:.1} s", outcome.seconds);
     Ok(())
 }
 

@@ -1,0 +1,438 @@
+//! The measurements: lighting errors (Fig. 13), image errors against the controls (Figs. 14, 15, the selection
+//! schemes and the brute-force floor), and run times (the Pareto plot).
+
+use std::time::Instant;
+
+use anyhow::Context;
+use iai_io::{EnvMap, IaiReader, LmapReader};
+use ndarray::{Array2, s};
+use rayon::prelude::*;
+use relight::metrics::{image_error, lighting_error, lighting_error_dense};
+use relight::{
+    DenseSet, Grid, LightingBasis, Priority, Projector, Relighter, Renderer, Selector, SphereGrid,
+    Term, TermOrder, Weighting, brute_force_into, quadrature_weights,
+};
+
+use super::config::{PARETO_COUNTS, PaperConfig};
+use super::lightmaps::{LmapFile, LmapKind};
+use super::samples::{Choice, Key, Metric, Results, Sample, Timing, median};
+use crate::capture::{ControlDataset, LightingData};
+use crate::report::{Method, Selection};
+
+/// A lighting sequence with its map decoded once.
+pub struct Sequence<'a> {
+    /// The definition.
+    pub data: &'a LightingData,
+    /// The map (identity orientation; frames are rotations of it).
+    pub map: EnvMap,
+}
+
+impl Sequence<'_> {
+    /// The name (`grace`, `stpeter`, …).
+    pub fn name(&self) -> &str {
+        self.data.name()
+    }
+}
+
+/// The relight priority of a selection scheme.
+pub fn priority(selection: Selection) -> Priority {
+    match selection {
+        Selection::AreaWeighted => Priority::Area,
+        Selection::Magnitude => Priority::Magnitude,
+        Selection::TransportWeighted => Priority::Transport,
+    }
+}
+
+/// The report's method of a lightmap basis.
+pub fn method_of(kind: LmapKind) -> Method {
+    match kind {
+        LmapKind::IsoHaar => Method::IsoSw,
+        LmapKind::CubeHaar => Method::Csw,
+        LmapKind::Sh { .. } => Method::Sh,
+    }
+}
+
+/// Fig. 13: eq. 15 for IsoSW and CSW (area-weighted and magnitude selection) and SH, on each grid's samples and
+/// on the dense set, for every count of the configuration (and M, whose dense error is the grid's floor), over
+/// the lighting frames of each sequence. Lighting only: no scene is involved.
+///
+/// # Errors
+/// Projection or metric errors (non-finite radiance).
+pub fn lighting_errors(
+    cfg: &PaperConfig,
+    sequences: &[Sequence<'_>],
+) -> anyhow::Result<Vec<Sample>> {
+    let n = cfg.n;
+    let iso = Grid::isocube(n)?;
+    let cube = Grid::cubemap(n)?;
+    let dense = DenseSet::fibonacci(cfg.dense_lighting)?;
+    let bases = [
+        (Method::IsoSw, LightingBasis::Haar { grid: iso, weighting: Weighting::Lighting }),
+        (Method::Csw, LightingBasis::Haar { grid: cube, weighting: Weighting::Lighting }),
+        (Method::Sh, LightingBasis::Sh { order: cfg.sh_order, quadrature: iso }),
+    ];
+    let mut out = Vec::new();
+    for (method, basis) in bases {
+        let dense = dense.clone().with_grid(&basis.grid());
+        let m = basis.coefficient_count();
+        for seq in sequences {
+            let projector = Projector::new(&basis, &seq.map, cfg.sampling)?;
+            let transform = projector.transform();
+            let frames = PaperConfig::frames(seq.data.frames(), cfg.lighting_frame_stride);
+            let schemes: Vec<Choice> = if method == Method::Sh {
+                vec![Choice::Degree]
+            } else {
+                vec![Choice::Scheme(Selection::AreaWeighted), Choice::Scheme(Selection::Magnitude)]
+            };
+            let mut counts = match method {
+                Method::Sh => cfg.sh_counts(),
+                _ => cfg.counts_below(m),
+            };
+            counts.push(m);
+            counts.dedup();
+            let per_frame: Vec<anyhow::Result<Vec<Sample>>> = frames
+                .par_iter()
+                .map(|&t| {
+                    let angle = seq.data.angle_rad(t);
+                    let lighting = projector.project(angle)?;
+                    let mut reference = vec![[0.0; 3]; dense.len()];
+                    dense.sample_env(&seq.map, angle, &mut reference)?;
+                    let mut samples = Vec::new();
+                    for &choice in &schemes {
+                        let terms: Vec<Term> = match choice {
+                            Choice::Scheme(sel) => {
+                                let mut selector = Selector::new(priority(sel), transform.areas())?
+                                    .with_order(TermOrder::Priority);
+                                selector.select(lighting.coefficients(), m)?
+                            }
+                            _ => lighting.all_terms(),
+                        };
+                        for &c in &counts {
+                            let terms = &terms[..c.min(terms.len())];
+                            let key = |metric| Key {
+                                scene: String::new(),
+                                lighting: seq.name().to_owned(),
+                                method,
+                                n,
+                                choice,
+                                metric,
+                            };
+                            let grid_error = lighting_error(transform, &lighting, terms)?;
+                            samples.push(Sample {
+                                key: key(Metric::LightingGrid),
+                                count: c,
+                                frame: t,
+                                value: grid_error,
+                            });
+                            let dense_error =
+                                lighting_error_dense(transform, terms, &dense, &reference)?;
+                            samples.push(Sample {
+                                key: key(Metric::LightingDense),
+                                count: c,
+                                frame: t,
+                                value: dense_error,
+                            });
+                        }
+                    }
+                    Ok(samples)
+                })
+                .collect();
+            for s in per_frame {
+                out.extend(s?);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The control frames of one scene under one sequence, loaded once (covered pixels × 3).
+pub struct Controls {
+    /// The lighting.
+    pub lighting: String,
+    /// (frame, image).
+    pub frames: Vec<(usize, Vec<f32>)>,
+}
+
+impl Controls {
+    /// Loads `frames` of `lighting` from `control`.
+    ///
+    /// # Errors
+    /// If a frame is missing or unreadable.
+    pub fn load(
+        control: &ControlDataset,
+        lighting: &str,
+        frames: &[usize],
+    ) -> anyhow::Result<Self> {
+        let frames = frames
+            .iter()
+            .map(|&t| Ok((t, control.load_frame(lighting, t)?)))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Controls { lighting: lighting.to_owned(), frames })
+    }
+}
+
+/// Figs. 14 and 15, the selection schemes and the floor: eq. 16 of one lightmap set against the controls, at
+/// every count (rendered incrementally: the top M′ of a priority list is a prefix of the top M″), for every
+/// scheme (all three at the main N, area-weighted at the fine N; SH by degree), and brute force (every
+/// coefficient, one GEMM over all lightmaps and frames) for the Haar sets.
+///
+/// # Errors
+/// Render, read or metric errors.
+pub fn image_errors(
+    cfg: &PaperConfig,
+    file: &LmapFile,
+    lmap: &LmapReader,
+    sequences: &[Sequence<'_>],
+    controls: &[Controls],
+    stage: &crate::capture::progress::Stage,
+) -> anyhow::Result<Vec<Sample>> {
+    let method = method_of(file.kind);
+    let m = lmap.lightmap_count();
+    let renderer = Renderer::new(lmap);
+    let len = renderer.output_len();
+    let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
+    let schemes: Vec<Choice> = match file.kind {
+        LmapKind::Sh { .. } => vec![Choice::Degree],
+        _ if file.n == cfg.n => Selection::ALL.iter().map(|&s| Choice::Scheme(s)).collect(),
+        _ => vec![Choice::Scheme(Selection::AreaWeighted)],
+    };
+    let counts = match file.kind {
+        LmapKind::Sh { .. } => cfg.sh_counts(),
+        _ => cfg.counts_below(m),
+    };
+    let max_count = counts.last().copied().unwrap_or(0);
+    let mut out = Vec::new();
+    let (mut accum, mut delta) = (vec![0.0f32; len], vec![0.0f32; len]);
+    for seq in sequences {
+        let Some(ctrl) = controls.iter().find(|c| c.lighting == seq.name()) else { continue };
+        let projector = Projector::for_lmap(lmap.header(), &seq.map, cfg.sampling)?;
+        let mut lighting = projector.new_lighting();
+        let mut all_coefficients = Vec::new();
+        for (t, control) in &ctrl.frames {
+            projector.project_into(seq.data.angle_rad(*t), &mut lighting)?;
+            if method != Method::Sh {
+                all_coefficients.push(lighting.coefficients().to_vec());
+            }
+            for &choice in &schemes {
+                let terms: Vec<Term> = match choice {
+                    Choice::Scheme(sel) => {
+                        let mut selector =
+                            Selector::for_lmap(priority(sel), lmap).with_order(TermOrder::Priority);
+                        if cfg.skip_zero_lightmaps {
+                            selector = selector.skipping(&zero);
+                        }
+                        selector.select(lighting.coefficients(), max_count)?
+                    }
+                    _ => lighting.all_terms(),
+                };
+                accum.fill(0.0);
+                let mut done = 0;
+                for &c in &counts {
+                    let end = c.min(terms.len());
+                    if end > done {
+                        renderer.render_into(&terms[done..end], &mut delta)?;
+                        accum.iter_mut().zip(&delta).for_each(|(a, d)| *a += d);
+                        done = end;
+                    }
+                    let key = Key {
+                        scene: file.scene.clone(),
+                        lighting: seq.name().to_owned(),
+                        method,
+                        n: file.n,
+                        choice,
+                        metric: Metric::Image,
+                    };
+                    let value = image_error(&accum, control)?;
+                    out.push(Sample { key, count: c, frame: *t, value });
+                }
+                stage.advance(0, done as u64);
+            }
+            stage.advance(1, 0);
+        }
+        if method != Method::Sh {
+            let images = full_renders(lmap, &all_coefficients)?;
+            stage.advance(0, (m * images.len()) as u64);
+            for ((t, control), image) in ctrl.frames.iter().zip(&images) {
+                let key = Key {
+                    scene: file.scene.clone(),
+                    lighting: seq.name().to_owned(),
+                    method,
+                    n: file.n,
+                    choice: Choice::All,
+                    metric: Metric::Image,
+                };
+                out.push(Sample { key, count: m, frame: *t, value: image_error(image, control)? });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Σₖ λₖ μₖ(t) over every lightmap k for every frame t at once (= brute force, eq. 3, by the exactness of the
+/// full-coefficient relight): per block of lightmaps and channel, one f64 GEMM (frames × lightmaps) ·
+/// (lightmaps × pixels). Returns covered pixels × 3 per frame.
+///
+/// # Errors
+/// If a lightmap cannot be read.
+pub fn full_renders(
+    lmap: &LmapReader,
+    coefficients: &[Vec<[f32; 3]>],
+) -> anyhow::Result<Vec<Vec<f32>>> {
+    const BLOCK: usize = 128;
+    let (m, p, ch) = (lmap.lightmap_count(), lmap.covered_pixels(), lmap.channels());
+    let frames = coefficients.len();
+    let mut acc: Vec<Array2<f64>> = (0..3).map(|_| Array2::zeros((frames, p))).collect();
+    let mut buf = vec![0.0f32; p * ch];
+    let mut lambda = Array2::<f64>::zeros((BLOCK, p * ch));
+    for k0 in (0..m).step_by(BLOCK) {
+        let b = BLOCK.min(m - k0);
+        for j in 0..b {
+            lmap.read_lightmap_into(k0 + j, &mut buf)?;
+            lambda.row_mut(j).iter_mut().zip(&buf).for_each(|(d, &v)| *d = f64::from(v));
+        }
+        for (c, acc) in acc.iter_mut().enumerate() {
+            let stored = if ch == 1 { 0 } else { c };
+            let lam = lambda.slice(s![..b, stored..;ch]);
+            let mu =
+                Array2::from_shape_fn((frames, b), |(t, j)| f64::from(coefficients[t][k0 + j][c]));
+            ndarray::linalg::general_mat_mul(1.0, &mu, &lam, 1.0, acc);
+        }
+    }
+    Ok((0..frames).map(|t| (0..p * 3).map(|i| acc[i % 3][[t, i / 3]] as f32).collect()).collect())
+}
+
+/// The run-time experiment for one lightmap set under one sequence: the median time per frame of the
+/// `Relighter` (projection, selection, render) at each count of [`PARETO_COUNTS`] below M, over
+/// `timing_frames` frames spread over the sequence after one warm-up frame; SH by degree prefix at the SH
+/// counts nearest to them.
+///
+/// # Errors
+/// Relighter errors.
+pub fn time_lmap(
+    cfg: &PaperConfig,
+    file: &LmapFile,
+    lmap: &LmapReader,
+    seq: &Sequence<'_>,
+) -> anyhow::Result<Vec<Timing>> {
+    let method = method_of(file.kind);
+    let m = lmap.lightmap_count();
+    let frames = PaperConfig::spread_frames(seq.data.frames(), cfg.timing_frames);
+    let mut out = Vec::new();
+    let grid = match file.kind {
+        LmapKind::CubeHaar => "cubemap",
+        _ => "isocube",
+    };
+    let counts: Vec<usize> = match file.kind {
+        LmapKind::Sh { .. } => {
+            let sh = cfg.sh_counts();
+            let mut v: Vec<usize> = PARETO_COUNTS
+                .iter()
+                .filter_map(|&c| sh.iter().copied().filter(|&s| s <= c).max())
+                .collect();
+            v.dedup();
+            v
+        }
+        _ => PARETO_COUNTS.iter().copied().filter(|&c| c < m).collect(),
+    };
+    let mut frame = Vec::new();
+    for count in counts {
+        let mut relighter = Relighter::builder()
+            .terms(count)
+            .select(Priority::Area)
+            .sampling(cfg.sampling)
+            .skip_zero_lightmaps(cfg.skip_zero_lightmaps)
+            .build(lmap)?;
+        let env = relighter.environment(&seq.map)?;
+        frame.resize(relighter.output_len(), 0.0);
+        let (mut totals, mut renders) = (Vec::new(), Vec::new());
+        if let LmapKind::Sh { .. } = file.kind {
+            let projector = env.projector();
+            let mut lighting = projector.new_lighting();
+            let renderer = relighter.renderer();
+            for (i, &t) in std::iter::once(&frames[0]).chain(&frames).enumerate() {
+                let t0 = Instant::now();
+                projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+                let terms = &lighting.all_terms()[..count];
+                let t1 = Instant::now();
+                renderer.render_into(terms, &mut frame)?;
+                let t2 = Instant::now();
+                if i > 0 {
+                    totals.push((t2 - t0).as_secs_f64() * 1e3);
+                    renders.push((t2 - t1).as_secs_f64() * 1e3);
+                }
+            }
+        } else {
+            for (i, &t) in std::iter::once(&frames[0]).chain(&frames).enumerate() {
+                let timings = relighter.relight_into(&env, seq.data.angle_rad(t), &mut frame)?;
+                if i > 0 {
+                    totals.push(timings.total().as_secs_f64() * 1e3);
+                    renders.push(timings.render.as_secs_f64() * 1e3);
+                }
+            }
+        }
+        out.push(Timing {
+            scene: file.scene.clone(),
+            lighting: seq.name().to_owned(),
+            method,
+            grid,
+            n: file.n,
+            count,
+            frames: totals.len(),
+            total_ms: median(&mut totals),
+            render_ms: median(&mut renders),
+        });
+    }
+    Ok(out)
+}
+
+/// Brute force (eq. 3 over every light of the IAI's grid, [`relight::brute_force_into`]) timed over
+/// `brute_timing_frames` frames: median total (grid sampling + eq. 3) and eq. 3 alone.
+///
+/// # Errors
+/// If the IAI cannot be read or relit.
+pub fn time_brute(
+    cfg: &PaperConfig,
+    file: &LmapFile,
+    seq: &Sequence<'_>,
+) -> anyhow::Result<Timing> {
+    let iai =
+        IaiReader::open(&file.iai).with_context(|| format!("reading {}", file.iai.display()))?;
+    let grid = Grid::from_direction_source(&iai.header().directions)
+        .context("the IAI is not on a grid")?;
+    let basis = LightingBasis::Haar { grid, weighting: Weighting::Lighting };
+    let projector = Projector::new(&basis, &seq.map, cfg.sampling)?;
+    let sampler = projector.sampler();
+    let mut radiance = vec![[0.0; 3]; grid.texel_count()];
+    let mut out = vec![0.0f32; iai.covered_pixels() * 3];
+    let frames = PaperConfig::spread_frames(seq.data.frames(), cfg.brute_timing_frames);
+    let (mut totals, mut renders) = (Vec::new(), Vec::new());
+    for &t in &frames {
+        let t0 = Instant::now();
+        sampler.sample_into(seq.data.angle_rad(t), &mut radiance)?;
+        let weights = quadrature_weights(&grid, &radiance)?;
+        let t1 = Instant::now();
+        brute_force_into(&iai, &weights, &mut out)?;
+        let t2 = Instant::now();
+        totals.push((t2 - t0).as_secs_f64() * 1e3);
+        renders.push((t2 - t1).as_secs_f64() * 1e3);
+    }
+    Ok(Timing {
+        scene: file.scene.clone(),
+        lighting: seq.name().to_owned(),
+        method: Method::BruteForce,
+        grid: match file.kind {
+            LmapKind::CubeHaar => "cubemap",
+            _ => "isocube",
+        },
+        n: file.n,
+        count: grid.texel_count(),
+        frames: totals.len(),
+        total_ms: median(&mut totals),
+        render_ms: median(&mut renders),
+    })
+}
+
+/// Adds the samples of `more` to `results`.
+pub fn extend(results: &mut Results, more: Vec<Sample>) {
+    results.samples.extend(more);
+}

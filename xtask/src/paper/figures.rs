@@ -1,0 +1,152 @@
+//! The image figures (Figs. 1, 16, 17, 18): the control, CSW and IsoSW at 49, 60, 100 and 200 coefficients,
+//! each with its eq. 16 error, and the false-colour error images, saved as PNG and EXR panels and a montage.
+
+use std::path::Path;
+
+use anyhow::Context;
+use iai_io::{EnvMap, LmapReader};
+use relight::metrics::image_error;
+use relight::{Background, Priority, Relighter};
+
+use super::config::{FIGURE_COUNTS, PaperConfig};
+use super::lightmaps::LmapFile;
+use crate::capture::Datasets;
+use crate::report::{Colormap, ErrorImage, ErrorScale, ImageFigure, Method, ToneMap};
+
+/// One image figure of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FigureSpec {
+    /// File stem (`fig16`).
+    pub name: &'static str,
+    /// What the paper's figure shows.
+    pub title: &'static str,
+    /// The scene.
+    pub scene: &'static str,
+    /// The lighting.
+    pub lighting: &'static str,
+}
+
+/// The four image figures.
+pub const FIGURES: [FigureSpec; 4] = [
+    FigureSpec {
+        name: "fig1",
+        title: "Fig. 1: BUNNY under an area light from above (zenith disc)",
+        scene: "bunny",
+        lighting: "zenith-disc",
+    },
+    FigureSpec {
+        name: "fig16",
+        title: "Fig. 16: TEAPOT under GRACE (studio stand-in), frame 0",
+        scene: "teapot",
+        lighting: "grace",
+    },
+    FigureSpec {
+        name: "fig17",
+        title: "Fig. 17: BUNNY under ST. PETER (courtyard stand-in), frame 0",
+        scene: "bunny",
+        lighting: "stpeter",
+    },
+    FigureSpec {
+        name: "fig18",
+        title: "Fig. 18: TEAPOT under a strong area light at a cube-face centre",
+        scene: "teapot",
+        lighting: "face-disc",
+    },
+];
+
+/// What one figure measured: (method, count, eq. 16 error) per panel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FigureResult {
+    /// The figure.
+    pub spec: FigureSpec,
+    /// The montage PNG.
+    pub montage: std::path::PathBuf,
+    /// (method, coefficients, eq. 16 error).
+    pub errors: Vec<(Method, usize, f64)>,
+}
+
+/// Draws `spec` from the CSW and IsoSW sets of its scene (`iso`, `cube`, at the main N) into `dir`.
+///
+/// # Errors
+/// Missing datasets, render or write errors.
+pub fn draw(
+    cfg: &PaperConfig,
+    data: &Datasets,
+    spec: FigureSpec,
+    iso: &LmapFile,
+    cube: &LmapFile,
+    dir: &Path,
+) -> anyhow::Result<FigureResult> {
+    let lighting =
+        data.lighting(spec.lighting).with_context(|| format!("no lighting {}", spec.lighting))?;
+    let map: EnvMap = lighting.load_map()?;
+    let angle = lighting.angle_rad(0);
+    let control_set =
+        data.control(spec.scene).with_context(|| format!("no {} control", spec.scene))?;
+    let control = control_set.load_frame(spec.lighting, 0)?;
+    let black = Background::Color([0.0; 3]);
+    let mut panels = Vec::new();
+    let mut control_image = None;
+    for (method, file) in [(Method::Csw, cube), (Method::IsoSw, iso)] {
+        let lmap = LmapReader::open(&file.path)
+            .with_context(|| format!("reading {}", file.path.display()))?;
+        for &count in FIGURE_COUNTS.iter().filter(|&&c| c < lmap.lightmap_count()) {
+            let mut relighter = Relighter::builder()
+                .terms(count)
+                .select(Priority::Area)
+                .sampling(cfg.sampling)
+                .skip_zero_lightmaps(cfg.skip_zero_lightmaps)
+                .build(&lmap)?;
+            let env = relighter.environment(&map)?;
+            let mut covered = vec![0.0; relighter.output_len()];
+            relighter.relight_into(&env, angle, &mut covered)?;
+            let error = image_error(&covered, &control)?;
+            let layout = relighter.renderer().layout();
+            if control_image.is_none() {
+                control_image = Some(layout.compose(&control, &black)?);
+            }
+            panels.push((method, count, layout.compose(&covered, &black)?, error));
+        }
+    }
+    let control_image = control_image.context("no figure counts below M")?;
+    let error_images = panels
+        .iter()
+        .map(|(_, _, img, _)| ErrorImage::relative(img, &control_image))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let refs: Vec<&ErrorImage> = error_images.iter().collect();
+    let scale = ErrorScale::from_percentile(&refs, 0.99, Colormap::Viridis);
+    let columns = 1 + FIGURE_COUNTS.len();
+    let mut fig = ImageFigure::new(dir, spec.name, columns, ToneMap::auto(&control_image))
+        .title(spec.title)
+        .error_scale(scale);
+    let dense = format!("{} lights", control_set.dense);
+    fig.hdr("control", &control_image, &["control", &dense])?;
+    let mut errors = Vec::new();
+    for method in [Method::Csw, Method::IsoSw] {
+        if method == Method::IsoSw {
+            fig.blank();
+        }
+        for (m, count, img, error) in panels.iter().filter(|p| p.0 == method) {
+            let key = format!("{}_{count}", m.label().to_lowercase());
+            fig.hdr(
+                &key,
+                img,
+                &[
+                    &format!("{}, {count} coefficients", m.label()),
+                    &format!("eq. 16 error {error:.4}"),
+                ],
+            )?;
+            errors.push((*m, *count, *error));
+        }
+    }
+    for method in [Method::Csw, Method::IsoSw] {
+        fig.blank();
+        for ((m, count, _, _), err) in panels.iter().zip(&error_images).filter(|p| p.0.0 == method)
+        {
+            let key = format!("{}_{count}_err", m.label().to_lowercase());
+            fig.error(&key, err, &[&format!("|{} − control|, {count}", m.label())])?;
+        }
+    }
+    let files = fig.finish()?;
+    Ok(FigureResult { spec, montage: files.montage, errors })
+}

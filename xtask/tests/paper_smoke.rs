@@ -1,0 +1,103 @@
+//! The whole `cargo xtask paper` pipeline at the smoke scale (16² images, N = 4 and 8, 3 frames) in a
+//! temporary folder: capture, lightmaps, every experiment, every plot and figure, the report.
+
+use xtask::capture::{Progress, Scale};
+use xtask::paper::samples::{Choice, Key, Metric};
+use xtask::paper::{PaperConfig, SCENES, SEQUENCES};
+use xtask::report::{Method, Selection};
+
+#[test]
+fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    let config = PaperConfig::new(Scale::Smoke, &xtask::repo_root()).with_out_dir(dir.path());
+    let outcome = xtask::paper::run(&config, Progress::Hidden)?;
+
+    let report = std::fs::read_to_string(&outcome.report)?;
+    for heading in [
+        "Headline",
+        "Fig. 13",
+        "Fig. 14",
+        "Fig. 15",
+        "Selection schemes",
+        "Run time",
+        "Image figures",
+    ] {
+        assert!(report.contains(heading), "report lacks {heading}");
+    }
+    let names: Vec<String> = outcome
+        .plots
+        .iter()
+        .map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned())
+        .collect();
+    for name in
+        ["fig13.png", "fig14.png", "selection.png", "fig15.png", "pareto.png", "floor_n64.png"]
+    {
+        assert!(names.iter().any(|n| n == name), "no {name} among {names:?}");
+    }
+    for path in outcome.plots.iter().chain(&outcome.figures) {
+        let bytes = std::fs::read(path)?;
+        assert!(bytes.starts_with(b"\x89PNG"), "{} is not a PNG", path.display());
+        assert!(
+            report.contains(&*path.strip_prefix(dir.path())?.to_string_lossy()),
+            "report does not show {}",
+            path.display()
+        );
+    }
+    assert_eq!(outcome.figures.len(), 4, "Figs. 1, 16, 17, 18");
+    let csv = std::fs::read_to_string(&outcome.csv)?;
+    assert!(csv.lines().count() > 100 && csv.contains("eq16_image") && csv.contains("total_ms"));
+    let params: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&outcome.params)?)?;
+    assert!(params["git_revision"].is_string() && params["machine"]["threads"].as_u64() >= Some(1));
+
+    // Errors fall as coefficients rise: every coefficient (brute force) is no worse than the first count.
+    let r = &outcome.results;
+    let m = config.coefficient_count();
+    for scene in SCENES {
+        for lighting in SEQUENCES {
+            for method in [Method::IsoSw, Method::Csw] {
+                let key = |choice| Key {
+                    scene: scene.into(),
+                    lighting: lighting.into(),
+                    method,
+                    n: config.n,
+                    choice,
+                    metric: Metric::Image,
+                };
+                for s in Selection::ALL {
+                    let curve = r.curve(&key(Choice::Scheme(s)));
+                    assert!(curve.len() >= 5, "{scene} {lighting} {method:?} {s:?}: {curve:?}");
+                    let first = curve[0].1;
+                    let last = curve.last().map_or(f64::NAN, |p| p.1);
+                    assert!(last <= first, "{scene} {lighting} {method:?} {s:?}: {curve:?}");
+                }
+                let first = r.curve(&key(Choice::Scheme(Selection::AreaWeighted)))[0].1;
+                let full = r.mean(&key(Choice::All), m).expect("brute-force floor");
+                assert!(full <= first, "{scene} {lighting} {method:?}: floor {full} above {first}");
+            }
+            let sh = r.curve(&Key {
+                scene: scene.into(),
+                lighting: lighting.into(),
+                method: Method::Sh,
+                n: config.n,
+                choice: Choice::Degree,
+                metric: Metric::Image,
+            });
+            assert!(
+                sh.len() >= 3 && sh.last().map(|p| p.1) <= Some(sh[0].1),
+                "SH {scene} {lighting}: {sh:?}"
+            );
+        }
+    }
+    // The lighting error on a grid's own samples is 0 with every coefficient (the transform is exact).
+    let all = Key {
+        scene: String::new(),
+        lighting: "grace".into(),
+        method: Method::IsoSw,
+        n: config.n,
+        choice: Choice::Scheme(Selection::AreaWeighted),
+        metric: Metric::LightingGrid,
+    };
+    assert!(r.mean(&all, m).is_some_and(|e| e < 1e-9));
+    Ok(())
+}
