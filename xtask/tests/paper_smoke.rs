@@ -64,15 +64,22 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
                     choice,
                     metric: Metric::Image,
                 };
+                let full = r.mean(&key(Choice::All), m).expect("brute-force floor");
                 for s in Selection::ALL {
                     let curve = r.curve(&key(Choice::Scheme(s)));
                     assert!(curve.len() >= 5, "{scene} {lighting} {method:?} {s:?}: {curve:?}");
-                    let first = curve[0].1;
-                    let last = curve.last().map_or(f64::NAN, |p| p.1);
-                    assert!(last <= first, "{scene} {lighting} {method:?} {s:?}: {curve:?}");
+                    // A truncation can land closer to the control than the full relight (the grid's
+                    // discretisation error dominates at N = 4), but never every truncation.
+                    let worst = curve.iter().map(|p| p.1).fold(0.0, f64::max);
+                    assert!(
+                        full <= worst,
+                        "{scene} {lighting} {method:?} {s:?}: {full} vs {curve:?}"
+                    );
                 }
-                let first = r.curve(&key(Choice::Scheme(Selection::AreaWeighted)))[0].1;
-                let full = r.mean(&key(Choice::All), m).expect("brute-force floor");
+                // The paper's scheme: the error falls from the first count to the last and to every coefficient.
+                let area = r.curve(&key(Choice::Scheme(Selection::AreaWeighted)));
+                let (first, last) = (area[0].1, area[area.len() - 1].1);
+                assert!(last <= first, "{scene} {lighting} {method:?}: {area:?}");
                 assert!(full <= first, "{scene} {lighting} {method:?}: floor {full} above {first}");
             }
             let sh = r.curve(&Key {
@@ -89,15 +96,23 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
             );
         }
     }
-    // The lighting error on a grid's own samples is 0 with every coefficient (the transform is exact).
-    let all = Key {
-        scene: String::new(),
-        lighting: "grace".into(),
-        method: Method::IsoSw,
-        n: config.n,
-        choice: Choice::Scheme(Selection::AreaWeighted),
-        metric: Metric::LightingGrid,
-    };
-    assert!(r.mean(&all, m).is_some_and(|e| e < 1e-9));
+    // The lighting error on a grid's own samples falls to 0 with every coefficient (the transform is exact).
+    for lighting in SEQUENCES {
+        for method in [Method::IsoSw, Method::Csw] {
+            for s in [Selection::AreaWeighted, Selection::Magnitude] {
+                let key = Key {
+                    scene: String::new(),
+                    lighting: lighting.into(),
+                    method,
+                    n: config.n,
+                    choice: Choice::Scheme(s),
+                    metric: Metric::LightingGrid,
+                };
+                let curve = r.curve(&key);
+                let full = r.mean(&key, m).expect("all coefficients");
+                assert!(full < 1e-9 && full < curve[0].1, "{lighting} {method:?} {s:?}: {curve:?}");
+            }
+        }
+    }
     Ok(())
 }

@@ -50,6 +50,8 @@ pub struct PaperConfig {
     pub counts: Vec<usize>,
     /// Image errors (Figs. 14, 15) are measured on frames 0, stride, 2·stride, … of each sequence.
     pub frame_stride: usize,
+    /// Image errors of the fine-N sets use frames 0, stride, … (a multiple of `frame_stride`).
+    pub fine_frame_stride: usize,
     /// Lighting errors (Fig. 13) are measured on frames 0, stride, … of each sequence.
     pub lighting_frame_stride: usize,
     /// Frames timed per method and count (median), spread evenly over the sequence.
@@ -69,12 +71,17 @@ impl PaperConfig {
     pub fn new(scale: Scale, repo_root: &Path) -> PaperConfig {
         let out_dir = repo_root.join("target").join("paper");
         let capture = CaptureConfig::new(scale, repo_root);
-        let (n, n_fine, sh_order, frame_stride, lighting_frame_stride, timing_frames, dense) =
+        let (n, n_fine, sh_order, frame_stride, fine_frame_stride, lighting_frame_stride) =
             match scale {
-                Scale::Quick => (32, 64, 19, 4, 2, 9, 20_480),
-                Scale::Full => (32, 64, 19, 1, 1, 15, 81_920),
-                Scale::Smoke => (4, 8, 3, 1, 1, 2, 2048),
+                Scale::Quick => (32, 64, 19, 4, 8, 2),
+                Scale::Full => (32, 64, 19, 1, 1, 1),
+                Scale::Smoke => (4, 8, 3, 1, 1, 1),
             };
+        let (timing_frames, dense) = match scale {
+            Scale::Quick => (15, 20_480),
+            Scale::Full => (31, 81_920),
+            Scale::Smoke => (2, 2048),
+        };
         PaperConfig {
             scale,
             capture,
@@ -86,6 +93,7 @@ impl PaperConfig {
             sh_order,
             counts: PAPER_COUNTS.to_vec(),
             frame_stride,
+            fine_frame_stride,
             lighting_frame_stride,
             timing_frames,
             brute_timing_frames: if scale == Scale::Smoke { 1 } else { 3 },

@@ -90,6 +90,7 @@ pub fn lighting_errors(
             };
             counts.push(m);
             counts.dedup();
+            let centers = basis.grid().centers();
             let per_frame: Vec<anyhow::Result<Vec<Sample>>> = frames
                 .par_iter()
                 .map(|&t| {
@@ -98,28 +99,39 @@ pub fn lighting_errors(
                     let mut reference = vec![[0.0; 3]; dense.len()];
                     dense.sample_env(&seq.map, angle, &mut reference)?;
                     let mut samples = Vec::new();
+                    let key = |choice, metric| Key {
+                        scene: String::new(),
+                        lighting: seq.name().to_owned(),
+                        method,
+                        n,
+                        choice,
+                        metric,
+                    };
+                    if let Some(sh) = transform.sh_basis() {
+                        // One pass per point for every count: the SH series' partial sums by degree.
+                        let mu = lighting.coefficients();
+                        let on_grid = sh_errors(sh, mu, &counts, &centers, lighting.radiance());
+                        let on_dense = sh_errors(sh, mu, &counts, dense.dirs(), &reference);
+                        for ((&c, g), d) in counts.iter().zip(on_grid).zip(on_dense) {
+                            let (grid_key, dense_key) = (
+                                key(Choice::Degree, Metric::LightingGrid),
+                                key(Choice::Degree, Metric::LightingDense),
+                            );
+                            samples.push(Sample { key: grid_key, count: c, frame: t, value: g });
+                            samples.push(Sample { key: dense_key, count: c, frame: t, value: d });
+                        }
+                        return Ok(samples);
+                    }
                     for &choice in &schemes {
-                        let terms: Vec<Term> = match choice {
-                            Choice::Scheme(sel) => {
-                                let mut selector = Selector::new(priority(sel), transform.areas())?
-                                    .with_order(TermOrder::Priority);
-                                selector.select(lighting.coefficients(), m)?
-                            }
-                            _ => lighting.all_terms(),
-                        };
+                        let Choice::Scheme(sel) = choice else { continue };
+                        let mut selector = Selector::new(priority(sel), transform.areas())?
+                            .with_order(TermOrder::Priority);
+                        let terms = selector.select(lighting.coefficients(), m)?;
                         for &c in &counts {
                             let terms = &terms[..c.min(terms.len())];
-                            let key = |metric| Key {
-                                scene: String::new(),
-                                lighting: seq.name().to_owned(),
-                                method,
-                                n,
-                                choice,
-                                metric,
-                            };
                             let grid_error = lighting_error(transform, &lighting, terms)?;
                             samples.push(Sample {
-                                key: key(Metric::LightingGrid),
+                                key: key(choice, Metric::LightingGrid),
                                 count: c,
                                 frame: t,
                                 value: grid_error,
@@ -127,7 +139,7 @@ pub fn lighting_errors(
                             let dense_error =
                                 lighting_error_dense(transform, terms, &dense, &reference)?;
                             samples.push(Sample {
-                                key: key(Metric::LightingDense),
+                                key: key(choice, Metric::LightingDense),
                                 count: c,
                                 frame: t,
                                 value: dense_error,
@@ -143,6 +155,37 @@ pub fn lighting_errors(
         }
     }
     Ok(out)
+}
+
+/// Eq. 15 of the SH series truncated at each of the ascending `counts` (prefixes of k = l² + l + m), at the
+/// directions `points` against `reference`: the same sums as [`lighting_error`] of the prefix terms, with each
+/// point's basis evaluated once for all counts.
+pub fn sh_errors(
+    sh: &relight::ShBasis,
+    mu: &[[f32; 3]],
+    counts: &[usize],
+    points: &[glam::DVec3],
+    reference: &[[f64; 3]],
+) -> Vec<f64> {
+    let mut y = vec![0.0; sh.len()];
+    let mut num = vec![0.0; counts.len()];
+    let mut den = 0.0;
+    for (&d, r) in points.iter().zip(reference) {
+        sh.eval(d, &mut y);
+        let mut acc = [0.0f64; 3];
+        let mut done = 0;
+        for (ci, &c) in counts.iter().enumerate() {
+            for k in done..c.min(mu.len()) {
+                for (a, w) in acc.iter_mut().zip(mu[k]) {
+                    *a += f64::from(w) * y[k];
+                }
+            }
+            done = done.max(c.min(mu.len()));
+            num[ci] += (0..3).map(|ch| (acc[ch] - r[ch]).powi(2)).sum::<f64>();
+        }
+        den += r.iter().map(|v| v * v).sum::<f64>();
+    }
+    num.into_iter().map(|v| if den > 0.0 { v / den } else { 0.0 }).collect()
 }
 
 /// The control frames of one scene under one sequence, loaded once (covered pixels × 3).
@@ -208,7 +251,12 @@ pub fn image_errors(
         let projector = Projector::for_lmap(lmap.header(), &seq.map, cfg.sampling)?;
         let mut lighting = projector.new_lighting();
         let mut all_coefficients = Vec::new();
-        for (t, control) in &ctrl.frames {
+        let frames: Vec<&(usize, Vec<f32>)> = ctrl
+            .frames
+            .iter()
+            .filter(|(t, _)| file.n == cfg.n || t % cfg.fine_frame_stride.max(1) == 0)
+            .collect();
+        for (t, control) in frames.iter().map(|f| (&f.0, &f.1)) {
             projector.project_into(seq.data.angle_rad(*t), &mut lighting)?;
             if method != Method::Sh {
                 all_coefficients.push(lighting.coefficients().to_vec());
@@ -252,7 +300,7 @@ pub fn image_errors(
         if method != Method::Sh {
             let images = full_renders(lmap, &all_coefficients)?;
             stage.advance(0, (m * images.len()) as u64);
-            for ((t, control), image) in ctrl.frames.iter().zip(&images) {
+            for ((t, control), image) in frames.iter().map(|f| (&f.0, &f.1)).zip(&images) {
                 let key = Key {
                     scene: file.scene.clone(),
                     lighting: seq.name().to_owned(),
@@ -335,14 +383,14 @@ pub fn time_lmap(
         _ => PARETO_COUNTS.iter().copied().filter(|&c| c < m).collect(),
     };
     let mut frame = Vec::new();
+    let builder = Relighter::builder()
+        .select(Priority::Area)
+        .sampling(cfg.sampling)
+        .skip_zero_lightmaps(cfg.skip_zero_lightmaps);
+    // The environment's sampling tables depend only on the grid: prepared once for every count.
+    let env = builder.build(lmap)?.environment(&seq.map)?;
     for count in counts {
-        let mut relighter = Relighter::builder()
-            .terms(count)
-            .select(Priority::Area)
-            .sampling(cfg.sampling)
-            .skip_zero_lightmaps(cfg.skip_zero_lightmaps)
-            .build(lmap)?;
-        let env = relighter.environment(&seq.map)?;
+        let mut relighter = builder.terms(count).build(lmap)?;
         frame.resize(relighter.output_len(), 0.0);
         let (mut totals, mut renders) = (Vec::new(), Vec::new());
         if let LmapKind::Sh { .. } = file.kind {

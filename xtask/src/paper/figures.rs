@@ -4,12 +4,11 @@
 use std::path::Path;
 
 use anyhow::Context;
-use iai_io::{EnvMap, LmapReader};
+use iai_io::{EnvMap, Image, LmapReader};
 use relight::metrics::image_error;
 use relight::{Background, Priority, Relighter};
 
 use super::config::{FIGURE_COUNTS, PaperConfig};
-use super::lightmaps::LmapFile;
 use crate::capture::Datasets;
 use crate::report::{Colormap, ErrorImage, ErrorScale, ImageFigure, Method, ToneMap};
 
@@ -65,88 +64,113 @@ pub struct FigureResult {
     pub errors: Vec<(Method, usize, f64)>,
 }
 
-/// Draws `spec` from the CSW and IsoSW sets of its scene (`iso`, `cube`, at the main N) into `dir`.
-///
-/// # Errors
-/// Missing datasets, render or write errors.
-pub fn draw(
-    cfg: &PaperConfig,
-    data: &Datasets,
-    spec: FigureSpec,
-    iso: &LmapFile,
-    cube: &LmapFile,
-    dir: &Path,
-) -> anyhow::Result<FigureResult> {
-    let lighting =
-        data.lighting(spec.lighting).with_context(|| format!("no lighting {}", spec.lighting))?;
-    let map: EnvMap = lighting.load_map()?;
-    let angle = lighting.angle_rad(0);
-    let control_set =
-        data.control(spec.scene).with_context(|| format!("no {} control", spec.scene))?;
-    let control = control_set.load_frame(spec.lighting, 0)?;
-    let black = Background::Color([0.0; 3]);
-    let mut panels = Vec::new();
-    let mut control_image = None;
-    for (method, file) in [(Method::Csw, cube), (Method::IsoSw, iso)] {
-        let lmap = LmapReader::open(&file.path)
-            .with_context(|| format!("reading {}", file.path.display()))?;
+/// The rendered panels of one figure, collected while each lightmap set is open.
+#[derive(Debug)]
+pub struct Panels {
+    /// The figure.
+    pub spec: FigureSpec,
+    control: Option<Image>,
+    dense: usize,
+    panels: Vec<(Method, usize, Image, f64)>,
+}
+
+impl Panels {
+    /// No panels yet.
+    pub fn new(spec: FigureSpec) -> Panels {
+        Panels { spec, control: None, dense: 0, panels: Vec::new() }
+    }
+
+    /// Renders this figure's panels of `method` from `lmap` (the scene's set at the main N): the lighting's
+    /// frame 0 at each of [`FIGURE_COUNTS`] below M, area-weighted, with its eq. 16 error.
+    ///
+    /// # Errors
+    /// Missing datasets, read or render errors.
+    pub fn render(
+        &mut self,
+        cfg: &PaperConfig,
+        data: &Datasets,
+        method: Method,
+        lmap: &LmapReader,
+    ) -> anyhow::Result<()> {
+        let spec = self.spec;
+        let lighting = data
+            .lighting(spec.lighting)
+            .with_context(|| format!("no lighting {}", spec.lighting))?;
+        let map: EnvMap = lighting.load_map()?;
+        let angle = lighting.angle_rad(0);
+        let control_set =
+            data.control(spec.scene).with_context(|| format!("no {} control", spec.scene))?;
+        let control = control_set.load_frame(spec.lighting, 0)?;
+        self.dense = control_set.dense;
+        let black = Background::Color([0.0; 3]);
+        let builder = Relighter::builder()
+            .select(Priority::Area)
+            .sampling(cfg.sampling)
+            .skip_zero_lightmaps(cfg.skip_zero_lightmaps);
+        let env = builder.build(lmap)?.environment(&map)?;
         for &count in FIGURE_COUNTS.iter().filter(|&&c| c < lmap.lightmap_count()) {
-            let mut relighter = Relighter::builder()
-                .terms(count)
-                .select(Priority::Area)
-                .sampling(cfg.sampling)
-                .skip_zero_lightmaps(cfg.skip_zero_lightmaps)
-                .build(&lmap)?;
-            let env = relighter.environment(&map)?;
+            let mut relighter = builder.terms(count).build(lmap)?;
             let mut covered = vec![0.0; relighter.output_len()];
             relighter.relight_into(&env, angle, &mut covered)?;
             let error = image_error(&covered, &control)?;
             let layout = relighter.renderer().layout();
-            if control_image.is_none() {
-                control_image = Some(layout.compose(&control, &black)?);
+            if self.control.is_none() {
+                self.control = Some(layout.compose(&control, &black)?);
             }
-            panels.push((method, count, layout.compose(&covered, &black)?, error));
+            self.panels.push((method, count, layout.compose(&covered, &black)?, error));
         }
+        Ok(())
     }
-    let control_image = control_image.context("no figure counts below M")?;
-    let error_images = panels
-        .iter()
-        .map(|(_, _, img, _)| ErrorImage::relative(img, &control_image))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let refs: Vec<&ErrorImage> = error_images.iter().collect();
-    let scale = ErrorScale::from_percentile(&refs, 0.99, Colormap::Viridis);
-    let columns = 1 + FIGURE_COUNTS.len();
-    let mut fig = ImageFigure::new(dir, spec.name, columns, ToneMap::auto(&control_image))
-        .title(spec.title)
-        .error_scale(scale);
-    let dense = format!("{} lights", control_set.dense);
-    fig.hdr("control", &control_image, &["control", &dense])?;
-    let mut errors = Vec::new();
-    for method in [Method::Csw, Method::IsoSw] {
-        if method == Method::IsoSw {
+
+    /// Writes the figure into `dir`: the control, CSW's row, IsoSW's row, and their error images on one
+    /// false-colour scale (the 99th percentile of all of them).
+    ///
+    /// # Errors
+    /// If nothing was rendered, or writing fails.
+    pub fn finish(self, dir: &Path) -> anyhow::Result<FigureResult> {
+        let spec = self.spec;
+        let control_image = self.control.context("no figure counts below M")?;
+        let panels = self.panels;
+        let error_images = panels
+            .iter()
+            .map(|(_, _, img, _)| ErrorImage::relative(img, &control_image))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let refs: Vec<&ErrorImage> = error_images.iter().collect();
+        let scale = ErrorScale::from_percentile(&refs, 0.99, Colormap::Viridis);
+        let columns = 1 + FIGURE_COUNTS.len();
+        let mut fig = ImageFigure::new(dir, spec.name, columns, ToneMap::auto(&control_image))
+            .title(spec.title)
+            .error_scale(scale);
+        let dense = format!("{} lights", self.dense);
+        fig.hdr("control", &control_image, &["control", &dense])?;
+        let mut errors = Vec::new();
+        for method in [Method::Csw, Method::IsoSw] {
+            if method == Method::IsoSw {
+                fig.blank();
+            }
+            for (m, count, img, error) in panels.iter().filter(|p| p.0 == method) {
+                let key = format!("{}_{count}", m.label().to_lowercase());
+                fig.hdr(
+                    &key,
+                    img,
+                    &[
+                        &format!("{}, {count} coefficients", m.label()),
+                        &format!("eq. 16 error {error:.2e}"),
+                    ],
+                )?;
+                errors.push((*m, *count, *error));
+            }
+        }
+        for method in [Method::Csw, Method::IsoSw] {
             fig.blank();
+            for ((m, count, _, _), err) in
+                panels.iter().zip(&error_images).filter(|p| p.0.0 == method)
+            {
+                let key = format!("{}_{count}_err", m.label().to_lowercase());
+                fig.error(&key, err, &[&format!("|{} − control|, {count}", m.label())])?;
+            }
         }
-        for (m, count, img, error) in panels.iter().filter(|p| p.0 == method) {
-            let key = format!("{}_{count}", m.label().to_lowercase());
-            fig.hdr(
-                &key,
-                img,
-                &[
-                    &format!("{}, {count} coefficients", m.label()),
-                    &format!("eq. 16 error {error:.4}"),
-                ],
-            )?;
-            errors.push((*m, *count, *error));
-        }
+        let files = fig.finish()?;
+        Ok(FigureResult { spec, montage: files.montage, errors })
     }
-    for method in [Method::Csw, Method::IsoSw] {
-        fig.blank();
-        for ((m, count, _, _), err) in panels.iter().zip(&error_images).filter(|p| p.0.0 == method)
-        {
-            let key = format!("{}_{count}_err", m.label().to_lowercase());
-            fig.error(&key, err, &[&format!("|{} − control|, {count}", m.label())])?;
-        }
-    }
-    let files = fig.finish()?;
-    Ok(FigureResult { spec, montage: files.montage, errors })
 }

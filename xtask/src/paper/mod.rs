@@ -25,7 +25,7 @@ use iai_io::LmapReader;
 
 pub use config::PaperConfig;
 use experiments::{Controls, Sequence};
-use figures::{FIGURES, FigureResult};
+use figures::{FIGURES, FigureResult, Panels};
 use lightmaps::{LmapFile, LmapKind, ensure_lmap};
 use samples::Results;
 
@@ -114,6 +114,7 @@ pub fn run(config: &PaperConfig, progress: Progress) -> anyhow::Result<PaperOutc
         .map(|l| Ok(Sequence { data: l, map: l.load_map()? }))
         .collect::<anyhow::Result<Vec<_>>>()?;
 
+    let mut panels: Vec<Panels> = FIGURES.iter().map(|&spec| Panels::new(spec)).collect();
     let mut results = Results::default();
     results.samples.extend(experiments::lighting_errors(config, &sequences)?);
     clock.lap("Fig. 13 lighting errors");
@@ -138,6 +139,13 @@ pub fn run(config: &PaperConfig, progress: Progress) -> anyhow::Result<PaperOutc
             stage.finish();
             results.samples.extend(samples);
             clock.lap(format!("image errors {name}"));
+            let method = experiments::method_of(file.kind);
+            if file.n == config.n && method != crate::report::Method::Sh {
+                for p in panels.iter_mut().filter(|p| p.spec.scene == scene) {
+                    p.render(config, &data, method, &lmap)?;
+                }
+                clock.lap(format!("figure panels {name}"));
+            }
             // Run times do not depend on the lighting (the same counts are read): timed under the first.
             results.timings.extend(experiments::time_lmap(config, file, &lmap, &sequences[0])?);
             drop(lmap);
@@ -151,16 +159,8 @@ pub fn run(config: &PaperConfig, progress: Progress) -> anyhow::Result<PaperOutc
     std::fs::create_dir_all(&config.out_dir)
         .with_context(|| format!("creating {}", config.out_dir.display()))?;
     let figure_dir = config.out_dir.join("figures");
-    let mut figure_results = Vec::new();
-    for spec in FIGURES {
-        let find = |kind| {
-            lmaps.iter().find(|l| l.scene == spec.scene && l.kind == kind && l.n == config.n)
-        };
-        let (Some(iso), Some(cube)) = (find(LmapKind::IsoHaar), find(LmapKind::CubeHaar)) else {
-            continue;
-        };
-        figure_results.push(figures::draw(config, &data, spec, iso, cube, &figure_dir)?);
-    }
+    let figure_results =
+        panels.into_iter().map(|p| p.finish(&figure_dir)).collect::<anyhow::Result<Vec<_>>>()?;
     clock.lap("image figures");
 
     let seconds = clock.start.elapsed().as_secs_f64();

@@ -47,6 +47,12 @@ fn floor(
     r.mean(&image_key(scene, lighting, method, n, Choice::All), m)
 }
 
+/// The count of Fig. 15: 100, or the largest measured count below it.
+pub fn per_frame_count(cfg: &PaperConfig) -> usize {
+    let m = cfg.coefficient_count();
+    cfg.counts_below(m).into_iter().filter(|&c| c <= 100).max().unwrap_or(1)
+}
+
 fn floor_line(label: String, y: f64, method: Method) -> HLine {
     HLine::new(label, y).with_style(
         SeriesStyle::reference(method.style().color).with_stroke(if method == Method::Csw {
@@ -201,7 +207,7 @@ pub fn write_all(
     plots.push(path);
 
     // Fig. 15.
-    let per_frame_count = 100.min(m.saturating_sub(1)).max(1);
+    let per_frame_count = per_frame_count(cfg);
     let sh_count = cfg.sh_counts().into_iter().filter(|&c| c <= per_frame_count).max().unwrap_or(1);
     let mut fig15 = PlotGrid::new(
         format!(
@@ -730,7 +736,7 @@ fn report_text(
     );
 
     // Fig. 15.
-    let per_frame_count = 100.min(m.saturating_sub(1)).max(1);
+    let per_frame_count = per_frame_count(cfg);
     let sh_count = cfg.sh_counts().into_iter().filter(|&c| c <= per_frame_count).max().unwrap_or(1);
     let mut t15 = Table::new(["setting", "method", "mean", "std", "min", "max", "max/min"]);
     for scene in SCENES {
