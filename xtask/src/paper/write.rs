@@ -825,7 +825,7 @@ fn report_text(
     report.push(figs);
 
     // Honest discussion.
-    report.push(discussion(cfg, r, m));
+    report.push(discussion(cfg, r, m, &o.figure_results));
 
     // Parameters and scale.
     let mut stages = Table::new(["stage", "seconds"]);
@@ -869,7 +869,12 @@ fn report_text(
     Ok(report)
 }
 
-fn discussion(cfg: &PaperConfig, r: &Results, m: usize) -> Section {
+fn discussion(
+    cfg: &PaperConfig,
+    r: &Results,
+    m: usize,
+    figures: &[super::figures::FigureResult],
+) -> Section {
     let mut items = Vec::new();
     for scene in SCENES {
         for seq in SEQUENCES {
@@ -911,14 +916,50 @@ fn discussion(cfg: &PaperConfig, r: &Results, m: usize) -> Section {
                     );
                 }
                 if iso >= csw && fi > fc {
-                    text.push_str(" The isocube's own floor is the higher one here: its equal-area texels are less square near face edges, so the nearest-texel quadrature of a sharp transport lobe is coarser there.");
+                    text.push_str(" The isocube's own floor is the higher one here, so at this N IsoSW cannot win once truncation stops mattering.");
                 }
             }
             items.push(text);
         }
     }
-    let stpeter_like = "With ΔΩ on the lighting (Ng et al.'s weighting), CSW's area-weighted priority already accounts for the cube map's unequal texels, which narrows the gap the paper reports; our stand-in environment maps (studio, courtyard) and area-averaged sampling also differ from the paper's GRACE/ST. PETER light probes and point sampling.";
+    let reasons = [
+        "Floors: where the brute-force floor is close to the error at 100–200 coefficients (compact bright sources, as in the GRACE stand-in), both methods are limited by how each grid discretises the light, and the grids' floors differ by little; the paper's plots have no floor to compare with.",
+        "ΔΩ weighting: with ΔΩ on the lighting (Ng et al.'s weighting, used for both grids), CSW's coefficients already carry the cube map's unequal texel solid angles, and its area-weighted priority |μ_k|·A_k uses the true spherical areas, which removes much of the bias the paper attributes to the cube map.",
+        "Sampling: we integrate the environment over each texel (`Sampling::Area`); the paper samples texel centres, where a small light on a large face-centre texel of the cube map aliases — the error IsoSW's equal areas avoid. Our stand-in maps (studio, courtyard) are not the paper's light probes.",
+    ];
+    let count = per_frame_count(cfg);
+    let mut even = 0;
+    let mut settings = 0;
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            let spread = |method| r.spread(&image_key(scene, seq, method, cfg.n, AREA), count);
+            if let (Some(i), Some(c)) = (spread(Method::IsoSw), spread(Method::Csw)) {
+                settings += 1;
+                if i.max_over_min() < c.max_over_min() {
+                    even += 1;
+                }
+            }
+        }
+    }
+    let mut stills = Vec::new();
+    for f in figures {
+        let at = |method| f.errors.iter().filter(|e| e.0 == method).map(|e| e.2).next_back();
+        if let (Some(i), Some(c)) = (at(Method::IsoSw), at(Method::Csw)) {
+            stills.push(format!(
+                "{}: IsoSW {} vs CSW {} at the largest figure count ({:.1}×)",
+                f.spec.name,
+                format_sig(i, 3),
+                format_sig(c, 3),
+                c / i
+            ));
+        }
+    }
+    items.push(format!(
+        "Evenness over time (Fig. 15): IsoSW's max/min over the frames is smaller than CSW's in {even} of {settings} settings. Image figures: {}.",
+        stills.join("; ")
+    ));
     Section::new("Where we agree and disagree with the paper")
         .bullets(items)
-        .paragraph(stpeter_like)
+        .paragraph("Likely reasons for the differences:")
+        .bullets(reasons)
 }
