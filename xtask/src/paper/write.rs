@@ -856,10 +856,24 @@ fn report_text(
         "materials, camera and mesh hashes: each dataset's `manifest.json` (paths in `params.json`)".into(),
     ];
     items.extend(lightings);
+    let mut sets = Table::new(["scene", "basis", "N", "file MB", "build seconds"]);
+    for l in &o.lmaps {
+        let mb = std::fs::metadata(&l.path).map_or(f64::NAN, |m| m.len() as f64 / 1e6);
+        let build = if l.cached { Cell::text("cached") } else { Cell::num(l.seconds, 3) };
+        sets.row([
+            Cell::text(&l.scene),
+            Cell::text(l.kind.label()),
+            Cell::int(i64::from(l.n)),
+            Cell::num(mb, 3),
+            build,
+        ]);
+    }
     report.push(
         Section::new("Parameters and reproduction")
             .paragraph(format!("All parameters are in `params.json`, every measurement (per frame and aggregated) in `results.csv`. Reproduce with `{}` at the revision above; `--fresh` rebuilds the cached captures and lightmaps.", command(cfg)))
             .bullets(items)
+            .subheading("Lightmap sets (f32, sparse blocks where smaller)")
+            .table(&sets)
             .subheading("Wall time per stage")
             .table(&stages),
     );
