@@ -229,6 +229,35 @@ pub fn image_errors(
     controls: &[Controls],
     stage: &crate::capture::progress::Stage,
 ) -> anyhow::Result<Vec<Sample>> {
+    image_errors_with(cfg, file, lmap, sequences, controls, stage, ImageRun::Main)
+}
+
+/// Which variant of the image-error experiment [`image_errors_with`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageRun {
+    /// The configured sampling, every scheme (area-weighted only at the fine N), [`Metric::Image`].
+    Main,
+    /// The paper's point sampling at texel centres, area-weighted only, [`Metric::ImagePoint`].
+    PointSampling,
+}
+
+/// [`image_errors`] for one [`ImageRun`] variant.
+///
+/// # Errors
+/// Render, read or metric errors.
+pub fn image_errors_with(
+    cfg: &PaperConfig,
+    file: &LmapFile,
+    lmap: &LmapReader,
+    sequences: &[Sequence<'_>],
+    controls: &[Controls],
+    stage: &crate::capture::progress::Stage,
+    run: ImageRun,
+) -> anyhow::Result<Vec<Sample>> {
+    let (sampling, metric) = match run {
+        ImageRun::Main => (cfg.sampling, Metric::Image),
+        ImageRun::PointSampling => (relight::Sampling::Point, Metric::ImagePoint),
+    };
     let method = method_of(file.kind);
     let m = lmap.lightmap_count();
     let renderer = Renderer::new(lmap);
@@ -236,7 +265,9 @@ pub fn image_errors(
     let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
     let schemes: Vec<Choice> = match file.kind {
         LmapKind::Sh { .. } => vec![Choice::Degree],
-        _ if file.n == cfg.n => Selection::ALL.iter().map(|&s| Choice::Scheme(s)).collect(),
+        _ if file.n == cfg.n && run == ImageRun::Main => {
+            Selection::ALL.iter().map(|&s| Choice::Scheme(s)).collect()
+        }
         _ => vec![Choice::Scheme(Selection::AreaWeighted)],
     };
     let counts = match file.kind {
@@ -248,7 +279,7 @@ pub fn image_errors(
     let (mut accum, mut delta) = (vec![0.0f32; len], vec![0.0f32; len]);
     for seq in sequences {
         let Some(ctrl) = controls.iter().find(|c| c.lighting == seq.name()) else { continue };
-        let projector = Projector::for_lmap(lmap.header(), &seq.map, cfg.sampling)?;
+        let projector = Projector::for_lmap(lmap.header(), &seq.map, sampling)?;
         let mut lighting = projector.new_lighting();
         let mut all_coefficients = Vec::new();
         let frames: Vec<&(usize, Vec<f32>)> = ctrl
@@ -288,7 +319,7 @@ pub fn image_errors(
                         method,
                         n: file.n,
                         choice,
-                        metric: Metric::Image,
+                        metric,
                     };
                     let value = image_error(&accum, control)?;
                     out.push(Sample { key, count: c, frame: *t, value });
@@ -307,7 +338,7 @@ pub fn image_errors(
                     method,
                     n: file.n,
                     choice: Choice::All,
-                    metric: Metric::Image,
+                    metric,
                 };
                 out.push(Sample { key, count: m, frame: *t, value: image_error(image, control)? });
             }

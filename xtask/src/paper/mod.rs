@@ -141,6 +141,24 @@ pub fn run(config: &PaperConfig, progress: Progress) -> anyhow::Result<PaperOutc
             clock.lap(format!("image errors {name}"));
             let method = experiments::method_of(file.kind);
             if file.n == config.n && method != crate::report::Method::Sh {
+                let stage = progress.stage_with(
+                    &format!("{name} point"),
+                    frames as u64,
+                    "frames",
+                    "lightmaps",
+                );
+                let samples = experiments::image_errors_with(
+                    config,
+                    file,
+                    &lmap,
+                    &sequences,
+                    &controls,
+                    &stage,
+                    experiments::ImageRun::PointSampling,
+                )?;
+                stage.finish();
+                results.samples.extend(samples);
+                clock.lap(format!("point-sampled image errors {name}"));
                 for p in panels.iter_mut().filter(|p| p.spec.scene == scene) {
                     p.render(config, &data, method, &lmap)?;
                 }

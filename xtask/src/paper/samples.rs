@@ -14,6 +14,8 @@ pub enum Metric {
     LightingDense,
     /// Eq. 16 against the dense control (Figs. 14, 15; brute force = the discretisation floor).
     Image,
+    /// Eq. 16 with the environment sampled at texel centres (the paper's `Sampling::Point`).
+    ImagePoint,
 }
 
 impl Metric {
@@ -23,6 +25,7 @@ impl Metric {
             Metric::LightingGrid => "eq15_grid",
             Metric::LightingDense => "eq15_dense",
             Metric::Image => "eq16_image",
+            Metric::ImagePoint => "eq16_image_point_sampling",
         }
     }
 }

@@ -23,14 +23,18 @@ pub fn setting_name(scene: &str, lighting: &str) -> String {
 }
 
 fn image_key(scene: &str, lighting: &str, method: Method, n: u32, choice: Choice) -> Key {
-    Key {
-        scene: scene.to_owned(),
-        lighting: lighting.to_owned(),
-        method,
-        n,
-        choice,
-        metric: Metric::Image,
-    }
+    metric_key(scene, lighting, method, n, choice, Metric::Image)
+}
+
+fn metric_key(
+    scene: &str,
+    lighting: &str,
+    method: Method,
+    n: u32,
+    choice: Choice,
+    metric: Metric,
+) -> Key {
+    Key { scene: scene.to_owned(), lighting: lighting.to_owned(), method, n, choice, metric }
 }
 
 const AREA: Choice = Choice::Scheme(Selection::AreaWeighted);
@@ -484,6 +488,12 @@ fn fmt_count(v: Result<f64, bool>, max: usize) -> String {
 
 /// The headline table: CSW's error at 100 and 200 coefficients and the IsoSW count for the same error.
 pub fn headline_table(cfg: &PaperConfig, r: &Results) -> Table {
+    headline_table_for(cfg, r, Metric::Image)
+}
+
+/// [`headline_table`] for the image errors of `metric` ([`Metric::Image`] or [`Metric::ImagePoint`]), with the
+/// brute-force floors of both grids.
+pub fn headline_table_for(cfg: &PaperConfig, r: &Results, metric: Metric) -> Table {
     let m = cfg.coefficient_count();
     let mut table = Table::new([
         "setting",
@@ -495,10 +505,12 @@ pub fn headline_table(cfg: &PaperConfig, r: &Results) -> Table {
         "IsoSW error at 200",
         "IsoSW coefficients for CSW's error at 200",
         "paper",
+        "floor CSW",
+        "floor IsoSW",
     ]);
     for (scene, seq, p100, p200) in PAPER_TABLE {
-        let csw = image_key(scene, seq, Method::Csw, cfg.n, AREA);
-        let iso_key = image_key(scene, seq, Method::IsoSw, cfg.n, AREA);
+        let csw = metric_key(scene, seq, Method::Csw, cfg.n, AREA, metric);
+        let iso_key = metric_key(scene, seq, Method::IsoSw, cfg.n, AREA, metric);
         let iso = r.curve(&iso_key);
         let max = iso.last().map_or(0, |p| p.0 as usize);
         let mut row = vec![Cell::text(setting_name(scene, seq))];
@@ -521,6 +533,10 @@ pub fn headline_table(cfg: &PaperConfig, r: &Results) -> Table {
                 None => row.extend([Cell::empty(), Cell::empty(), Cell::empty()]),
             }
             row.push(Cell::int(paper as i64));
+        }
+        for method in [Method::Csw, Method::IsoSw] {
+            let key = metric_key(scene, seq, method, cfg.n, Choice::All, metric);
+            row.push(r.mean(&key, m).map_or(Cell::empty(), |v| Cell::num(v, 3)));
         }
         table.row(row);
     }
@@ -585,7 +601,10 @@ fn report_text(
             .table(&table)
             .paragraph(format!(
                 "IsoSW's error is below CSW's at the same count in {fewer} of {compared} (setting, count) pairs of the table."
-            )),
+            ))
+            .subheading("The same with the paper's point sampling")
+            .paragraph("The environment sampled at texel centres (`Sampling::Point`, what the paper does) instead of integrated over each texel; the floors are those of brute force with point-sampled lighting. This tests how much of the paper's gap comes from sampling.")
+            .table(&headline_table_for(cfg, r, Metric::ImagePoint)),
     );
 
     // Fig. 13.
