@@ -116,3 +116,33 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// Fig. 13's one-pass SH errors equal relight's eq. 15 of the same prefix terms.
+#[test]
+fn sh_errors_match_relight_lighting_error() -> anyhow::Result<()> {
+    use iai_io::{EnvLayout, EnvMap, Orientation};
+    use relight::{Grid, LightingBasis, Projector, Sampling, SphereGrid, metrics::lighting_error};
+    let grid = Grid::isocube(4)?;
+    let basis = LightingBasis::Sh { order: 3, quadrature: grid };
+    let sky = EnvMap::from_fn(EnvLayout::LatLong, 64, 32, Orientation::IDENTITY, |d| {
+        [1.0 + 5.0 * d[2].max(0.0) as f32, 1.0, 0.5 + d[0].abs() as f32]
+    })?;
+    let projector = Projector::new(&basis, &sky, Sampling::Area)?;
+    let lighting = projector.project(0.3)?;
+    let sh = projector.transform().sh_basis().expect("an SH basis");
+    let counts = [1, 4, 9, 16];
+    assert_eq!(grid.texel_count(), lighting.radiance().len());
+    let ours = xtask::paper::experiments::sh_errors(
+        sh,
+        lighting.coefficients(),
+        &counts,
+        &grid.centers(),
+        lighting.radiance(),
+    );
+    let all = lighting.all_terms();
+    for (&c, e) in counts.iter().zip(ours) {
+        let theirs = lighting_error(projector.transform(), &lighting, &all[..c])?;
+        assert!((e - theirs).abs() <= 1e-9 * theirs + 1e-15, "{c}: {e} vs {theirs}");
+    }
+    Ok(())
+}

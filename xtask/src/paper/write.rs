@@ -960,6 +960,35 @@ fn discussion(
         "ΔΩ weighting: with ΔΩ on the lighting (Ng et al.'s weighting, used for both grids), CSW's coefficients already carry the cube map's unequal texel solid angles, and its area-weighted priority |μ_k|·A_k uses the true spherical areas, which removes much of the bias the paper attributes to the cube map.",
         "Sampling: we integrate the environment over each texel (`Sampling::Area`); the paper samples texel centres, where a small light on a large face-centre texel of the cube map aliases — the error IsoSW's equal areas avoid. Our stand-in maps (studio, courtyard) are not the paper's light probes.",
     ];
+    let mut point = Vec::new();
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            let f = |method, metric| {
+                r.mean(&metric_key(scene, seq, method, cfg.n, Choice::All, metric), m)
+            };
+            if let (Some(pi), Some(pc), Some(ai), Some(ac)) = (
+                f(Method::IsoSw, Metric::ImagePoint),
+                f(Method::Csw, Metric::ImagePoint),
+                f(Method::IsoSw, Metric::Image),
+                f(Method::Csw, Metric::Image),
+            ) {
+                point.push(format!(
+                    "{}: floors isocube {} / cube map {} (area sampling {} / {})",
+                    setting_name(scene, seq),
+                    format_sig(pi, 3),
+                    format_sig(pc, 3),
+                    format_sig(ai, 3),
+                    format_sig(ac, 3)
+                ));
+            }
+        }
+    }
+    if !point.is_empty() {
+        items.push(format!(
+            "Point sampling (the paper's): the brute-force floors become {}. Where compact bright lights dominate (GRACE stand-in) the cube map's point-sampled floor is the higher one and IsoSW needs far fewer coefficients (see the second headline table); under broad lighting the order can flip. Area sampling removes most of that aliasing for both grids.",
+            point.join("; ")
+        ));
+    }
     let count = per_frame_count(cfg);
     let mut even = 0;
     let mut settings = 0;
