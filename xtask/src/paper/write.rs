@@ -8,8 +8,8 @@ use super::samples::{Choice, Key, Metric, Results, count_for_error};
 use super::{PaperOutcome, SCENES, SEQUENCES};
 use crate::capture::{self, Datasets, Scale};
 use crate::report::{
-    Cell, HLine, Method, Plot, PlotGrid, Report, Section, Selection, Series, SeriesStyle, Spread,
-    Stroke, Table, Warnings, format_sig, pareto_front, write_atomic,
+    Axis, Cell, HLine, Method, Plot, PlotGrid, Report, Section, Selection, Series, SeriesStyle,
+    Spread, Stroke, Table, Warnings, format_sig, pareto_front, write_atomic,
 };
 
 /// A setting's display name: `TEAPOT / grace`.
@@ -222,7 +222,9 @@ pub fn write_all(
     for scene in SCENES {
         for seq in SEQUENCES {
             let mut plot =
-                Plot::per_frame(setting_name(scene, seq), "relative squared error (eq. 16)");
+                Plot::per_frame(setting_name(scene, seq), "relative squared error (eq. 16)")
+                    // Log y: SH's error is two orders above the wavelets' under GRACE.
+                    .y_axis(Axis::log("relative squared error (eq. 16)"));
             for (method, choice, count) in [
                 (Method::IsoSw, AREA, per_frame_count),
                 (Method::Csw, AREA, per_frame_count),
