@@ -25,11 +25,16 @@ impl AtomicFile {
             _ => PathBuf::from("."),
         };
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let tmp = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(".tmp")
-            .tempfile_in(&dir)
-            .map_err(|e| Error::io(path, e))?;
+        let prefix = format!(".{name}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        // A finished file gets the mode `File::create` would give it (0o666 less the umask), not tempfile's
+        // private 0o600: the temporary becomes the user's output file.
+        #[cfg(unix)]
+        builder.permissions(
+            <std::fs::Permissions as std::os::unix::fs::PermissionsExt>::from_mode(0o666),
+        );
+        let tmp = builder.tempfile_in(&dir).map_err(|e| Error::io(path, e))?;
         Ok(AtomicFile { out: BufWriter::with_capacity(1 << 20, tmp), path: path.to_path_buf() })
     }
 
@@ -84,5 +89,25 @@ fn sync_parent_dir(path: &Path) {
     {
         let _ = path;
         let _: Option<File> = None;
+    }
+}
+
+#[cfg(all(test, unix))]
+mod tests {
+    use std::os::unix::fs::PermissionsExt;
+
+    use super::AtomicFile;
+
+    #[test]
+    fn a_committed_file_has_the_mode_of_a_plainly_created_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain");
+        std::fs::File::create(&plain).unwrap();
+        let atomic = dir.path().join("atomic");
+        let mut f = AtomicFile::create(&atomic).unwrap();
+        f.write_all(b"x").unwrap();
+        f.commit().unwrap();
+        let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&atomic), mode(&plain));
     }
 }
