@@ -339,10 +339,7 @@ impl<'a> Renderer<'a> {
     ) -> Result<Image, RenderError> {
         let mut covered = vec![0.0; self.output_len()];
         self.render_into(terms, &mut covered)?;
-        let h = self.lmap.header();
-        let mut image = Image::from_fn(h.width, h.height, 3, |_, _, _| {});
-        self.compose_into(&covered, background, &mut image)?;
-        Ok(image)
+        self.layout().compose(&covered, background)
     }
 
     /// Fills `image` (the set's width × height, 3 channels) from covered-pixel values (as
