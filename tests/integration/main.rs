@@ -1,6 +1,5 @@
 //! Integration tests: whole workflows and bad input, one binary with a module per area.
 
-mod cli;
 mod damaged;
 mod faults;
 mod fuzz_replay;

@@ -2,9 +2,8 @@
 //! N = 4): every subcommand, snapshots of `--help` and `info`, and bad input (missing, corrupt and wrong files,
 //! bad options), which must exit non-zero with a message naming the file and write nothing.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
-use std::sync::OnceLock;
 
 use expect_test::{ExpectFile, expect, expect_file};
 use iai_io::{
@@ -12,25 +11,9 @@ use iai_io::{
     SampleType,
 };
 
-/// The `relight` binary, built once per test run by cargo (the `tests` package cannot name another package's
-/// binary directly), in the test profile: it reuses the optimised `relight` library this test binary was
-/// linked with, so only the command's own code is compiled and the tests run an optimised command.
+/// The `relight` binary, which cargo builds for this package's integration tests.
 fn relight_exe() -> &'static Path {
-    static EXE: OnceLock<PathBuf> = OnceLock::new();
-    EXE.get_or_init(|| {
-        let out = Command::new(env!("CARGO"))
-            .args(["build", "--quiet", "--profile", "test", "-p", "relight", "--bin", "relight"])
-            .arg("--message-format=json-render-diagnostics")
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .expect("running cargo build");
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-            .find_map(|v| v.get("executable")?.as_str().map(PathBuf::from))
-            .expect("cargo reports the relight executable")
-    })
+    Path::new(env!("CARGO_BIN_EXE_relight"))
 }
 
 /// Runs `relight ARGS` in `dir`.
