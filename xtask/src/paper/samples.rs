@@ -185,30 +185,19 @@ impl Results {
             }
         }
         for t in &self.timings {
-            let _ = writeln!(
-                out,
-                "timing,{},{},{},{},{},total_ms,{},median_of_{},{:e}",
-                t.scene,
-                t.lighting,
-                t.method.label(),
-                t.n,
-                t.grid,
-                t.count,
-                t.frames,
-                t.total_ms
-            );
-            let _ = writeln!(
-                out,
-                "timing,{},{},{},{},{},render_ms,{},median_of_{},{:e}",
-                t.scene,
-                t.lighting,
-                t.method.label(),
-                t.n,
-                t.grid,
-                t.count,
-                t.frames,
-                t.render_ms
-            );
+            for (what, ms) in [("total_ms", t.total_ms), ("render_ms", t.render_ms)] {
+                let _ = writeln!(
+                    out,
+                    "timing,{},{},{},{},{},{what},{},median_of_{},{ms:e}",
+                    t.scene,
+                    t.lighting,
+                    t.method.label(),
+                    t.n,
+                    t.grid,
+                    t.count,
+                    t.frames,
+                );
+            }
         }
         out
     }
