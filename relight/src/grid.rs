@@ -41,6 +41,10 @@ pub trait SphereGrid {
     /// If `index >= texel_count()`.
     fn texel_solid_angle(&self, index: usize) -> f64;
 
+    /// The face (0–5) of `dir` and its face coordinates (u, v) ∈ [0, 1]², continuous across texels: texel
+    /// (column, row) = (⌊uN⌋, ⌊vN⌋) clamped to 0..N (the mapping crates' `face_uv`). Zero and NaN map to +z.
+    fn face_uv(&self, dir: DVec3) -> (u8, DVec2);
+
     /// The unit direction of face coordinates `uv` ∈ [0, 1]² on `face` (0–5): any point of a texel, for
     /// supersampling. `uv` is clamped.
     ///
@@ -86,6 +90,10 @@ impl SphereGrid for Isocube {
         Isocube::texel_solid_angle(self)
     }
 
+    fn face_uv(&self, dir: DVec3) -> (u8, DVec2) {
+        Isocube::face_uv(self, dir)
+    }
+
     fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
         Isocube::dir(self, face, uv)
     }
@@ -110,6 +118,10 @@ impl SphereGrid for Cubemap {
 
     fn texel_solid_angle(&self, index: usize) -> f64 {
         Cubemap::texel_solid_angle(self, self.texel_at(index))
+    }
+
+    fn face_uv(&self, dir: DVec3) -> (u8, DVec2) {
+        Cubemap::face_uv(self, dir)
     }
 
     fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
@@ -302,6 +314,13 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(c) => SphereGrid::texel_solid_angle(c, index),
             Grid::Cubemap(c) => SphereGrid::texel_solid_angle(c, index),
+        }
+    }
+
+    fn face_uv(&self, dir: DVec3) -> (u8, DVec2) {
+        match self {
+            Grid::Isocube(c) => c.face_uv(dir),
+            Grid::Cubemap(c) => c.face_uv(dir),
         }
     }
 

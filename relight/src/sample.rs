@@ -36,15 +36,18 @@ pub enum Sampling {
     },
     /// The default: the average of the environment over each texel. For lat-long maps whose orientation is a
     /// rotation about z (every map read with default options), the map, as a box function per pixel, is
-    /// integrated over each texel's region (resolved far below a pixel: boundaries of constant latitude or
-    /// longitude exactly, others to second order) by prefix sums along rows, and divided by the region's solid
-    /// angle. No aliasing (a sun smaller than a texel counts with its true power, and the map's total power is
-    /// kept for every rotation), a constant map is exact, and a rotation about z is a shift along the rows: the
-    /// cost per frame is about two prefix lookups per run of one texel along a map row and two pixel reads per
-    /// pixel where a boundary runs nearly along a row. Maps with more than 64·N columns are first reduced by
-    /// 2×2 averaging with solid-angle weights (power kept exactly) to between 32·N and 64·N columns, at least
-    /// 8 pixels across a texel. A texel without a pixel (maps much coarser than the grid) is point-sampled.
-    /// Other layouts, other orientations and analytic lighting use
+    /// integrated over each texel's region by prefix sums along rows, and divided by the region's solid angle.
+    /// Regions are resolved below a pixel: boundaries of constant latitude exactly; others where they cross the
+    /// centre line of each band (a row, cut at those latitudes, in 1 sub-band on the isocube and 4 on the cube
+    /// map, whose boundaries run nearly along rows over much of each face) — exact to second order where a
+    /// boundary crosses a sub-band within one pixel, within half a sub-band elsewhere. No aliasing (a sun smaller
+    /// than a texel counts with its true power, and the map's total power is kept for every rotation), a constant
+    /// map is exact, and a rotation about z is a shift along the rows: a frame costs one prefix lookup per run of
+    /// one texel along a band, and bands with the same runs (the isocube's whole equatorial zone, between
+    /// meridians and circles of latitude) are merged first, so such a texel costs one lookup. Maps with more than
+    /// 64·N columns are first reduced by 2×2 averaging with solid-angle weights (power kept exactly) to between
+    /// 32·N and 64·N columns, at least 8 pixels across a texel. A texel without a pixel (maps much coarser than
+    /// the grid) is point-sampled. Other layouts, other orientations and analytic lighting use
     /// `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`.
     #[default]
     Area,

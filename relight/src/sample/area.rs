@@ -1,8 +1,7 @@
-//! Exact area sampling of a lat-long map: the box integral of the map over each texel's region, from bands, runs
-//! of whole pixels (prefix sums) and pixels split by a quadtree at the texel boundaries; see [`LatLongArea`].
+//! Area sampling of a lat-long map: the box integral of the map over each texel's region, by prefix sums along
+//! the map's rows; see [`LatLongArea`].
 
 use std::f64::consts::{PI, TAU};
-use std::ops::Range;
 
 use glam::DVec3;
 use iai_io::{EnvLayout, EnvMap};
@@ -11,46 +10,73 @@ use rayon::prelude::*;
 use super::rotation::{rotate_z, z_rotation};
 use crate::grid::{Grid, GridKind, SphereGrid};
 
-/// The box integral of a lat-long map over each texel, with texel regions resolved far below a pixel.
+/// The box integral of a lat-long map over each texel, with texel regions resolved below a pixel.
 ///
 /// In the map's native frame at zero total rotation, each pixel row is cut into *bands* at the grid's boundaries
-/// of constant latitude. In a band, a pixel whose nine points (corners, edge midpoints, centre) lie in one texel
-/// is *steady*, one crossed by a steep boundary (the texel changes along the row only) is cut on the band's
-/// centre line by bisection, and runs of such pixels form *runs* of one texel. Other pixels are split by a quadtree:
-/// a cell crossed by one boundary along one axis is cut exactly there (bisection on its centre line, so
-/// boundaries of constant latitude or longitude are exact and oblique ones exact to second order in the cell
-/// size), other cells are quartered, down to 1/8 pixel; this gives (texel, pixel, solid angle) *entries*.
+/// of constant latitude, and each band into sub-bands of equal height ([`sub_bands`]: 1 on the isocube, 4 on the cube map). Along a sub-band's centre
+/// line the texel changes where a face coordinate crosses a texel edge, found between pixel edges by linear
+/// interpolation of the continuous face coordinates (and by bisection where the face changes), which cuts the
+/// sub-band into *runs* of one texel with fractional end columns. A boundary that crosses a sub-band within one
+/// pixel column is so placed exactly to second order (the pixel is a box: only the cut's area matters); one that
+/// runs nearly along the row is placed within half a sub-band. Consecutive bands with the same runs (all of the
+/// isocube's equatorial zone, whose boundaries are meridians and circles of latitude) are merged into one
+/// *table*, the solid-angle-weighted sum of their rows' prefix sums, so such a texel costs one run per frame.
 ///
 /// A total rotation γ (the frame's plus the map's own about z) makes world column X read native column X + s,
-/// s = frac(γ/2π)·w = k + f: a run's integral is F(x₁ + s) − F(x₀ + s), F the periodic prefix integral of the
-/// row's box function, and an entry's is its solid angle times (1 − f)·p[x + k] + f·p[x + k + 1]. Each texel's
-/// value is its integral divided by its region's solid angle Ω̃ᵢ, so a constant map is exact, and Σᵢ LᵢΩ̃ᵢ is
-/// the map's total power for every rotation.
+/// s = frac(γ/2π)·w: a run's integral is F(x₁ + s) − F(x₀ + s), F the periodic prefix integral of its table's
+/// box function. Runs are stored texel by texel, so a frame computes each texel on its own (in a fixed order,
+/// hence results do not depend on the thread count). Each texel's value is its integral divided by its region's
+/// solid angle Ω̃ᵢ, so a constant map is exact, and Σᵢ LᵢΩ̃ᵢ is the map's total power for every rotation.
 #[derive(Clone)]
 pub(super) struct LatLongArea {
     w: usize,
     beta: f64,
-    /// The (reduced) map's pixels, RGB, row-major.
-    pixels: Vec<f32>,
-    /// Per map row: `w + 1` prefix sums of the row's pixels per channel, `prefix[(y·(w+1) + x)·3 + c]`.
-    prefix: Vec<f64>,
-    /// The bands: (map row, solid angle per unit of column).
-    bands: Vec<(u32, f64)>,
-    /// Runs (texel, x₀, x₁) in fractional native columns; band j's are `runs[band_start[j]..band_start[j + 1]]`.
-    runs: Vec<Run>,
-    band_start: Vec<usize>,
-    /// Pixels cut by texel boundaries: (map row, map column, end of its parts in `parts`), in band order.
-    cut_pixels: Vec<(u32, u32, u32)>,
-    /// The (texel, solid angle) parts of the cut pixels.
-    parts: Vec<(u32, f64)>,
-    /// Fixed work split for parallel frames: (bands, cut pixels) of each chunk, so sums do not depend on the
-    /// thread count.
-    chunks: Vec<(Range<usize>, Range<usize>)>,
+    /// Prefix tables of `w + 1` RGB sums each, table j's entry x at `tables[j·(w + 1) + x]`: a single band's
+    /// row prefix (the band's solid angle per column as its weight), or a merged sum of weighted rows.
+    tables: Vec<[f64; 3]>,
+    /// The bands (merged where their runs agree), in order: each a table, a weight and a range of `runs`.
+    bands: Vec<Band>,
+    /// The runs of every band, left to right from column 0: each its texel and its end column x₁ = `column` +
+    /// `frac` (`frac` ∈ [0, 1)); a run starts where the previous one ends, and the last ends at column w.
+    runs: Vec<RunEnd>,
+    /// Fixed split of `bands` into the work items of a frame, so sums do not depend on the thread count.
+    chunks: [std::ops::Range<usize>; FRAME_CHUNKS],
     /// 1/Ω̃ᵢ, the reciprocal of the solid angle of texel i's region (0 for a texel without one).
     pub(super) inv_area: Vec<f64>,
     /// Texels without a region (maps much coarser than the grid), point-sampled at their centres.
     pub(super) point_texels: Vec<(u32, DVec3)>,
 }
+
+/// Sub-bands per band: a boundary running nearly along a row is placed within half a sub-band. The isocube's
+/// boundaries are circles of latitude (cut exactly), meridians (the equatorial zone) or steep curves (the caps'
+/// radial lines), so one suffices; the cube map's are great circles, shallow over much of every face.
+fn sub_bands(kind: GridKind) -> usize {
+    match kind {
+        GridKind::Isocube => 1,
+        GridKind::Cubemap => 4,
+    }
+}
+
+/// A band of the frame's work: its table starts at `tables[base]`, its runs are `runs[runs]`, each weighted by
+/// `weight`.
+#[derive(Clone)]
+struct Band {
+    base: usize,
+    weight: f64,
+    runs: std::ops::Range<usize>,
+}
+
+/// The texel of a run and the column where it ends (see [`LatLongArea::runs`]).
+#[derive(Clone, Copy)]
+struct RunEnd {
+    texel: u32,
+    column: u32,
+    frac: f64,
+}
+
+/// Work items of a frame: two, one per core of the machines the project targets; each sums into its own
+/// accumulator, added in order.
+const FRAME_CHUNKS: usize = 2;
 
 /// The polar angles of the grid's texel boundaries that are circles of constant latitude, which a band must not
 /// straddle. On the isocube: the equatorial rows z = −2/3 + 4j/(3N), and in the caps the ring edges (a cap
@@ -72,200 +98,26 @@ fn latitude_boundaries(grid: &Grid) -> Vec<f64> {
             theta.dedup();
             theta
         }
-        GridKind::Cubemap => Vec::new(),
-    }
-}
-
-/// Bisection between `lo` (where `inside` holds) and `hi` (where it does not), to 2⁻²⁶ of the interval.
-fn bisect(mut lo: f64, mut hi: f64, inside: impl Fn(f64) -> bool) -> f64 {
-    for _ in 0..26 {
-        let mid = 0.5 * (lo + hi);
-        if inside(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
+        GridKind::Cubemap => {
+            // The extreme latitudes of the gnomonic boundary lines c = 2j/N − 1: on the equatorial faces
+            // z = c·x (polar angle π/2 ∓ atan|c|, at the face's centre meridian), on the caps x = c·z
+            // (polar angle atan|c| and π − atan|c|).
+            let n = grid.n() as f64;
+            let mut theta: Vec<f64> = Vec::new();
+            for j in 0..=grid.n() {
+                let a = (2.0 * j as f64 / n - 1.0).abs().atan();
+                theta.extend([a, PI - a, PI / 2.0 - a, PI / 2.0 + a]);
+            }
+            theta.sort_by(f64::total_cmp);
+            theta.dedup();
+            theta
         }
     }
-    0.5 * (lo + hi)
 }
 
 /// (2π/w)(cos t0 − cos t1) without cancellation: the solid angle of one column of the band [t0, t1].
 fn band_omega(w: usize, t0: f64, t1: f64) -> f64 {
     TAU / w as f64 * 2.0 * ((t0 + t1) / 2.0).sin() * ((t1 - t0) / 2.0).sin()
-}
-
-/// Work items of a frame of area sampling (fixed, so results do not depend on the thread count).
-const FRAME_CHUNKS: usize = 4;
-
-/// A run: (texel, x₀, x₁) in fractional native columns.
-type Run = (u32, f64, f64);
-/// An entry: (texel, map row, map column, solid angle).
-type Entry = (u32, u32, u32, f64);
-
-/// The runs and entries of one band of map row `y`, polar angles [t0, t1].
-fn band_parts(
-    grid: &Grid,
-    w: usize,
-    columns: &[(f64, f64)],
-    y: u32,
-    (t0, t1): (f64, f64),
-) -> (Vec<Run>, Vec<Entry>) {
-    let texel_at = |x: f64, theta: f64| {
-        let (st, ct) = theta.sin_cos();
-        let (sp, cp) = ((0.5 - x / w as f64) * TAU).sin_cos();
-        grid.texel_index(DVec3::new(st * cp, st * sp, ct)) as u32
-    };
-    let tc = 0.5 * (t0 + t1);
-    // Nine points per pixel (corners, edge midpoints, centre, inset by a hair as in `Cell::nine`); the
-    // columns' sin φ, cos φ come from the shared table.
-    let dt = (t1 - t0) * 1e-7;
-    let lats = [t0 + dt, tc, t1 - dt].map(f64::sin_cos);
-    let texel_col = |col: usize, (st, ct): (f64, f64)| {
-        let (sp, cp) = columns[col];
-        grid.texel_index(DVec3::new(st * cp, st * sp, ct)) as u32
-    };
-    // A pixel is steady (one texel), crossed (the texel changes along the row only: left and right columns
-    // uniform down the band, a steep boundary between them, cut on the centre line like a run boundary), or
-    // cut (split by the quadtree into entries).
-    let kinds: Vec<PixelKind> = (0..w)
-        .map(|x| {
-            let p: [u32; 9] = std::array::from_fn(|i| texel_col(3 * x + i % 3, lats[i / 3]));
-            if p.iter().all(|&t| t == p[4]) {
-                PixelKind::Steady(p[4])
-            } else if (0..3).all(|c| p[c] == p[3 + c] && p[3 + c] == p[6 + c])
-                && p[0] != p[2]
-                && (p[1] == p[0] || p[1] == p[2])
-            {
-                PixelKind::Crossed(p[0], p[2])
-            } else {
-                PixelKind::Cut
-            }
-        })
-        .collect();
-    let (mut runs, mut entries) = (Vec::new(), Vec::new());
-    let mut x = 0;
-    while x < w {
-        let (mut start, mut current) = match kinds[x] {
-            PixelKind::Cut => {
-                let mut parts = Vec::new();
-                Cell { x0: x as f64, x1: x as f64 + 1.0, t0, t1 }
-                    .split(w, &texel_at, 0, &mut parts);
-                entries.extend(parts.into_iter().map(|(t, omega)| (t, y, x as u32, omega)));
-                x += 1;
-                continue;
-            }
-            PixelKind::Steady(t) | PixelKind::Crossed(t, _) => (x as f64, t),
-        };
-        loop {
-            match kinds.get(x) {
-                Some(&PixelKind::Steady(t)) => {
-                    if t != current {
-                        // Both neighbours steady: the boundary lies between their centres.
-                        let cut =
-                            bisect(x as f64 - 0.5, x as f64 + 0.5, |m| texel_at(m, tc) == current);
-                        runs.push((current, start, cut));
-                        (start, current) = (cut, t);
-                    }
-                }
-                Some(&PixelKind::Crossed(left, right)) => {
-                    if left != current {
-                        runs.push((current, start, x as f64));
-                        (start, current) = (x as f64, left);
-                    }
-                    let (a, b) = (x as f64 + 1e-7, x as f64 + 1.0 - 1e-7);
-                    let cut = bisect(a, b, |m| texel_at(m, tc) == left);
-                    runs.push((current, start, cut));
-                    (start, current) = (cut, right);
-                }
-                _ => break,
-            }
-            x += 1;
-        }
-        runs.push((current, start, x as f64));
-    }
-    (runs, entries)
-}
-
-/// How a pixel of a band is integrated (see [`band_parts`]).
-#[derive(Clone, Copy)]
-enum PixelKind {
-    Steady(u32),
-    Crossed(u32, u32),
-    Cut,
-}
-
-/// Levels of quadtree subdivision of a pixel cut by texel boundaries (1/8 pixel at the deepest).
-const MAX_CELL_DEPTH: u32 = 3;
-
-/// A rectangle of native column × polar angle.
-#[derive(Clone, Copy)]
-struct Cell {
-    x0: f64,
-    x1: f64,
-    t0: f64,
-    t1: f64,
-}
-
-impl Cell {
-    /// The texels at the 3×3 points (columns x0, centre, x1 × latitudes t0, centre, t1), inset by a hair,
-    /// row-major from (x0, t0); index 4 is the centre.
-    fn nine(&self, texel_at: &impl Fn(f64, f64) -> u32) -> [u32; 9] {
-        let (dx, dt) = ((self.x1 - self.x0) * 1e-7, (self.t1 - self.t0) * 1e-7);
-        let xs = [self.x0 + dx, 0.5 * (self.x0 + self.x1), self.x1 - dx];
-        let ts = [self.t0 + dt, 0.5 * (self.t0 + self.t1), self.t1 - dt];
-        std::array::from_fn(|i| texel_at(xs[i % 3], ts[i / 3]))
-    }
-
-    /// The cell's solid angle on a map `w` columns wide.
-    fn omega(&self, w: usize) -> f64 {
-        band_omega(w, self.t0, self.t1) * (self.x1 - self.x0)
-    }
-
-    /// Splits the cell among the texels it holds, adding (texel, solid angle) to `parts`: whole if one texel,
-    /// cut exactly (by bisection on its centre line) if the texel changes along one axis only, else quartered.
-    fn split(
-        &self,
-        w: usize,
-        texel_at: &impl Fn(f64, f64) -> u32,
-        depth: u32,
-        parts: &mut Vec<(u32, f64)>,
-    ) {
-        let mut add = |t: u32, omega: f64| match parts.iter_mut().find(|(pt, _)| *pt == t) {
-            Some(p) => p.1 += omega,
-            None => parts.push((t, omega)),
-        };
-        let n = self.nine(texel_at);
-        if n.iter().all(|&t| t == n[4]) {
-            return add(n[4], self.omega(w));
-        }
-        let (xc, tc) = (0.5 * (self.x0 + self.x1), 0.5 * (self.t0 + self.t1));
-        let same_across = (0..3).all(|r| n[3 * r] == n[3 * r + 1] && n[3 * r + 1] == n[3 * r + 2]);
-        let same_down = (0..3).all(|c| n[c] == n[3 + c] && n[3 + c] == n[6 + c]);
-        if same_across && n[0] != n[6] && (n[3] == n[0] || n[3] == n[6]) {
-            // The texel changes with latitude only: one boundary across the cell.
-            let (top, bottom) = (n[0], n[6]);
-            let dt = (self.t1 - self.t0) * 1e-7;
-            let cut = bisect(self.t0 + dt, self.t1 - dt, |t| texel_at(xc, t) == top);
-            add(top, Cell { t1: cut, ..*self }.omega(w));
-            return add(bottom, Cell { t0: cut, ..*self }.omega(w));
-        }
-        if same_down && n[0] != n[2] && (n[1] == n[0] || n[1] == n[2]) {
-            // The texel changes with longitude only: one boundary down the cell.
-            let (left, right) = (n[0], n[2]);
-            let dx = (self.x1 - self.x0) * 1e-7;
-            let cut = bisect(self.x0 + dx, self.x1 - dx, |x| texel_at(x, tc) == left);
-            add(left, Cell { x1: cut, ..*self }.omega(w));
-            return add(right, Cell { x0: cut, ..*self }.omega(w));
-        }
-        if depth == MAX_CELL_DEPTH {
-            return add(n[4], self.omega(w));
-        }
-        for (x0, x1) in [(self.x0, xc), (xc, self.x1)] {
-            for (t0, t1) in [(self.t0, tc), (tc, self.t1)] {
-                Cell { x0, x1, t0, t1 }.split(w, texel_at, depth + 1, parts);
-            }
-        }
-    }
 }
 
 /// The map reduced for area integration on a grid of resolution `n`: while it has at least twice the
@@ -300,6 +152,162 @@ fn reduce(env: &EnvMap, n: u32) -> (usize, usize, Vec<f32>) {
     (w, h, px)
 }
 
+/// A point of a band's centre line on the grid: its face and face coordinates scaled to texels (u·N, v·N).
+#[derive(Clone, Copy)]
+struct FacePoint {
+    face: u8,
+    u: f64,
+    v: f64,
+}
+
+/// The runs (texel, x₀, x₁) of one band's centre line, built left to right.
+struct RunBuilder {
+    runs: Vec<(u32, f64, f64)>,
+    texel: u32,
+    start: f64,
+}
+
+impl RunBuilder {
+    /// The texel becomes `texel` at column `at` (a no-op if it already is).
+    fn change(&mut self, texel: u32, at: f64) {
+        if texel != self.texel {
+            let at = at.max(self.start);
+            if at > self.start {
+                self.runs.push((self.texel, self.start, at));
+            }
+            (self.texel, self.start) = (texel, at);
+        }
+    }
+}
+
+/// The texels of one grid along the centre line (polar angle θ) of a band of a map `w` columns wide.
+struct CentreLine<'a> {
+    grid: &'a Grid,
+    n: u32,
+    w: f64,
+    sin_theta: f64,
+    cos_theta: f64,
+}
+
+impl CentreLine<'_> {
+    fn point_at(&self, (sp, cp): (f64, f64)) -> FacePoint {
+        let d = DVec3::new(self.sin_theta * cp, self.sin_theta * sp, self.cos_theta);
+        let (face, uv) = self.grid.face_uv(d);
+        let n = f64::from(self.n);
+        FacePoint { face, u: uv.x * n, v: uv.y * n }
+    }
+
+    /// The point at native column `x` (φ = (½ − x/w)·2π, the lat-long convention).
+    fn point(&self, x: f64) -> FacePoint {
+        self.point_at(((0.5 - x / self.w) * TAU).sin_cos())
+    }
+
+    /// ⌊c⌋ clamped to the face's cells.
+    fn cell(&self, c: f64) -> u32 {
+        (c.floor().max(0.0) as u32).min(self.n - 1)
+    }
+
+    fn texel(&self, p: FacePoint) -> u32 {
+        (u32::from(p.face) * self.n + self.cell(p.v)) * self.n + self.cell(p.u)
+    }
+
+    /// Adds the texel changes between columns `xa` (point `a`) and `xb` (point `b`) to `runs`.
+    fn segment(
+        &self,
+        (xa, a): (f64, FacePoint),
+        (xb, b): (f64, FacePoint),
+        depth: u32,
+        runs: &mut RunBuilder,
+    ) {
+        if a.face != b.face {
+            if depth >= 4 || xb - xa < 1e-9 {
+                return runs.change(self.texel(b), 0.5 * (xa + xb));
+            }
+            // Bisect for the seam, to 2⁻²⁴ of the interval.
+            let (mut lo, mut hi) = ((xa, a), (xb, b));
+            for _ in 0..24 {
+                let mid = 0.5 * (lo.0 + hi.0);
+                let p = self.point(mid);
+                if p.face == a.face {
+                    lo = (mid, p);
+                } else {
+                    hi = (mid, p);
+                }
+            }
+            self.segment((xa, a), lo, depth + 1, runs);
+            runs.change(self.texel(hi.1), 0.5 * (lo.0 + hi.0));
+            return self.segment(hi, (xb, b), depth + 1, runs);
+        }
+        // Crossings of texel edges in u and v, by linear interpolation of the face coordinates.
+        let mut ts = [0.0f64; 16];
+        let mut count = 0;
+        for (ca, cb) in [(a.u, b.u), (a.v, b.v)] {
+            let (ia, ib) = (self.cell(ca), self.cell(cb));
+            for m in ia.min(ib) + 1..=ia.max(ib) {
+                if count < ts.len() {
+                    ts[count] = ((f64::from(m) - ca) / (cb - ca)).clamp(0.0, 1.0);
+                    count += 1;
+                }
+            }
+        }
+        if count == 0 {
+            return;
+        }
+        let ts = &mut ts[..count];
+        ts.sort_by(f64::total_cmp);
+        for (i, &t) in ts.iter().enumerate() {
+            let texel = match ts.get(i + 1) {
+                // Between two crossings: the texel at the interpolated midpoint.
+                Some(&next) => {
+                    let m = 0.5 * (t + next);
+                    let p = FacePoint {
+                        face: a.face,
+                        u: a.u + m * (b.u - a.u),
+                        v: a.v + m * (b.v - a.v),
+                    };
+                    self.texel(p)
+                }
+                None => self.texel(b),
+            };
+            runs.change(texel, xa + t * (xb - xa));
+        }
+    }
+
+    /// The runs of the whole line, from column 0 to `w`, given sin φ, cos φ at every pixel edge.
+    fn runs(&self, edges: &[(f64, f64)]) -> Vec<(u32, f64, f64)> {
+        let mut a = self.point_at(edges[0]);
+        let mut runs = RunBuilder { runs: Vec::new(), texel: self.texel(a), start: 0.0 };
+        for (x, &edge) in edges.iter().enumerate().skip(1) {
+            let b = self.point_at(edge);
+            self.segment(((x - 1) as f64, a), (x as f64, b), 0, &mut runs);
+            a = b;
+        }
+        let (texel, start) = (runs.texel, runs.start);
+        runs.runs.push((texel, start, self.w));
+        runs.runs
+    }
+}
+
+/// Whether two bands' runs are the same texels with ends within `tolerance` pixels of each other.
+fn close_runs(a: &[(u32, f64, f64)], b: &[(u32, f64, f64)], tolerance: f64) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.0 == q.0 && (p.2 - q.2).abs() <= tolerance)
+}
+
+/// Consecutive bands merged into one table (see [`LatLongArea::new`]).
+struct Group {
+    /// The map rows with their summed solid angle per column.
+    rows: Vec<(usize, f64)>,
+    /// The first band, whose texels the group's runs are.
+    first: usize,
+    /// Σ of the bands' solid angles per column.
+    omega: f64,
+    /// Per run, Σ of the bands' solid angle per column times the run's end column.
+    end_sums: Vec<f64>,
+}
+
+/// Bands with the same texels are merged where every run end agrees to this many pixels.
+const MERGE_TOLERANCE: f64 = 1e-9;
+
 impl LatLongArea {
     /// `None` if the map is not lat-long or its orientation is not a rotation about z.
     pub(super) fn new(grid: &Grid, env: &EnvMap) -> Option<LatLongArea> {
@@ -308,53 +316,128 @@ impl LatLongArea {
         }
         let beta = z_rotation(env)?;
         let (w, h, pixels) = reduce(env, grid.n());
-        let px = &pixels[..];
-        let mut prefix = vec![0.0; h * (w + 1) * 3];
-        for y in 0..h {
-            let row = &mut prefix[y * (w + 1) * 3..(y + 1) * (w + 1) * 3];
-            let mut acc = [0.0f64; 3];
-            for x in 0..w {
-                for c in 0..3 {
-                    acc[c] += px[(y * w + x) * 3 + c] as f64;
-                    row[(x + 1) * 3 + c] = acc[c];
-                }
-            }
-        }
-        // Bands: the map's rows, cut at the grid's boundaries of constant latitude.
+        // Bands: the map's rows, cut at the grid's boundaries of constant latitude, each in sub_bands parts.
         let cuts = latitude_boundaries(grid);
-        let mut spans: Vec<(u32, f64, f64)> = Vec::new();
+        let row_height = PI / h as f64;
+        let mut bands: Vec<(usize, f64, f64)> = Vec::new();
         for y in 0..h {
             let (r0, r1) = (PI * y as f64 / h as f64, PI * (y + 1) as f64 / h as f64);
             let mut edges = vec![r0];
             edges.extend(cuts.iter().copied().filter(|&c| c > r0 && c < r1));
             edges.push(r1);
-            spans.extend(edges.windows(2).map(|e| (y as u32, e[0], e[1])));
+            for e in edges.windows(2) {
+                let parts = ((e[1] - e[0]) / row_height * sub_bands(grid.kind()) as f64)
+                    .ceil()
+                    .max(1.0) as usize;
+                for p in 0..parts {
+                    let t = |q: usize| e[0] + (e[1] - e[0]) * q as f64 / parts as f64;
+                    bands.push((y, t(p), t(p + 1)));
+                }
+            }
         }
-        // sin φ, cos φ of the nine-point columns of every pixel: x + 1e-7, x + ½, x + 1 − 1e-7.
-        let columns: Vec<(f64, f64)> = (0..w)
-            .flat_map(|x| [x as f64 + 1e-7, x as f64 + 0.5, x as f64 + 1.0 - 1e-7])
-            .map(|c| ((0.5 - c / w as f64) * TAU).sin_cos())
-            .collect();
-        let parts: Vec<_> = spans
+        let edges: Vec<(f64, f64)> =
+            (0..=w).map(|x| ((0.5 - x as f64 / w as f64) * TAU).sin_cos()).collect();
+        let band_runs: Vec<Vec<(u32, f64, f64)>> = bands
             .par_iter()
-            .map(|&(y, t0, t1)| band_parts(grid, w, &columns, y, (t0, t1)))
+            .map(|&(_, t0, t1)| {
+                let (sin_theta, cos_theta) = (0.5 * (t0 + t1)).sin_cos();
+                let line = CentreLine { grid, n: grid.n(), w: w as f64, sin_theta, cos_theta };
+                line.runs(&edges)
+            })
             .collect();
-        let (mut bands, mut runs, mut entries) = (Vec::new(), Vec::new(), Vec::new());
-        let mut band_start = vec![0];
-        let mut area = vec![0.0f64; grid.texel_count()];
-        for (&(y, t0, t1), (r, e)) in spans.iter().zip(parts) {
+        // Groups of consecutive bands with the same texels whose run ends agree to MERGE_TOLERANCE: the rows with
+        // their solid angle per column, the first band, and the solid-angle-weighted sums of the run ends.
+        let mut groups: Vec<Group> = Vec::new();
+        for (b, &(y, t0, t1)) in bands.iter().enumerate() {
             let omega = band_omega(w, t0, t1);
-            bands.push((y, omega));
-            for &(t, x0, x1) in &r {
-                area[t as usize] += (x1 - x0) * omega;
+            let runs = &band_runs[b];
+            match groups.last_mut() {
+                Some(g) if close_runs(&band_runs[g.first], runs, MERGE_TOLERANCE) => {
+                    match g.rows.last_mut() {
+                        Some((ly, lo)) if *ly == y => *lo += omega,
+                        _ => g.rows.push((y, omega)),
+                    }
+                    g.omega += omega;
+                    for (sum, r) in g.end_sums.iter_mut().zip(runs) {
+                        *sum += omega * r.2;
+                    }
+                }
+                _ => groups.push(Group {
+                    rows: vec![(y, omega)],
+                    first: b,
+                    omega,
+                    end_sums: runs.iter().map(|r| omega * r.2).collect(),
+                }),
             }
-            for &(t, _, _, a) in &e {
-                area[t as usize] += a;
-            }
-            runs.extend(r);
-            band_start.push(runs.len());
-            entries.extend(e.into_iter().map(|e| (bands.len() - 1, e)));
         }
+        // Tables: one per single-row group's row (shared), one per merged group.
+        let stride = w + 1;
+        let row_prefix = |y: usize, weight: f64, out: &mut [[f64; 3]]| {
+            let mut acc = [0.0f64; 3];
+            for x in 0..w {
+                for c in 0..3 {
+                    acc[c] += f64::from(pixels[(y * w + x) * 3 + c]);
+                    out[x + 1][c] += weight * acc[c];
+                }
+            }
+        };
+        let mut tables: Vec<[f64; 3]> = Vec::new();
+        let mut push_table = |prefix: &[[f64; 3]]| -> usize {
+            let base = tables.len();
+            tables.extend_from_slice(prefix);
+            base
+        };
+        let mut row_table: Vec<Option<usize>> = vec![None; h];
+        let mut frame_bands = Vec::with_capacity(groups.len());
+        let mut runs: Vec<RunEnd> = Vec::new();
+        let mut area = vec![0.0f64; grid.texel_count()];
+        let mut scratch = vec![[0.0f64; 3]; stride];
+        for g in &groups {
+            let (total, rows) = (g.omega, &g.rows);
+            let (base, weight) = match rows[..] {
+                [(y, omega)] => {
+                    let table = *row_table[y].get_or_insert_with(|| {
+                        scratch.fill([0.0; 3]);
+                        row_prefix(y, 1.0, &mut scratch);
+                        push_table(&scratch)
+                    });
+                    (table, omega)
+                }
+                _ => {
+                    scratch.fill([0.0; 3]);
+                    for &(y, omega) in rows {
+                        row_prefix(y, omega, &mut scratch);
+                    }
+                    (push_table(&scratch), 1.0)
+                }
+            };
+            let start = runs.len();
+            let mut x0 = 0.0;
+            for (&(t, _, _), &sum) in band_runs[g.first].iter().zip(&g.end_sums) {
+                // The last run ends at w exactly.
+                let x1 = if runs.len() + 1 - start == band_runs[g.first].len() {
+                    w as f64
+                } else {
+                    (sum / total).clamp(x0, w as f64)
+                };
+                area[t as usize] += total * (x1 - x0);
+                let column = (x1.floor() as u32).min(w as u32);
+                runs.push(RunEnd {
+                    texel: t,
+                    column,
+                    frac: (x1 - f64::from(column)).clamp(0.0, 1.0),
+                });
+                x0 = x1;
+            }
+            frame_bands.push(Band { base, weight, runs: start..runs.len() });
+        }
+        // Split the bands into chunks of about equal run counts.
+        let chunks = std::array::from_fn(|c| {
+            let at = |c: usize| {
+                frame_bands.partition_point(|b| b.runs.start < runs.len() * c / FRAME_CHUNKS)
+            };
+            at(c)..if c + 1 == FRAME_CHUNKS { frame_bands.len() } else { at(c + 1) }
+        });
         let mut inv_area = vec![0.0; area.len()];
         let mut point_texels = Vec::new();
         for (t, &a) in area.iter().enumerate() {
@@ -364,39 +447,12 @@ impl LatLongArea {
                 point_texels.push((t as u32, grid.texel_center(t)));
             }
         }
-        // Group the entries by pixel, and record which band each group came from.
-        let mut cut_pixels: Vec<(u32, u32, u32)> = Vec::new();
-        let mut parts = Vec::with_capacity(entries.len());
-        let mut cut_band: Vec<usize> = Vec::new();
-        for &(band, (t, y, x, a)) in &entries {
-            let same = cut_band.last() == Some(&band)
-                && cut_pixels.last().is_some_and(|&(cy, cx, _)| (cy, cx) == (y, x));
-            if !same {
-                cut_pixels.push((y, x, 0));
-                cut_band.push(band);
-            }
-            parts.push((t, a));
-            cut_pixels.last_mut().expect("pushed").2 = parts.len() as u32;
-        }
-        let chunks = (0..FRAME_CHUNKS)
-            .map(|c| {
-                let (b0, b1) =
-                    (bands.len() * c / FRAME_CHUNKS, bands.len() * (c + 1) / FRAME_CHUNKS);
-                let p0 = cut_band.partition_point(|&b| b < b0);
-                let p1 = cut_band.partition_point(|&b| b < b1);
-                (b0..b1, p0..p1)
-            })
-            .collect();
         Some(LatLongArea {
             w,
             beta,
-            pixels,
-            prefix,
-            bands,
+            tables,
+            bands: frame_bands,
             runs,
-            band_start,
-            cut_pixels,
-            parts,
             chunks,
             inv_area,
             point_texels,
@@ -413,68 +469,44 @@ impl LatLongArea {
         }
         let k = (s as usize).min(w - 1);
         let f = s - k as f64;
-        let px = &self.pixels[..];
-        // Each chunk sums into its own accumulator; the chunks are added in order.
-        let sums: Vec<Vec<[f64; 3]>> = self
-            .chunks
-            .par_iter()
-            .map(|(bands, cut)| {
-                let mut acc = vec![[0.0f64; 3]; out.len()];
-                for j in bands.clone() {
-                    let (y, omega) = self.bands[j];
-                    let y = y as usize;
-                    let prefix = &self.prefix[y * (w + 1) * 3..(y + 1) * (w + 1) * 3];
-                    let total = [prefix[w * 3], prefix[w * 3 + 1], prefix[w * 3 + 2]];
-                    let row = &px[y * w * 3..(y + 1) * w * 3];
-                    // The periodic prefix integral at native column x ∈ [0, 2w).
-                    let big_f = |x: f64| -> [f64; 3] {
-                        let (x, wrap) = if x >= wf { (x - wf, 1.0) } else { (x, 0.0) };
-                        let i = (x as usize).min(w - 1);
-                        let frac = x - i as f64;
-                        std::array::from_fn(|c| {
-                            prefix[i * 3 + c] + frac * row[i * 3 + c] as f64 + wrap * total[c]
-                        })
-                    };
-                    let (mut last_x, mut last_f) = (f64::NAN, [0.0; 3]);
-                    for &(t, x0, x1) in &self.runs[self.band_start[j]..self.band_start[j + 1]] {
-                        let a = if x0 == last_x { last_f } else { big_f(x0 + s) };
-                        let b = big_f(x1 + s);
-                        let o = &mut acc[t as usize];
-                        for c in 0..3 {
-                            o[c] += (b[c] - a[c]) * omega;
-                        }
-                        (last_x, last_f) = (x1, b);
+        let tables = &self.tables[..];
+        // The periodic prefix integral of `band`'s table at native column `column + frac + s` (< 2w since
+        // column + frac ≤ w and s < w, so that after one wrap the entry is below w).
+        let integral = |band: &Band, column: usize, frac: f64| -> [f64; 3] {
+            let (mut i, mut r) = (column + k, frac + f);
+            if r >= 1.0 {
+                (i, r) = (i + 1, r - 1.0);
+            }
+            let wrap = i >= w;
+            if wrap {
+                i -= w;
+            }
+            let (p, q) = (tables[band.base + i], tables[band.base + i + 1]);
+            let total = if wrap { tables[band.base + w] } else { [0.0; 3] };
+            std::array::from_fn(|c| p[c] + r * (q[c] - p[c]) + total[c])
+        };
+        let chunk = |bands: &[Band], acc: &mut [[f64; 3]]| {
+            for band in bands {
+                let mut a = integral(band, 0, 0.0);
+                for end in &self.runs[band.runs.clone()] {
+                    let b = integral(band, end.column as usize, end.frac);
+                    let o = &mut acc[end.texel as usize];
+                    for c in 0..3 {
+                        o[c] += band.weight * (b[c] - a[c]);
                     }
-                }
-                let mut start =
-                    if cut.start == 0 { 0 } else { self.cut_pixels[cut.start - 1].2 as usize };
-                for &(y, x, end) in &self.cut_pixels[cut.clone()] {
-                    let row = y as usize * w;
-                    let i = x as usize + k;
-                    let i = if i >= w { i - w } else { i };
-                    let j = if i + 1 == w { 0 } else { i + 1 };
-                    let (p, q) = (&px[(row + i) * 3..][..3], &px[(row + j) * 3..][..3]);
-                    let v: [f64; 3] =
-                        std::array::from_fn(|c| (1.0 - f) * p[c] as f64 + f * q[c] as f64);
-                    for &(t, a) in &self.parts[start..end as usize] {
-                        let o = &mut acc[t as usize];
-                        for c in 0..3 {
-                            o[c] += a * v[c];
-                        }
-                    }
-                    start = end as usize;
-                }
-                acc
-            })
-            .collect();
-        for (t, (o, &inv)) in out.iter_mut().zip(&self.inv_area).enumerate() {
-            let mut v = [0.0; 3];
-            for sum in &sums {
-                for c in 0..3 {
-                    v[c] += sum[t][c];
+                    a = b;
                 }
             }
-            *o = v.map(|x| x * inv);
+        };
+        let mut other = vec![[0.0f64; 3]; out.len()];
+        out.fill([0.0; 3]);
+        let [first, second] = &self.chunks;
+        rayon::join(
+            || chunk(&self.bands[first.clone()], out),
+            || chunk(&self.bands[second.clone()], &mut other),
+        );
+        for ((o, p), &inv) in out.iter_mut().zip(&other).zip(&self.inv_area) {
+            *o = std::array::from_fn(|c| (o[c] + p[c]) * inv);
         }
         let (sr, cr) = (-rotation).sin_cos();
         for &(t, d) in &self.point_texels {

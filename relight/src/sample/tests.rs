@@ -262,10 +262,15 @@ fn area_regions_match_texel_solid_angles() {
                 .collect();
             let worst = errors.iter().copied().fold(0.0, f64::max);
             let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-            // Measured (1024×512): isocube mean 8e-5, worst 1.4e-3 (N = 32); cube map mean 2.9e-4, worst 7.6e-3
-            // at the eight cube-corner texels (N = 32, about 4 pixels wide).
+            // Measured (1024×512, N = 4, 8, 32): isocube mean 5e-7–1.6e-5, worst 2.9e-5–1.0e-4 (its boundaries
+            // are circles of latitude, meridians and steep curves); cube map (4 sub-bands per row) mean
+            // 4.3e-4–5.7e-4, worst 1.4e-3–5.4e-3 (shallow great circles, placed within ⅛ pixel).
+            let (worst_bound, mean_bound) = match kind {
+                GridKind::Isocube => (5e-4, 5e-5),
+                GridKind::Cubemap => (1e-2, 1e-3),
+            };
             assert!(
-                worst < 1e-2 && mean < 5e-4,
+                worst < worst_bound && mean < mean_bound,
                 "{grid}: region/texel area − 1: worst {worst:e}, mean {mean:e}"
             );
             assert!(table.point_texels.is_empty());
@@ -286,5 +291,66 @@ fn area_sampling_does_not_depend_on_the_thread_count() {
             })
             .collect();
         assert!(runs.iter().all(|r| r == &runs[0]), "{kind}");
+    }
+}
+
+/// The power of a lat-long map as a box function: Σ over pixels of value × solid angle, per channel.
+fn map_power(env: &EnvMap) -> [f64; 3] {
+    let (w, h) = (env.width() as usize, env.height() as usize);
+    let mut power = [0.0; 3];
+    for y in 0..h {
+        let (t0, t1) = (PI * y as f64 / h as f64, PI * (y + 1) as f64 / h as f64);
+        let omega = TAU / w as f64 * (t0.cos() - t1.cos());
+        for x in 0..w {
+            for (c, p) in power.iter_mut().enumerate() {
+                *p += f64::from(env.pixels()[(y * w + x) * 3 + c]) * omega;
+            }
+        }
+    }
+    power
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, ..Default::default() })]
+
+    /// For any map, grid and rotation: area sampling keeps the map's power (Σᵢ Lᵢ Ω̃ᵢ, Ω̃ᵢ the region's solid
+    /// angle) to rounding (the f32 rounding of a reduced map's pixels: ≤ 2⁻²⁴ relative), and a non-negative map
+    /// gives non-negative texels.
+    #[test]
+    fn area_sampling_keeps_power_and_sign(
+        seed in 0u64..1 << 32,
+        rotation in -10.0f64..10.0,
+        n in 1u32..12,
+        cube in proptest::bool::ANY,
+        half in 4u32..100,
+    ) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let (w, h) = (2 * half, half);
+        let pixels: Vec<f32> = (0..w * h * 3)
+            .map(|_| if rng.random_range(0.0..1.0) < 0.01 { 1e5 } else { rng.random_range(0.0f32..2.0) })
+            .collect();
+        let env = EnvMap::from_pixels(EnvLayout::LatLong, w, h, pixels, Orientation::IDENTITY).unwrap();
+        let grid = Grid::new(if cube { GridKind::Cubemap } else { GridKind::Isocube }, n).unwrap();
+        let sampler = GridSampler::new(grid, &env, Sampling::Area).unwrap();
+        let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
+        let radiance = sampler.sample(rotation).unwrap();
+        let mut power = [0.0f64; 3];
+        for (t, l) in radiance.iter().enumerate() {
+            proptest::prop_assert!(l.iter().all(|&v| v >= 0.0), "texel {t}: {l:?}");
+            if table.inv_area[t] > 0.0 {
+                for c in 0..3 {
+                    power[c] += l[c] / table.inv_area[t];
+                }
+            }
+        }
+        proptest::prop_assume!(table.point_texels.is_empty());
+        let expected = map_power(&env);
+        for c in 0..3 {
+            proptest::prop_assert!(
+                (power[c] - expected[c]).abs() <= 1e-7 * expected[c],
+                "channel {c}: {} vs {}", power[c], expected[c]
+            );
+        }
     }
 }
