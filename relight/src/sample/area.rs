@@ -223,9 +223,10 @@ impl CentreLine<'_> {
             if depth >= 4 || xb - xa < 1e-9 {
                 return runs.change(self.texel(b), 0.5 * (xa + xb));
             }
-            // Bisect for the seam, to 2⁻²⁴ of the interval.
+            // Bisect for the seam, to 2⁻⁴⁰ of the interval (so that a seam along a meridian is found at the same
+            // column, to 1e-12 pixel, in every band, and their bands merge).
             let (mut lo, mut hi) = ((xa, a), (xb, b));
-            for _ in 0..24 {
+            for _ in 0..40 {
                 let mid = 0.5 * (lo.0 + hi.0);
                 let p = self.point(mid);
                 if p.face == a.face {
@@ -513,5 +514,17 @@ impl LatLongArea {
             let r = rotate_z(d, sr, cr);
             out[t as usize] = env.radiance(r.to_array()).map(f64::from);
         }
+    }
+}
+
+#[cfg(test)]
+impl LatLongArea {
+    /// The number of runs of each texel, i.e. the prefix lookups a frame spends on it.
+    pub(super) fn runs_per_texel(&self) -> Vec<u32> {
+        let mut count = vec![0u32; self.inv_area.len()];
+        for e in &self.runs {
+            count[e.texel as usize] += 1;
+        }
+        count
     }
 }

@@ -354,3 +354,20 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn isocube_equatorial_texels_cost_one_lookup_per_frame() {
+    // Its equatorial boundaries are meridians and circles of latitude, so the bands of a texel row merge.
+    let env =
+        EnvMap::from_fn(EnvLayout::LatLong, 1024, 512, Orientation::IDENTITY, smooth).unwrap();
+    for n in [8, 32] {
+        let sampler = GridSampler::new(Grid::isocube(n).unwrap(), &env, Sampling::Area).unwrap();
+        let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
+        let runs = table.runs_per_texel();
+        let equator = 4 * (n * n) as usize;
+        assert!(runs[..equator].iter().all(|&r| r == 1), "N = {n}: {:?}", &runs[..8]);
+        // A cap texel: one run per band through it (about its height in pixel rows, 8 at 32·N columns).
+        let cap_mean = runs[equator..].iter().sum::<u32>() as f64 / (2 * n * n) as f64;
+        assert!(cap_mean < 16.0, "N = {n}: {cap_mean} runs per cap texel");
+    }
+}
