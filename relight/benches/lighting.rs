@@ -6,7 +6,9 @@
 //! of *paired* timings: each variant, a copy of the map's pixels and the render of 200 dense lightmaps on a
 //! 256×256 RGB image are timed alternately (fastest of 15 rounds each, three times), so bursts of load on the
 //! shared cores hit all alike; then the ratio of the lighting work to the render, and the setup time
-//! (`Projector::new`, median of three). Every frame uses a new rotation, as a sequence does.
+//! (`Projector::new`, median of three). Every frame uses a new rotation, as a sequence does. For area sampling
+//! it states the frame's prefix lookups (`GridSampler::area_cost`) and their floor: one 64-byte cache line each,
+//! moved at the rate the copy of the map moves bytes (read + write), and that floor's share of the frame.
 //!
 //! The render: M′ = 200 lightmaps of 256×256 RGB stored dense (f16 and f32), from a synthetic set written to a
 //! temporary directory (an isocube N = 8 Haar set, 384 lightmaps, every value non-zero); a frame's render cost
@@ -224,27 +226,42 @@ fn paired() {
                     best.min(fastest(5, |_| r.render_into(&terms, &mut image).expect("render")).0);
             }
         }
-        rows.push((v.name.clone(), v.grid, v.sampling, v.setup, tv, tc, tr));
+        let cost = v.projector.sampler().area_cost();
+        rows.push((v.name.clone(), v.grid, v.sampling, v.setup, tv, tc, tr, cost));
     }
     let render_names: Vec<&str> = renderers.iter().map(|r| r.0).collect();
     println!(
-        "| variant | setup ms | lighting wall ms per frame | CPU ms per frame | copy of the map ms | {} |",
+        "| variant | setup ms | lighting wall ms per frame | CPU ms per frame | copy of the map ms | lookups per \
+         frame | table MB | lookup floor ms | floor ÷ frame | {} |",
         render_names
             .iter()
             .map(|n| format!("render {n} ms | lighting ÷ render {n}"))
             .collect::<Vec<_>>()
             .join(" | ")
     );
-    println!("|---|---:|---:|---:|---:|{}", "---:|---:|".repeat(render_names.len()));
-    for (name, _, _, setup, tv, tc, tr) in &rows {
+    println!(
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|{}",
+        "---:|---:|".repeat(render_names.len())
+    );
+    for (name, _, _, setup, tv, tc, tr, cost) in &rows {
         let renders: Vec<String> =
             tr.iter().map(|r| format!("{:.3} | {:.1} %", r * 1e3, 100.0 * tv.0 / r)).collect();
+        // The floor: one 64-byte line per lookup, at the rate the copy moves bytes (read + write).
+        let (lookups, table, floor) = match cost {
+            Some(c) => {
+                let floor = c.lookups as f64 * 64.0 / (2.0 * map_mb * 1e6 / tc);
+                (c.lookups.to_string(), format!("{:.1}", c.table_bytes as f64 / 1e6), Some(floor))
+            }
+            None => (String::new(), String::new(), None),
+        };
         println!(
-            "| {name} | {:.1} | {:.3} | {:.3} | {:.3} | {} |",
+            "| {name} | {:.1} | {:.3} | {:.3} | {:.3} | {lookups} | {table} | {} | {} | {} |",
             setup * 1e3,
             tv.0 * 1e3,
             tv.1 * 1e3,
             tc * 1e3,
+            floor.map(|f| format!("{:.3}", f * 1e3)).unwrap_or_default(),
+            floor.map(|f| format!("{:.0} %", 100.0 * f / tv.0)).unwrap_or_default(),
             renders.join(" | ")
         );
     }

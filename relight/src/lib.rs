@@ -135,7 +135,7 @@ pub use resample::{
     AUTO_MAX_ANGLE_FACTOR, RESAMPLE_MAX_ANGLE_KEY, ResampleOptions, ResampleReport, Resampling,
     format_max_angle, resample_iai,
 };
-pub use sample::{AREA_FALLBACK_PER_SIDE, GridSampler, Sampling, sample_fn};
+pub use sample::{AREA_FALLBACK_PER_SIDE, AreaCost, GridSampler, Sampling, sample_fn};
 pub use select::{LUMINANCE, Priority, Selector, TermOrder, select_top};
 pub use sh::ShBasis;
 pub use terms::Term;

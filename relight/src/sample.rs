@@ -175,6 +175,15 @@ impl GridSampler {
         matches!(self.method, Method::LatLong(_))
     }
 
+    /// What a frame of the exact lat-long area integration touches (`None` for the other methods): its cost
+    /// model, for benchmarks and capacity planning.
+    pub fn area_cost(&self) -> Option<AreaCost> {
+        match &self.method {
+            Method::LatLong(table) => Some(table.cost()),
+            _ => None,
+        }
+    }
+
     /// The radiance Lᵢ of every texel (RGB, the map's units, f64) for the environment rotated by `rotation`
     /// radians about +z, into `out` (one entry per texel).
     ///
@@ -205,6 +214,18 @@ impl GridSampler {
         self.sample_into(rotation, &mut out)?;
         Ok(out)
     }
+}
+
+/// The per-frame work of [`Sampling::Area`] on a lat-long map (see [`GridSampler::area_cost`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AreaCost {
+    /// Prefix lookups per frame: one per run plus one per band; each reads two consecutive RGB f64 entries
+    /// (48 bytes) of its table and adds three products into a texel's accumulator.
+    pub lookups: usize,
+    /// Bands (merged) a frame walks.
+    pub bands: usize,
+    /// Bytes of the prefix tables (RGB f64 per column and table): what a frame's lookups are spread over.
+    pub table_bytes: usize,
 }
 
 /// Samples analytic lighting `radiance(unit world direction) → RGB` onto `grid`: what [`GridSampler`] does for

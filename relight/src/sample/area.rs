@@ -460,6 +460,14 @@ impl LatLongArea {
         })
     }
 
+    pub(super) fn cost(&self) -> super::AreaCost {
+        super::AreaCost {
+            lookups: self.runs.len() + self.bands.len(),
+            bands: self.bands.len(),
+            table_bytes: std::mem::size_of_val(&self.tables[..]),
+        }
+    }
+
     pub(super) fn sample(&self, env: &EnvMap, rotation: f64, out: &mut [[f64; 3]]) {
         let w = self.w;
         let wf = w as f64;
