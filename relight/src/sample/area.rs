@@ -13,20 +13,22 @@ use crate::grid::{Grid, GridKind, SphereGrid};
 /// The box integral of a lat-long map over each texel, with texel regions resolved below a pixel.
 ///
 /// In the map's native frame at zero total rotation, each pixel row is cut into *bands* at the grid's boundaries
-/// of constant latitude, and each band into sub-bands of equal height ([`sub_bands`]: 1 on the isocube, 4 on the cube map). Along a sub-band's centre
-/// line the texel changes where a face coordinate crosses a texel edge, found between pixel edges by linear
-/// interpolation of the continuous face coordinates (and by bisection where the face changes), which cuts the
-/// sub-band into *runs* of one texel with fractional end columns. A boundary that crosses a sub-band within one
-/// pixel column is so placed exactly to second order (the pixel is a box: only the cut's area matters); one that
-/// runs nearly along the row is placed within half a sub-band. Consecutive bands with the same runs (all of the
-/// isocube's equatorial zone, whose boundaries are meridians and circles of latitude) are merged into one
-/// *table*, the solid-angle-weighted sum of their rows' prefix sums, so such a texel costs one run per frame.
+/// of constant latitude (and, on the cube map, at the latitudes where its boundaries run along a row), and each
+/// band into [`sub_bands`] sub-bands of equal height. Along a sub-band's centre line the texel changes where a
+/// face coordinate crosses a texel edge, found between pixel edges by linear interpolation of the continuous face
+/// coordinates (and by bisection where the face changes), which cuts the sub-band into *runs* of one texel with
+/// fractional end columns. A boundary that crosses a sub-band within one pixel column is so placed exactly to
+/// second order (the pixel is a box: only the cut's area matters); one that runs nearly along the row is placed
+/// within half a sub-band. Consecutive bands with the same runs (all of the isocube's equatorial zone, whose
+/// boundaries are meridians and circles of latitude) are merged into one *table*, the solid-angle-weighted sum
+/// of their rows' prefix sums, so such a texel costs one run per frame.
 ///
 /// A total rotation γ (the frame's plus the map's own about z) makes world column X read native column X + s,
 /// s = frac(γ/2π)·w: a run's integral is F(x₁ + s) − F(x₀ + s), F the periodic prefix integral of its table's
-/// box function. Runs are stored texel by texel, so a frame computes each texel on its own (in a fixed order,
-/// hence results do not depend on the thread count). Each texel's value is its integral divided by its region's
-/// solid angle Ω̃ᵢ, so a constant map is exact, and Σᵢ LᵢΩ̃ᵢ is the map's total power for every rotation.
+/// box function, and consecutive runs of a band share their end. A frame walks the bands in two fixed chunks,
+/// each into its own accumulator, added in order (results do not depend on the thread count). Each texel's value
+/// is its integral divided by its region's solid angle Ω̃ᵢ, so a constant map is exact, and Σᵢ LᵢΩ̃ᵢ is the
+/// map's total power for every rotation.
 #[derive(Clone)]
 pub(super) struct LatLongArea {
     w: usize,
@@ -80,8 +82,9 @@ const FRAME_CHUNKS: usize = 2;
 
 /// The polar angles of the grid's texel boundaries that are circles of constant latitude, which a band must not
 /// straddle. On the isocube: the equatorial rows z = −2/3 + 4j/(3N), and in the caps the ring edges (a cap
-/// boundary line s = s₀ is the circle z = ±(1 − s₀²/3) where |t| ≤ |s₀|), s₀ = 2i/N − 1. None on the cube map,
-/// whose boundaries are great circles.
+/// boundary line s = s₀ is the circle z = ±(1 − s₀²/3) where |t| ≤ |s₀|), s₀ = 2i/N − 1. The cube map's
+/// boundaries are great circles, none of constant latitude: its cuts are the latitudes where one touches a
+/// circle of latitude (its extreme latitude), so that no band holds a boundary's flat top in its middle.
 fn latitude_boundaries(grid: &Grid) -> Vec<f64> {
     match grid.kind() {
         GridKind::Isocube => {
