@@ -7,7 +7,7 @@
 //! shared core does not count).
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use glam::{DVec3, Vec3};
-use isocube::Isocube;
+use isocube::{Isocube, Kernel};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use std::hint::black_box;
@@ -92,55 +92,220 @@ fn cpu_ns_per_direction(mut pass: impl FnMut()) -> Option<f64> {
     Some(best)
 }
 
-/// Single-core CPU time per direction of the lookups, printed before criterion's wall-clock runs.
+/// The cube map's face frames (A, S, T), copied from the `cubemap` crate's source: the centre of face coordinates
+/// (a, b) is (A + a·S + b·T)/√(1 + a² + b²). [`check_cube_centers`] verifies the copy against the crate.
+const CUBE_FRAMES: [[[f64; 3]; 3]; 6] = [
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]],
+    [[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
+    [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]],
+    [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
+    [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
+];
+
+/// The cube map's batch inverse, texel index → centre, for comparison with [`Isocube::texel_centers`]. The `cubemap`
+/// crate has none, and its `texel_center` asserts that the texel is valid, which keeps a loop over it scalar; so this
+/// is its arithmetic written out branch-free, in the same form as the isocube's batch (the index split in f64, since
+/// integer division does not vectorise; chunks of eight, the lanes apart then interleaved into `out`), giving the
+/// same bits as `cube.texel_center(cube.texel_at(k))` ([`check_cube_centers`]). Inlined, so that
+/// [`cube_centers_avx2`] can compile it again with AVX2 and FMA.
+#[inline(always)]
+fn cube_centers(cube: &cubemap::Cubemap, indices: &[u32], out: &mut [DVec3]) {
+    const MAGIC: f64 = 4_503_599_627_370_496.0; // 2⁵²
+    const CHUNK: usize = 8;
+    let floor = |x: f64| {
+        let r = (x + MAGIC) - MAGIC;
+        if r > x { r - 1.0 } else { r }
+    };
+    let n = f64::from(cube.n());
+    let (n2, inv_n, inv_n2) = (n * n, 1.0 / n, 1.0 / (n * n));
+    let centre = |k: u32| {
+        let k = f64::from(k);
+        let face = floor((k + 0.5) * inv_n2);
+        let rest = k - face * n2;
+        let j = floor((rest + 0.5) * inv_n);
+        let i = rest - j * n;
+        let (a, b) = ((2.0 * i + 1.0 - n) / n, (2.0 * j + 1.0 - n) / n);
+        let f = (((face + MAGIC).to_bits() - MAGIC.to_bits()) as usize).min(5);
+        let [ax, s, t] = CUBE_FRAMES[f];
+        let r = (1.0 + a * a + b * b).sqrt();
+        [0, 1, 2].map(|c| (ax[c] + a * s[c] + b * t[c]) / r)
+    };
+    let mut ks = indices.chunks_exact(CHUNK);
+    let mut os = out.chunks_exact_mut(CHUNK);
+    for (k, o) in (&mut ks).zip(&mut os) {
+        let (mut x, mut y, mut z) = ([0.0; CHUNK], [0.0; CHUNK], [0.0; CHUNK]);
+        for l in 0..CHUNK {
+            [x[l], y[l], z[l]] = centre(k[l]);
+        }
+        for l in 0..CHUNK {
+            o[l] = DVec3::new(x[l], y[l], z[l]);
+        }
+    }
+    for (o, &k) in os.into_remainder().iter_mut().zip(ks.remainder()) {
+        *o = DVec3::from_array(centre(k));
+    }
+}
+
+/// Panics unless [`cube_centers`] (both builds) gives exactly `cube.texel_center(cube.texel_at(k))` for every texel.
+fn check_cube_centers(cube: &cubemap::Cubemap) {
+    let all: Vec<u32> = (0..cube.len() as u32).collect();
+    let want: Vec<DVec3> =
+        all.iter().map(|&k| cube.texel_center(cube.texel_at(k as usize))).collect();
+    let mut got = vec![DVec3::ZERO; all.len()];
+    cube_centers(cube, &all, &mut got);
+    assert_eq!(
+        got, want,
+        "the benchmark's cube-map batch inverse differs from cubemap's texel_center"
+    );
+    if cube_centers_wide(cube, &all, &mut got) {
+        assert_eq!(
+            got, want,
+            "the benchmark's cube-map batch inverse (avx2) differs from cubemap's"
+        );
+    }
+}
+
+/// [`cube_centers`] compiled with AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn cube_centers_avx2(cube: &cubemap::Cubemap, indices: &[u32], out: &mut [DVec3]) {
+    cube_centers(cube, indices, out);
+}
+
+/// Runs [`cube_centers_avx2`] if the CPU has AVX2 and FMA; `false` (and nothing done) otherwise.
+fn cube_centers_wide(cube: &cubemap::Cubemap, indices: &[u32], out: &mut [DVec3]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        // SAFETY: both target features of `cube_centers_avx2` were just detected on this CPU.
+        unsafe { cube_centers_avx2(cube, indices, out) };
+        return true;
+    }
+    false
+}
+
+/// Random texel indices below 6N², from a fixed seed.
+fn random_indices(len: usize) -> Vec<u32> {
+    let mut rng = Pcg64::seed_from_u64(8);
+    (0..COUNT).map(|_| rng.random_range(0..len as u32)).collect()
+}
+
+/// `a / b` as "1.23", or blank when either is missing.
+fn ratio(a: Option<f64>, b: Option<f64>) -> String {
+    match (a, b) {
+        (Some(a), Some(b)) => format!("{:.2}", a / b),
+        _ => "-".into(),
+    }
+}
+
+/// `ns` as "1.23", or "-" when missing.
+fn ns(x: Option<f64>) -> String {
+    x.map_or("-".into(), |x| format!("{x:.2}"))
+}
+
+/// Single-core CPU time per direction of the lookups, printed before criterion's wall-clock runs: isocube (portable
+/// and AVX2 + FMA kernels) against the cube map, forward in f64 and f32 and inverse, with the ratios, all from one run.
 fn report_cpu_time(dirs: &[DVec3], dirs32: &[Vec3]) {
     let iso = Isocube::new(N).unwrap();
     let cube = cubemap::Cubemap::new(N).unwrap();
-    let layer = cdshealpix::nested::get(5);
+    let (portable, wide) = (Kernel::portable(), Kernel::avx2_fma());
     let mut out = vec![0u32; COUNT];
-    let mut rows: Vec<(&str, Option<f64>)> = Vec::new();
-    rows.push((
-        "floor f32 (read, write u32)",
-        cpu_ns_per_direction(|| {
-            for (o, d) in out.iter_mut().zip(black_box(dirs32)) {
-                *o = d.x.to_bits();
-            }
-            black_box(&mut out);
-        }),
-    ));
-    rows.push((
-        "isocube f32 batch",
-        cpu_ns_per_direction(|| iso.texels(black_box(dirs32), black_box(&mut out)).unwrap()),
-    ));
-    rows.push((
-        "cubemap f32 batch",
-        cpu_ns_per_direction(|| cube.texels(black_box(dirs32), black_box(&mut out)).unwrap()),
-    ));
-    rows.push((
-        "isocube f64",
-        cpu_ns_per_direction(|| iso.texels_f64(black_box(dirs), black_box(&mut out)).unwrap()),
-    ));
-    rows.push((
-        "cubemap f64",
-        cpu_ns_per_direction(|| cube.texels_f64(black_box(dirs), black_box(&mut out)).unwrap()),
-    ));
-    rows.push((
-        "healpix xyz depth 5",
-        cpu_ns_per_direction(|| {
-            for (o, d) in out.iter_mut().zip(black_box(dirs)) {
-                let (lon, lat) = cdshealpix::sph_geom::coo3d::lonlat_of(d.x, d.y, d.z);
-                *o = layer.hash(lon, lat) as u32;
-            }
-            black_box(&mut out);
-        }),
-    ));
-    for (name, ns) in rows {
-        match ns {
-            Some(ns) => eprintln!("cpu time per direction, {name}: {ns:.2} ns"),
-            None => eprintln!(
-                "cpu time per direction, {name}: unavailable (no /proc/thread-self/schedstat)"
-            ),
+    eprintln!(
+        "isocube kernels: portable, and {} on this CPU (the batch calls without a kernel use {})",
+        wide.map_or("no avx2+fma", |_| "avx2+fma"),
+        Kernel::best().name()
+    );
+    let floor = cpu_ns_per_direction(|| {
+        for (o, d) in out.iter_mut().zip(black_box(dirs32)) {
+            *o = d.x.to_bits();
         }
+        black_box(&mut out);
+    });
+    let layer = cdshealpix::nested::get(5);
+    let healpix = cpu_ns_per_direction(|| {
+        for (o, d) in out.iter_mut().zip(black_box(dirs)) {
+            let (lon, lat) = cdshealpix::sph_geom::coo3d::lonlat_of(d.x, d.y, d.z);
+            *o = layer.hash(lon, lat) as u32;
+        }
+        black_box(&mut out);
+    });
+
+    // (name, isocube portable, isocube wide, cube map portable, cube map wide)
+    type Row = (&'static str, Option<f64>, Option<f64>, Option<f64>, Option<f64>);
+    let mut rows: Vec<Row> = Vec::new();
+    let mut run_f64 = |k: Kernel| {
+        cpu_ns_per_direction(|| {
+            iso.texels_f64_with(k, black_box(dirs), black_box(&mut out)).unwrap()
+        })
+    };
+    let (p, w) = (run_f64(portable), wide.and_then(&mut run_f64));
+    let c = cpu_ns_per_direction(|| cube.texels_f64(black_box(dirs), black_box(&mut out)).unwrap());
+    rows.push(("forward f64 batch (texels_f64)", p, w, c, None));
+    let mut run_f32 = |k: Kernel| {
+        cpu_ns_per_direction(|| iso.texels_with(k, black_box(dirs32), black_box(&mut out)).unwrap())
+    };
+    let (p, w) = (run_f32(portable), wide.and_then(&mut run_f32));
+    let c = cpu_ns_per_direction(|| cube.texels(black_box(dirs32), black_box(&mut out)).unwrap());
+    rows.push(("forward f32 batch (texels)", p, w, c, None));
+
+    let indices = random_indices(iso.len());
+    check_cube_centers(&cube);
+    let mut centres = vec![DVec3::ZERO; COUNT];
+    let mut run_inv = |k: Kernel| {
+        cpu_ns_per_direction(|| {
+            iso.texel_centers_with(k, black_box(&indices), black_box(&mut centres)).unwrap()
+        })
+    };
+    let (p, w) = (run_inv(portable), wide.and_then(&mut run_inv));
+    let c =
+        cpu_ns_per_direction(|| cube_centers(&cube, black_box(&indices), black_box(&mut centres)));
+    let cw = wide.and_then(|_| {
+        cpu_ns_per_direction(|| {
+            assert!(cube_centers_wide(&cube, black_box(&indices), black_box(&mut centres)));
+        })
+    });
+    rows.push(("inverse batch (texel_centers)", p, w, c, cw));
+    let iso_texels: Vec<isocube::Texel> =
+        indices.iter().map(|&k| iso.texel_at(k as usize)).collect();
+    let cube_texels: Vec<cubemap::Texel> =
+        indices.iter().map(|&k| cube.texel_at(k as usize)).collect();
+    let p = cpu_ns_per_direction(|| {
+        for (o, &t) in centres.iter_mut().zip(black_box(&iso_texels)) {
+            *o = iso.texel_center(t);
+        }
+        black_box(&mut centres);
+    });
+    let c = cpu_ns_per_direction(|| {
+        for (o, &t) in centres.iter_mut().zip(black_box(&cube_texels)) {
+            *o = cube.texel_center(t);
+        }
+        black_box(&mut centres);
+    });
+    rows.push(("inverse per texel (texel_center loop)", p, None, c, None));
+
+    eprintln!(
+        "cpu time per direction (ns, one core, best of 5 × 16 passes over {COUNT}; N = {N}); floor (read f32, write u32) {}, \
+         HEALPix xyz depth 5 (f64) {}",
+        ns(floor),
+        ns(healpix)
+    );
+    eprintln!(
+        "| ns per direction, CPU | isocube portable | isocube avx2+fma | cubemap portable | cubemap avx2+fma | \
+         iso portable / cube | iso avx2+fma / cube portable | iso avx2+fma / cube avx2+fma | iso portable / avx2+fma |"
+    );
+    eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for (name, p, w, c, cw) in rows {
+        eprintln!(
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            ns(p),
+            ns(w),
+            ns(c),
+            ns(cw),
+            ratio(p, c),
+            ratio(w, c),
+            ratio(w, cw),
+            ratio(p, w)
+        );
     }
 }
 
@@ -165,9 +330,11 @@ fn forward(c: &mut Criterion) {
             black_box(&mut out);
         })
     });
-    g.bench_function("isocube", |b| {
-        b.iter(|| iso.texels_f64(black_box(&dirs), black_box(&mut out)))
-    });
+    for k in kernels() {
+        g.bench_function(BenchmarkId::new("isocube", k.name()), |b| {
+            b.iter(|| iso.texels_f64_with(k, black_box(&dirs), black_box(&mut out)))
+        });
+    }
     g.bench_function("cubemap", |b| {
         b.iter(|| cube.texels_f64(black_box(&dirs), black_box(&mut out)))
     });
@@ -204,7 +371,11 @@ fn forward(c: &mut Criterion) {
             black_box(&mut out);
         })
     });
-    g.bench_function("isocube", |b| b.iter(|| iso.texels(black_box(&dirs32), black_box(&mut out))));
+    for k in kernels() {
+        g.bench_function(BenchmarkId::new("isocube", k.name()), |b| {
+            b.iter(|| iso.texels_with(k, black_box(&dirs32), black_box(&mut out)))
+        });
+    }
     g.bench_function("cubemap", |b| {
         b.iter(|| cube.texels(black_box(&dirs32), black_box(&mut out)))
     });
@@ -214,8 +385,7 @@ fn forward(c: &mut Criterion) {
 fn inverse(c: &mut Criterion) {
     let iso = Isocube::new(N).unwrap();
     let cube = cubemap::Cubemap::new(N).unwrap();
-    let mut rng = Pcg64::seed_from_u64(8);
-    let texels: Vec<u32> = (0..COUNT).map(|_| rng.random_range(0..iso.len() as u32)).collect();
+    let texels = random_indices(iso.len());
     let iso_texels: Vec<isocube::Texel> =
         texels.iter().map(|&k| iso.texel_at(k as usize)).collect();
     let cube_texels: Vec<cubemap::Texel> =
@@ -232,6 +402,19 @@ fn inverse(c: &mut Criterion) {
             black_box(&mut out);
         })
     });
+    for k in kernels() {
+        g.bench_function(BenchmarkId::new("isocube_batch", k.name()), |b| {
+            b.iter(|| iso.texel_centers_with(k, black_box(&texels), black_box(&mut out)))
+        });
+    }
+    g.bench_function(BenchmarkId::new("cubemap_batch", "portable"), |b| {
+        b.iter(|| cube_centers(&cube, black_box(&texels), black_box(&mut out)))
+    });
+    if Kernel::avx2_fma().is_some() {
+        g.bench_function(BenchmarkId::new("cubemap_batch", "avx2+fma"), |b| {
+            b.iter(|| cube_centers_wide(&cube, black_box(&texels), black_box(&mut out)))
+        });
+    }
     g.bench_function("cubemap", |b| {
         b.iter(|| {
             for (o, &t) in out.iter_mut().zip(black_box(&cube_texels)) {
@@ -261,6 +444,11 @@ fn inverse(c: &mut Criterion) {
         })
     });
     g.finish();
+}
+
+/// The isocube kernels this CPU can run: portable, and AVX2 + FMA where available.
+fn kernels() -> Vec<Kernel> {
+    std::iter::once(Kernel::portable()).chain(Kernel::avx2_fma()).collect()
 }
 
 fn config() -> Criterion {

@@ -5,7 +5,8 @@
 //! Any N ≥ 1 works, odd N included (then the centre texel of each cap is centred on its pole).
 //!
 //! [`Isocube`] holds N and maps directions to faces, face coordinates (u, v) and texels, and back: texel centres and corners, the inverse map [`Isocube::dir`], and the four neighbours of a texel across face seams.
-//! Everything is computed in f64 to within a few ulps; [`Isocube::texel_index`] skips building a [`Texel`], and an f32 fast path ([`Isocube::texel_index_f32`], and the batch [`Isocube::texels`], about 6 ns per direction on one core) serves hot loops.
+//! Everything is computed in f64 to within a few ulps; [`Isocube::texel_index`] skips building a [`Texel`], and an f32 fast path ([`Isocube::texel_index_f32`], and the batch [`Isocube::texels`]) serves hot loops.
+//! The batches [`Isocube::texels`], [`Isocube::texels_f64`] and [`Isocube::texel_centers`] (texel index → centre) are vectorised, and pick at run time the widest [`Kernel`] the CPU supports (AVX2 + FMA on most x86-64 CPUs since 2013, else the portable build), with the same bits either way: a default build runs on any x86-64 and on other architectures.
 //!
 //! # Should I use this crate?
 //!
@@ -94,15 +95,20 @@
 //! # Reference
 //!
 //! L. Wan, T.-T. Wong and C.-S. Leung, "Isocube: Exploiting the Cubemap Hardware", IEEE TVCG 13(4), 2007; the mapping is their eqs. 5–8.
-#![forbid(unsafe_code)]
+// `unsafe` is denied everywhere but in `dispatch`, which calls the AVX2 + FMA build of the batch loops on CPUs that have
+// them (one call site, its invariant documented there).
+#![deny(unsafe_code)]
 
 use glam::{DVec2, DVec3, Vec2, Vec3};
 use std::fmt;
 
+mod dispatch;
 mod poly;
 #[cfg(test)]
 mod tests;
 
+pub use dispatch::Kernel;
+use dispatch::dispatch;
 use poly::{atan_quarter_f32, atan_quarter_f64, sincos_quarter};
 
 /// z of the two circles that bound the equatorial zone: |z| ≤ 2/3 is equatorial, above it the caps.
@@ -138,10 +144,17 @@ pub enum Error {
     },
     /// A batch call got input and output slices of different lengths.
     LengthMismatch {
-        /// Number of directions given.
+        /// Number of inputs given (directions, or texel indices for [`Isocube::texel_centers`]).
         dirs: usize,
         /// Number of output slots given.
         out: usize,
+    },
+    /// A texel index given to [`Isocube::texel_centers`] is not below [`Isocube::len`].
+    Index {
+        /// The first offending index.
+        index: u32,
+        /// The number of texels, 6·N².
+        len: usize,
     },
 }
 
@@ -155,7 +168,10 @@ impl fmt::Display for Error {
                 write!(f, "direction ({x}, {y}, {z}) is zero or not finite")
             }
             Error::LengthMismatch { dirs, out } => {
-                write!(f, "{dirs} directions but {out} output slots")
+                write!(f, "{dirs} inputs but {out} output slots")
+            }
+            Error::Index { index, len } => {
+                write!(f, "texel index {index} is out of range 0..{len}")
             }
         }
     }
@@ -202,7 +218,7 @@ const FRAMES: [[[i64; 3]; 3]; 6] = [
 /// The batch loop: chunks of eight through the branch-free core (which the compiler vectorises), and any chunk with
 /// a direction outside the core's range again one by one through the exact path.
 macro_rules! batch {
-    ($cube:expr, $dirs:expr, $out:expr, $core:ident, $cell:ident, $single:ident) => {{
+    ($cube:expr, $dirs:expr, $out:expr, $core:ident, $cell:ident, $single:ident, $soa:expr) => {{
         const CHUNK: usize = 8;
         let cube = $cube;
         let n = cube.n;
@@ -210,8 +226,21 @@ macro_rules! batch {
         let mut out = $out.chunks_exact_mut(CHUNK);
         for (d, o) in (&mut dirs).zip(&mut out) {
             let mut ok = true;
+            // With `$soa`, the components apart first, so that the loop below reads contiguous lanes: the compiler
+            // then vectorises it for AVX2 too (it does not with reads of stride 3). Which form is faster depends on
+            // the lanes and the type, so the caller chooses.
+            let (x, y, z): ([_; CHUNK], [_; CHUNK], [_; CHUNK]) = if $soa {
+                (
+                    std::array::from_fn(|k| d[k].x),
+                    std::array::from_fn(|k| d[k].y),
+                    std::array::from_fn(|k| d[k].z),
+                )
+            } else {
+                Default::default()
+            };
             for k in 0..CHUNK {
-                let (good, face, u, v) = $core(d[k].x, d[k].y, d[k].z);
+                let (good, face, u, v) =
+                    if $soa { $core(x[k], y[k], z[k]) } else { $core(d[k].x, d[k].y, d[k].z) };
                 let (i, j) = (cube.$cell(u), cube.$cell(v));
                 o[k] = (face as u32 * n + j) * n + i;
                 ok &= good;
@@ -542,10 +571,24 @@ impl Isocube {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn texels(&self, dirs: &[Vec3], out: &mut [u32]) -> Result<(), Error> {
+        self.texels_with(Kernel::best(), dirs, out)
+    }
+
+    /// [`Isocube::texels`] run by a chosen [`Kernel`]; every kernel gives the same bits.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] if the slices differ in length; `out` is then untouched.
+    pub fn texels_with(&self, kernel: Kernel, dirs: &[Vec3], out: &mut [u32]) -> Result<(), Error> {
         if dirs.len() != out.len() {
             return Err(Error::LengthMismatch { dirs: dirs.len(), out: out.len() });
         }
-        batch!(self, dirs, out, core_f32, cell_f32, texel_index_f32);
+        let cube = *self;
+        dispatch(
+            kernel,
+            #[inline(always)]
+            move |wide| batch!(cube, dirs, out, core_f32, cell_f32, texel_index_f32, wide),
+        );
         Ok(())
     }
 
@@ -556,10 +599,100 @@ impl Isocube {
     ///
     /// [`Error::LengthMismatch`] if the slices differ in length; `out` is then untouched.
     pub fn texels_f64(&self, dirs: &[DVec3], out: &mut [u32]) -> Result<(), Error> {
+        self.texels_f64_with(Kernel::best(), dirs, out)
+    }
+
+    /// [`Isocube::texels_f64`] run by a chosen [`Kernel`]; every kernel gives the same bits.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] if the slices differ in length; `out` is then untouched.
+    pub fn texels_f64_with(
+        &self,
+        kernel: Kernel,
+        dirs: &[DVec3],
+        out: &mut [u32],
+    ) -> Result<(), Error> {
         if dirs.len() != out.len() {
             return Err(Error::LengthMismatch { dirs: dirs.len(), out: out.len() });
         }
-        batch!(self, dirs, out, core_f64, cell_f64, texel_index);
+        let cube = *self;
+        dispatch(
+            kernel,
+            #[inline(always)]
+            move |_| batch!(cube, dirs, out, core_f64, cell_f64, texel_index, true),
+        );
+        Ok(())
+    }
+
+    /// The unit directions of the centres of many texels, given by index: `out[k]` =
+    /// `texel_center(texel_at(indices[k]))`, to the bit.
+    ///
+    /// The inverse of [`Isocube::texels_f64`] for the centres (the indices are those it writes), branch-free and
+    /// vectorised like the forward batches.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] if the slices differ in length, [`Error::Index`] if an index is not below
+    /// [`Isocube::len`]; `out` is then untouched.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// let cube = isocube::Isocube::new(32)?;
+    /// let mut centres = [DVec3::ZERO; 2];
+    /// cube.texel_centers(&[0, 6143], &mut centres)?;
+    /// assert_eq!(centres[1], cube.texel_center(cube.texel_at(6143)));
+    /// assert!(cube.texel_centers(&[6144, 0], &mut centres).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn texel_centers(&self, indices: &[u32], out: &mut [DVec3]) -> Result<(), Error> {
+        self.texel_centers_with(Kernel::best(), indices, out)
+    }
+
+    /// [`Isocube::texel_centers`] run by a chosen [`Kernel`]; every kernel gives the same bits.
+    ///
+    /// # Errors
+    ///
+    /// As [`Isocube::texel_centers`].
+    pub fn texel_centers_with(
+        &self,
+        kernel: Kernel,
+        indices: &[u32],
+        out: &mut [DVec3],
+    ) -> Result<(), Error> {
+        if indices.len() != out.len() {
+            return Err(Error::LengthMismatch { dirs: indices.len(), out: out.len() });
+        }
+        let len = self.len();
+        if let Some(&index) = indices.iter().find(|&&k| k as usize >= len) {
+            return Err(Error::Index { index, len });
+        }
+        let grid = IndexGrid::new(self.n);
+        dispatch(
+            kernel,
+            #[inline(always)]
+            move |_| {
+                const CHUNK: usize = 8;
+                let mut ks = indices.chunks_exact(CHUNK);
+                let mut os = out.chunks_exact_mut(CHUNK);
+                for (k, o) in (&mut ks).zip(&mut os) {
+                    // Lanes apart, then interleaved into `out`, so that the loop reads and writes contiguous lanes.
+                    let (mut x, mut y, mut z) = ([0.0; CHUNK], [0.0; CHUNK], [0.0; CHUNK]);
+                    for l in 0..CHUNK {
+                        let c = grid.center(k[l]);
+                        (x[l], y[l], z[l]) = (c.x, c.y, c.z);
+                    }
+                    for l in 0..CHUNK {
+                        o[l] = DVec3::new(x[l], y[l], z[l]);
+                    }
+                }
+                for (o, &k) in os.into_remainder().iter_mut().zip(ks.remainder()) {
+                    *o = grid.center(k);
+                }
+            },
+        );
         Ok(())
     }
 
@@ -587,6 +720,52 @@ impl Isocube {
         let k = t.to_bits() - MAGIC.to_bits();
         k - u32::from(t - MAGIC > x)
     }
+}
+
+/// N and its reciprocals in f64, to split texel indices into (face, i, j) without integer division (which does not
+/// vectorise).
+#[derive(Clone, Copy)]
+struct IndexGrid {
+    n: f64,
+    n2: f64,
+    inv_n: f64,
+    inv_n2: f64,
+}
+
+impl IndexGrid {
+    fn new(n: u32) -> IndexGrid {
+        let n = f64::from(n);
+        IndexGrid { n, n2: n * n, inv_n: 1.0 / n, inv_n2: 1.0 / (n * n) }
+    }
+
+    /// The centre of the texel of index `k` < 6N², as [`Isocube::texel_center`] computes it, to the bit.
+    ///
+    /// ⌊k/N²⌋ is taken as ⌊(k + ½)·fl(1/N²)⌋: the product is within 2 ulps of (k + ½)/N², whose distance to the
+    /// nearest integer is at least ½/N², more than 10⁶ times that error for any k < 2³²; ⌊r/N⌋ likewise. Every
+    /// other step (k − face·N², 2i + 1 − N) is exact in f64, so a and b are the very quotients `texel_center` divides.
+    #[inline(always)]
+    fn center(&self, k: u32) -> DVec3 {
+        let k = f64::from(k);
+        let face = floor_small((k + 0.5) * self.inv_n2);
+        let rest = k - face * self.n2;
+        let j = floor_small((rest + 0.5) * self.inv_n);
+        let i = rest - j * self.n;
+        let a = (2.0 * i + 1.0 - self.n) / self.n;
+        let b = (2.0 * j + 1.0 - self.n) / self.n;
+        // `face` is an integer in 0..6, so adding 2⁵² puts it in the low mantissa bits exactly.
+        let face = ((face + MAGIC_F64).to_bits() - MAGIC_F64.to_bits()) as u8;
+        inverse(face, a, b)
+    }
+}
+
+/// 2⁵²: adding it to a non-negative f64 below 2⁵¹ rounds it to an integer held in the low mantissa bits.
+const MAGIC_F64: f64 = 4_503_599_627_370_496.0;
+
+/// ⌊x⌋ for 0 ≤ x < 2⁵¹, branch-free and without a conversion to integers (SSE2 has no vector `floor`).
+#[inline(always)]
+fn floor_small(x: f64) -> f64 {
+    let r = (x + MAGIC_F64) - MAGIC_F64;
+    if r > x { r - 1.0 } else { r }
 }
 
 /// `x` clamped to [0, `hi`], with NaN (and −0) giving +0: two selects, which compile to one `max` and one `min`

@@ -1,9 +1,11 @@
 //! Unit and property tests of the isocube mapping.
 //!
 //! `laws`: round trips, texels, neighbours, f32 against f64; `oracle`: against a naive transcription of eqs. 5–8;
-//! `adversarial`: poles, seams, zone circles, extreme lengths, non-finite input; `area`: equal area, two ways.
+//! `adversarial`: poles, seams, zone circles, extreme lengths, non-finite input; `area`: equal area, two ways;
+//! `kernels`: the batch kernels (portable and AVX2 + FMA) against the single lookups, to the bit.
 mod adversarial;
 mod area;
+mod kernels;
 mod laws;
 mod oracle;
 mod poly;
