@@ -438,7 +438,7 @@ impl Isocube {
     pub fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
         assert!(face < Self::FACES, "face {face} is out of range 0..6");
         let uv = uv.clamp(DVec2::ZERO, DVec2::ONE);
-        inverse(face, 2.0 * uv.x - 1.0, 2.0 * uv.y - 1.0)
+        inverse(u64::from(face), 2.0 * uv.x - 1.0, 2.0 * uv.y - 1.0)
     }
 
     /// The unit direction of the centre of texel `t`, the image of ((i + ½)/N, (j + ½)/N).
@@ -452,7 +452,7 @@ impl Isocube {
         let n = f64::from(self.n);
         let a = (f64::from(2 * t.i + 1) - n) / n;
         let b = (f64::from(2 * t.j + 1) - n) / n;
-        inverse(t.face, a, b)
+        inverse(u64::from(t.face), a, b)
     }
 
     /// The unit directions of the four corners of texel `t`, counter-clockwise in (u, v):
@@ -468,12 +468,8 @@ impl Isocube {
         let n = f64::from(self.n);
         let edge = |k: u32| (2.0 * f64::from(k) - n) / n;
         let (a0, a1, b0, b1) = (edge(t.i), edge(t.i + 1), edge(t.j), edge(t.j + 1));
-        [
-            inverse(t.face, a0, b0),
-            inverse(t.face, a1, b0),
-            inverse(t.face, a1, b1),
-            inverse(t.face, a0, b1),
-        ]
+        let face = u64::from(t.face);
+        [inverse(face, a0, b0), inverse(face, a1, b0), inverse(face, a1, b1), inverse(face, a0, b1)]
     }
 
     /// The solid angle of every texel, 4π/(6N²) steradians.
@@ -753,7 +749,7 @@ impl IndexGrid {
         let a = (2.0 * i + 1.0 - self.n) / self.n;
         let b = (2.0 * j + 1.0 - self.n) / self.n;
         // `face` is an integer in 0..6, so adding 2⁵² puts it in the low mantissa bits exactly.
-        let face = ((face + MAGIC_F64).to_bits() - MAGIC_F64.to_bits()) as u8;
+        let face = (face + MAGIC_F64).to_bits() - MAGIC_F64.to_bits();
         inverse(face, a, b)
     }
 }
@@ -871,9 +867,12 @@ forward!(
     1e30
 );
 
-/// The inverse map from face coordinates (a, b) = (2u − 1, 2v − 1) ∈ [−1, 1]² to a unit vector.
+/// The inverse map from face coordinates (a, b) = (2u − 1, 2v − 1) ∈ [−1, 1]² of `face` (0..6) to a unit vector.
+///
+/// The face and the quarters are `u64`, as wide as the f64 lanes, so that vectorised code selects on them without
+/// packing and unpacking bytes.
 #[inline(always)]
-fn inverse(face: u8, a: f64, b: f64) -> DVec3 {
+fn inverse(face: u64, a: f64, b: f64) -> DVec3 {
     // Both the equatorial and the cap formulas, then selects: no jumps, for random texels.
     let cap = face >= 4;
     // Equatorial: z linear in b, the local longitude linear in a.
@@ -882,28 +881,27 @@ fn inverse(face: u8, a: f64, b: f64) -> DVec3 {
     let (aa, ab) = (a.abs(), b.abs());
     let (apos, bpos) = (a > 0.0, b > 0.0);
     let adom = (aa > ab) | ((aa == ab) & (apos != bpos));
-    let r = if adom { aa } else { ab };
-    let along = if adom {
-        if apos { b } else { -b }
+    // The ring radius max(|a|, |b|) is selected on its own condition, not on `adom`: `along / r` with both operands
+    // selected on one condition would be split by LLVM into a division in each arm, which vectorised code runs both of.
+    let r = if aa > ab { aa } else { ab };
+    let (along, ring_quarter): (f64, u64) = if adom {
+        if apos { (b, 0) } else { (-b, 2) }
     } else if bpos {
-        -a
+        (-a, 1)
     } else {
-        a
-    };
-    let ring_quarter: u8 = if adom {
-        if apos { 0 } else { 2 }
-    } else if bpos {
-        1
-    } else {
-        3
+        (a, 3)
     };
     let tau = r * r / 3.0; // 1 − |z|
     let z_cap = if face == 4 { 1.0 - tau } else { tau - 1.0 };
 
-    let quarter = if cap { ring_quarter } else { face };
-    let w = if cap { along / r.max(f64::MIN_POSITIVE) } else { a };
-    let z = if cap { z_cap } else { z_eq };
-    let sin_theta = (if cap { tau * (2.0 - tau) } else { (1.0 - z_eq) * (1.0 + z_eq) }).sqrt();
+    // Each condition is branched on once, all its values together: a second branch on it after heavy code would let
+    // LLVM's jump threading duplicate that code into both arms.
+    let (quarter, w, z, sin2_theta) = if cap {
+        (ring_quarter, along / r.max(f64::MIN_POSITIVE), z_cap, tau * (2.0 - tau))
+    } else {
+        (face, a, z_eq, (1.0 - z_eq) * (1.0 + z_eq))
+    };
+    let sin_theta = sin2_theta.sqrt();
     let (sin_l, cos_l) = sincos_quarter(w);
     let (xl, yl) = (sin_theta * cos_l, sin_theta * sin_l);
     // Quarters 1, 2, 3 are quarter 0 turned by π/2, π, 3π/2 (selects rather than a jump, for random texels).

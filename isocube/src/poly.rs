@@ -86,16 +86,17 @@ macro_rules! atan_quarter {
         #[inline(always)]
         pub(crate) fn $name(num: $f, den: $f) -> $f {
             let a = num.abs();
-            let big = a > $tan * den;
-            let top = if big { a - den } else { a };
-            let bottom = if big { a + den } else { den };
+            // One branch on `big` for all three values: a second one after the polynomial would let LLVM's jump
+            // threading duplicate the division and the polynomial into both arms, which vectorised code then runs both of.
+            let (top, bottom, offset) =
+                if a > $tan * den { (a - den, a + den, 1.0) } else { (a, den, 0.0) };
             // Only x = y = 0 (the pole) has `bottom` = 0; the floor also moves subnormal `den`, but those lie within
             // 1e-308 rad of the pole, where the ring radius that multiplies the result is as small.
             let q = top / bottom.max(<$f>::MIN_POSITIVE);
             // q·g(q²) as q·c₀ + q³·tail(q²): the leading term carries all but 5 % of the value, so the tail's
             // rounding hardly shows.
             let y = q * q;
-            let w = (q * $coef[0] + (q * y) * $poly!($coef, y)) + if big { 1.0 } else { 0.0 };
+            let w = (q * $coef[0] + (q * y) * $poly!($coef, y)) + offset;
             w.copysign(num)
         }
     };
