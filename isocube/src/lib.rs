@@ -669,24 +669,8 @@ impl Isocube {
         dispatch(
             kernel,
             #[inline(always)]
-            move |_| {
-                const CHUNK: usize = 8;
-                let mut ks = indices.chunks_exact(CHUNK);
-                let mut os = out.chunks_exact_mut(CHUNK);
-                for (k, o) in (&mut ks).zip(&mut os) {
-                    // Lanes apart, then interleaved into `out`, so that the loop reads and writes contiguous lanes.
-                    let (mut x, mut y, mut z) = ([0.0; CHUNK], [0.0; CHUNK], [0.0; CHUNK]);
-                    for l in 0..CHUNK {
-                        let c = grid.center(k[l]);
-                        (x[l], y[l], z[l]) = (c.x, c.y, c.z);
-                    }
-                    for l in 0..CHUNK {
-                        o[l] = DVec3::new(x[l], y[l], z[l]);
-                    }
-                }
-                for (o, &k) in os.into_remainder().iter_mut().zip(ks.remainder()) {
-                    *o = grid.center(k);
-                }
+            move |wide| {
+                if wide { grid.centers::<4>(indices, out) } else { grid.centers::<8>(indices, out) }
             },
         );
         Ok(())
@@ -732,6 +716,28 @@ impl IndexGrid {
     fn new(n: u32) -> IndexGrid {
         let n = f64::from(n);
         IndexGrid { n, n2: n * n, inv_n: 1.0 / n, inv_n2: 1.0 / (n * n) }
+    }
+
+    /// `out[k]` = the centre of texel `indices[k]`, in chunks of `CHUNK` (the lanes apart, then interleaved into `out`,
+    /// so that the loop reads and writes contiguous lanes). `CHUNK` is one or two vectors of lanes: more lanes per
+    /// chunk run out of registers (the constants of the polynomials are then reloaded).
+    #[inline(always)]
+    fn centers<const CHUNK: usize>(&self, indices: &[u32], out: &mut [DVec3]) {
+        let mut ks = indices.chunks_exact(CHUNK);
+        let mut os = out.chunks_exact_mut(CHUNK);
+        for (k, o) in (&mut ks).zip(&mut os) {
+            let (mut x, mut y, mut z) = ([0.0; CHUNK], [0.0; CHUNK], [0.0; CHUNK]);
+            for l in 0..CHUNK {
+                let c = self.center(k[l]);
+                (x[l], y[l], z[l]) = (c.x, c.y, c.z);
+            }
+            for l in 0..CHUNK {
+                o[l] = DVec3::new(x[l], y[l], z[l]);
+            }
+        }
+        for (o, &k) in os.into_remainder().iter_mut().zip(ks.remainder()) {
+            *o = self.center(k);
+        }
     }
 
     /// The centre of the texel of index `k` < 6N², as [`Isocube::texel_center`] computes it, to the bit.
