@@ -1,10 +1,14 @@
 //! Texel lookup (direction → texel index) and its inverse (texel → centre direction) on 1M random unit vectors:
 //! the isocube against the cube map and the HEALPix nested hash of `cdshealpix` (depths 4 and 5 bracket N = 32's 6144 texels),
 //! in f64 and in the f32 batch path, with a memory-bound floor (read the input, write one `u32`) measured in the same run.
+//! The isocube's batches run with each [`Kernel`] this CPU has (portable, and AVX2 + FMA where available); the
+//! inverse is measured as a batch (texel index → centre: `texel_centers`, and the same for the cube map written here,
+//! in a portable and an AVX2 + FMA build) and one `texel_center` call per texel.
 //!
 //! Run with `cargo bench -p isocube`. Before timing it prints (to stderr) the worst disagreement between the f32 and f64 paths,
-//! and the single-core CPU time per direction of the lookups (from Linux' scheduler statistics, so that waiting for a
-//! shared core does not count).
+//! and a table of the single-core CPU time per direction of the lookups with their ratios, all from one run (from
+//! Linux' scheduler statistics, so that waiting for a shared core does not count). `cargo bench -p isocube -- none`
+//! prints only that (no criterion benchmark matches "none").
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use glam::{DVec3, Vec3};
 use isocube::{Isocube, Kernel};
