@@ -3,7 +3,8 @@
 //! in f64 and in the f32 batch path, with a memory-bound floor (read the input, write one `u32`) measured in the same run.
 //! The isocube's batches run with each [`Kernel`] this CPU has (portable, and AVX2 + FMA where available); the
 //! inverse is measured as a batch (texel index → centre: `texel_centers`, and the same for the cube map written here,
-//! in a portable and an AVX2 + FMA build) and one `texel_center` call per texel.
+//! in a portable and an AVX2 + FMA build) and one `texel_center` call per texel. The cube map's forward batches are
+//! measured as the crate's (portable only: they are not inlinable) and as a transcription written here, in both builds.
 //!
 //! Run with `cargo bench -p isocube`. Before timing it prints (to stderr) the worst disagreement between the f32 and f64 paths,
 //! and a table of the single-core CPU time per direction of the lookups with their ratios, all from one run (from
@@ -188,6 +189,157 @@ fn cube_centers_wide(cube: &cubemap::Cubemap, indices: &[u32], out: &mut [DVec3]
     false
 }
 
+/// The cube map's forward batch written out here (its `core_f32`/`core_f64`, `cell_*` and batch loop, transcribed
+/// from the `cubemap` crate, whose batches are not inlinable), so that it too can be compiled for AVX2 + FMA:
+/// [`cube_texels_avx2`]. Transcribed as the isocube's batch is written for AVX2 (components apart, the face as wide as
+/// the lanes); [`check_cube_texels`] verifies it against `Cubemap::texels` and `texels_f64` to the index.
+macro_rules! cube_forward {
+    ($name:ident, $f:ty, $u:ty, $vec:ty, $single:ident, $lo:expr, $hi:expr, $magic:expr) => {
+        #[inline(always)]
+        fn $name(cube: &cubemap::Cubemap, dirs: &[$vec], out: &mut [u32]) {
+            const CHUNK: usize = 8;
+            let n = cube.n();
+            let (nf, top) = (n as $f, (n - 1) as $f);
+            let cell = |c: $f| -> u32 {
+                let x = c * nf;
+                let x = if x > 0.0 { x } else { 0.0 };
+                let x = if x < top { x } else { top };
+                let t = x + $magic;
+                let k = (t.to_bits() - <$f>::to_bits($magic)) as u32;
+                k - u32::from(t - $magic > x)
+            };
+            let core = |x: $f, y: $f, z: $f| {
+                let n2 = x * x + y * y + z * z;
+                let ok = ($lo..=$hi).contains(&n2);
+                let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+                let xm = (ax >= ay) & (ax >= az);
+                let ym = !xm & (ay >= az);
+                let neg = if xm {
+                    x < 0.0
+                } else if ym {
+                    y < 0.0
+                } else {
+                    z < 0.0
+                };
+                let ma = if xm {
+                    ax
+                } else if ym {
+                    ay
+                } else {
+                    az
+                };
+                let sc = if xm {
+                    if neg { z } else { -z }
+                } else if ym | !neg {
+                    x
+                } else {
+                    -x
+                };
+                let tc = if ym { if neg { -z } else { z } } else { -y };
+                let face: $u = if xm {
+                    0
+                } else if ym {
+                    2
+                } else {
+                    4
+                } + <$u>::from(neg);
+                let half_inv = 0.5 / ma;
+                let u = (0.5 + sc * half_inv).max(0.0).min(1.0);
+                let v = (0.5 + tc * half_inv).max(0.0).min(1.0);
+                (ok, face, u, v)
+            };
+            let mut ds = dirs.chunks_exact(CHUNK);
+            let mut os = out.chunks_exact_mut(CHUNK);
+            for (d, o) in (&mut ds).zip(&mut os) {
+                let x: [$f; CHUNK] = std::array::from_fn(|k| d[k].x);
+                let y: [$f; CHUNK] = std::array::from_fn(|k| d[k].y);
+                let z: [$f; CHUNK] = std::array::from_fn(|k| d[k].z);
+                let mut ok = true;
+                for k in 0..CHUNK {
+                    let (good, face, u, v) = core(x[k], y[k], z[k]);
+                    o[k] = (face as u32 * n + cell(v)) * n + cell(u);
+                    ok &= good;
+                }
+                if !ok {
+                    for k in 0..CHUNK {
+                        o[k] = cube.$single(d[k]) as u32;
+                    }
+                }
+            }
+            for (o, &d) in os.into_remainder().iter_mut().zip(ds.remainder()) {
+                *o = cube.$single(d) as u32;
+            }
+        }
+    };
+}
+
+cube_forward!(cube_texels_f32, f32, u32, Vec3, texel_index_f32, 1e-30, 1e30, 8_388_608.0f32);
+cube_forward!(
+    cube_texels_f64,
+    f64,
+    u64,
+    DVec3,
+    texel_index,
+    1e-300,
+    1e300,
+    4_503_599_627_370_496.0f64
+);
+
+/// [`cube_texels_f32`] and [`cube_texels_f64`] compiled with AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn cube_texels_avx2(cube: &cubemap::Cubemap, dirs: &[Vec3], dirs64: &[DVec3], out: &mut [u32]) {
+    if dirs64.is_empty() {
+        cube_texels_f32(cube, dirs, out);
+    } else {
+        cube_texels_f64(cube, dirs64, out);
+    }
+}
+
+/// Runs the cube map's forward batch compiled for AVX2 + FMA over `dirs64` if it is not empty, else over `dirs`, if the
+/// CPU has both features; `false` (and nothing done) otherwise.
+fn cube_texels_wide(
+    cube: &cubemap::Cubemap,
+    dirs: &[Vec3],
+    dirs64: &[DVec3],
+    out: &mut [u32],
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        // SAFETY: both target features of `cube_texels_avx2` were just detected on this CPU.
+        unsafe { cube_texels_avx2(cube, dirs, dirs64, out) };
+        return true;
+    }
+    false
+}
+
+/// Panics unless the benchmark's cube-map forward batches (both builds) give the indices of `Cubemap::texels` and
+/// `texels_f64` on `dirs` and on degenerate directions.
+fn check_cube_texels(cube: &cubemap::Cubemap, dirs: &[DVec3]) {
+    let mut dirs = dirs.to_vec();
+    dirs.extend([
+        DVec3::ZERO,
+        DVec3::NAN,
+        DVec3::new(1e-200, 0.0, 0.0),
+        DVec3::INFINITY,
+        DVec3::NEG_Z,
+    ]);
+    let dirs32: Vec<Vec3> = dirs.iter().map(|d| d.as_vec3()).collect();
+    let (mut want, mut got) = (vec![0u32; dirs.len()], vec![0u32; dirs.len()]);
+    cube.texels_f64(&dirs, &mut want).unwrap();
+    cube_texels_f64(cube, &dirs, &mut got);
+    assert!(got == want, "the benchmark's cube-map f64 batch differs from cubemap's");
+    if cube_texels_wide(cube, &[], &dirs, &mut got) {
+        assert!(got == want, "the benchmark's cube-map f64 batch (avx2) differs from cubemap's");
+    }
+    cube.texels(&dirs32, &mut want).unwrap();
+    cube_texels_f32(cube, &dirs32, &mut got);
+    assert!(got == want, "the benchmark's cube-map f32 batch differs from cubemap's");
+    if cube_texels_wide(cube, &dirs32, &[], &mut got) {
+        assert!(got == want, "the benchmark's cube-map f32 batch (avx2) differs from cubemap's");
+    }
+}
+
 /// Random texel indices below 6N², from a fixed seed.
 fn random_indices(len: usize) -> Vec<u32> {
     let mut rng = Pcg64::seed_from_u64(8);
@@ -243,14 +395,29 @@ fn report_cpu_time(dirs: &[DVec3], dirs32: &[Vec3]) {
         })
     };
     let (p, w) = (run_f64(portable), wide.and_then(&mut run_f64));
+    check_cube_texels(&cube, dirs);
     let c = cpu_ns_per_direction(|| cube.texels_f64(black_box(dirs), black_box(&mut out)).unwrap());
-    rows.push(("forward f64 batch (texels_f64)", p, w, c, None));
+    let cw = wide.and_then(|_| {
+        cpu_ns_per_direction(|| {
+            assert!(cube_texels_wide(&cube, &[], black_box(dirs), black_box(&mut out)))
+        })
+    });
+    rows.push(("forward f64 batch (texels_f64)", p, w, c, cw));
     let mut run_f32 = |k: Kernel| {
         cpu_ns_per_direction(|| iso.texels_with(k, black_box(dirs32), black_box(&mut out)).unwrap())
     };
     let (p, w) = (run_f32(portable), wide.and_then(&mut run_f32));
     let c = cpu_ns_per_direction(|| cube.texels(black_box(dirs32), black_box(&mut out)).unwrap());
-    rows.push(("forward f32 batch (texels)", p, w, c, None));
+    let cw = wide.and_then(|_| {
+        cpu_ns_per_direction(|| {
+            assert!(cube_texels_wide(&cube, black_box(dirs32), &[], black_box(&mut out)))
+        })
+    });
+    rows.push(("forward f32 batch (texels)", p, w, c, cw));
+    // The transcription's portable build, to show it is as fast as the crate's.
+    let t64 = cpu_ns_per_direction(|| cube_texels_f64(&cube, black_box(dirs), black_box(&mut out)));
+    let t32 =
+        cpu_ns_per_direction(|| cube_texels_f32(&cube, black_box(dirs32), black_box(&mut out)));
 
     let indices = random_indices(iso.len());
     check_cube_centers(&cube);
@@ -292,6 +459,11 @@ fn report_cpu_time(dirs: &[DVec3], dirs32: &[Vec3]) {
          HEALPix xyz depth 5 (f64) {}",
         ns(floor),
         ns(healpix)
+    );
+    eprintln!(
+        "the benchmark's cube-map forward batches, portable build (vs the crate's in the table): f64 {}, f32 {}",
+        ns(t64),
+        ns(t32)
     );
     eprintln!(
         "| ns per direction, CPU | isocube portable | isocube avx2+fma | cubemap portable | cubemap avx2+fma | \
@@ -342,6 +514,14 @@ fn forward(c: &mut Criterion) {
     g.bench_function("cubemap", |b| {
         b.iter(|| cube.texels_f64(black_box(&dirs), black_box(&mut out)))
     });
+    g.bench_function(BenchmarkId::new("cubemap_bench", "portable"), |b| {
+        b.iter(|| cube_texels_f64(&cube, black_box(&dirs), black_box(&mut out)))
+    });
+    if Kernel::avx2_fma().is_some() {
+        g.bench_function(BenchmarkId::new("cubemap_bench", "avx2+fma"), |b| {
+            b.iter(|| cube_texels_wide(&cube, &[], black_box(&dirs), black_box(&mut out)))
+        });
+    }
     for depth in [4u8, 5] {
         let layer = cdshealpix::nested::get(depth);
         g.bench_function(BenchmarkId::new("healpix_xyz", depth), |b| {
@@ -383,6 +563,14 @@ fn forward(c: &mut Criterion) {
     g.bench_function("cubemap", |b| {
         b.iter(|| cube.texels(black_box(&dirs32), black_box(&mut out)))
     });
+    g.bench_function(BenchmarkId::new("cubemap_bench", "portable"), |b| {
+        b.iter(|| cube_texels_f32(&cube, black_box(&dirs32), black_box(&mut out)))
+    });
+    if Kernel::avx2_fma().is_some() {
+        g.bench_function(BenchmarkId::new("cubemap_bench", "avx2+fma"), |b| {
+            b.iter(|| cube_texels_wide(&cube, black_box(&dirs32), &[], black_box(&mut out)))
+        });
+    }
     g.finish();
 }
 
