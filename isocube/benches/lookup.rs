@@ -186,6 +186,7 @@ fn cube_centers_wide(cube: &cubemap::Cubemap, indices: &[u32], out: &mut [DVec3]
         unsafe { cube_centers_avx2(cube, indices, out) };
         return true;
     }
+    let _ = (cube, indices, out);
     false
 }
 
@@ -310,6 +311,7 @@ fn cube_texels_wide(
         unsafe { cube_texels_avx2(cube, dirs, dirs64, out) };
         return true;
     }
+    let _ = (cube, dirs, dirs64, out);
     false
 }
 
