@@ -742,9 +742,10 @@ impl IndexGrid {
 
     /// The centre of the texel of index `k` < 6N², as [`Isocube::texel_center`] computes it, to the bit.
     ///
-    /// ⌊k/N²⌋ is taken as ⌊(k + ½)·fl(1/N²)⌋: the product is within 2 ulps of (k + ½)/N², whose distance to the
-    /// nearest integer is at least ½/N², more than 10⁶ times that error for any k < 2³²; ⌊r/N⌋ likewise. Every
-    /// other step (k − face·N², 2i + 1 − N) is exact in f64, so a and b are the very quotients `texel_center` divides.
+    /// ⌊k/N²⌋ is taken as ⌊(k + ½)·fl(1/N²)⌋: the product (below 6) is within 2 ulps of (k + ½)/N², whose distance
+    /// to the nearest integer is at least ½/N², more than 10⁶ times that error for N ≤ 2¹⁴; ⌊r/N⌋ for the rest
+    /// r < N² likewise (at least ½/N from an integer, within 2 ulps of a number below N). Every other step
+    /// (k − face·N², 2i + 1 − N) is exact in f64, so a and b are the very quotients `texel_center` divides.
     #[inline(always)]
     fn center(&self, k: u32) -> DVec3 {
         let k = f64::from(k);
