@@ -242,22 +242,27 @@ impl CentreLine<'_> {
             runs.change(self.texel(hi.1), 0.5 * (lo.0 + hi.0));
             return self.segment(hi, (xb, b), depth + 1, runs);
         }
-        // Crossings of texel edges in u and v, by linear interpolation of the face coordinates.
-        let mut ts = [0.0f64; 16];
-        let mut count = 0;
-        for (ca, cb) in [(a.u, b.u), (a.v, b.v)] {
-            let (ia, ib) = (self.cell(ca), self.cell(cb));
-            for m in ia.min(ib) + 1..=ia.max(ib) {
-                if count < ts.len() {
-                    ts[count] = ((f64::from(m) - ca) / (cb - ca)).clamp(0.0, 1.0);
-                    count += 1;
-                }
-            }
-        }
+        // Crossings of texel edges in u and v, by linear interpolation of the face coordinates (on the stack
+        // unless a pixel spans more than 16 texel edges, as on a map much coarser than the grid).
+        let cells = [(a.u, b.u), (a.v, b.v)].map(|(ca, cb)| (ca, cb, self.cell(ca), self.cell(cb)));
+        let count: usize = cells.iter().map(|c| c.2.abs_diff(c.3) as usize).sum();
         if count == 0 {
             return;
         }
-        let ts = &mut ts[..count];
+        let (mut small, mut large) = ([0.0f64; 16], Vec::new());
+        let ts: &mut [f64] = if count <= small.len() {
+            &mut small[..count]
+        } else {
+            large.resize(count, 0.0);
+            &mut large
+        };
+        let mut next = 0;
+        for (ca, cb, ia, ib) in cells {
+            for m in ia.min(ib) + 1..=ia.max(ib) {
+                ts[next] = ((f64::from(m) - ca) / (cb - ca)).clamp(0.0, 1.0);
+                next += 1;
+            }
+        }
         ts.sort_by(f64::total_cmp);
         for (i, &t) in ts.iter().enumerate() {
             let texel = match ts.get(i + 1) {

@@ -371,3 +371,30 @@ fn isocube_equatorial_texels_cost_one_lookup_per_frame() {
         assert!(cap_mean < 16.0, "N = {n}: {cap_mean} runs per cap texel");
     }
 }
+
+#[test]
+fn a_map_much_coarser_than_the_grid_keeps_its_power() {
+    // 16×8 pixels against N = 128: a pixel spans about 32 texel edges along a row, beyond the stack buffer of
+    // crossings.
+    let env = EnvMap::from_fn(EnvLayout::LatLong, 16, 8, Orientation::IDENTITY, smooth).unwrap();
+    for kind in GridKind::ALL {
+        let grid = Grid::new(kind, 128).unwrap();
+        let sampler = GridSampler::new(grid, &env, Sampling::Area).unwrap();
+        let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
+        let radiance = sampler.sample(0.3).unwrap();
+        let mut power = [0.0f64; 3];
+        for (l, &inv) in radiance.iter().zip(&table.inv_area) {
+            assert!(l.iter().all(|&v| v > 0.0), "{l:?}");
+            if inv > 0.0 {
+                power.iter_mut().zip(l).for_each(|(p, v)| *p += v / inv);
+            }
+        }
+        let expected = map_power(&env);
+        for c in 0..3 {
+            assert!(
+                (power[c] / expected[c] - 1.0).abs() < 1e-12,
+                "{kind} channel {c}: {power:?} vs {expected:?}"
+            );
+        }
+    }
+}
