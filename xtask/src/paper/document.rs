@@ -121,9 +121,12 @@ pub(crate) fn report_text(
         "at 200",
         "at 1000",
         "floor / error at 200",
+        "control's error (largest estimate)",
+        "floor ≥ 10× control's error",
     ]);
     for scene in SCENES {
         for seq in SEQUENCES {
+            let control = control_error(cfg, r, scene, seq);
             for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
                 for (n, mm) in [(cfg.n, m), (cfg.n_fine, m_fine)] {
                     let Some(f) = r.floor(scene, seq, method, n, mm) else { continue };
@@ -139,6 +142,12 @@ pub(crate) fn report_text(
                         at(200),
                         at(1000),
                         ratio,
+                        control.map_or(Cell::empty(), |c| Cell::num(c, 2)),
+                        Cell::text(match control {
+                            Some(c) if f >= 10.0 * c => "yes",
+                            Some(_) => "no: the control limits it",
+                            None => "not checked",
+                        }),
                     ]);
                 }
             }
@@ -149,7 +158,11 @@ pub(crate) fn report_text(
             .paragraph("Eq. 16 (relative squared image error against the dense control) averaged over the measured frames, for the four settings; SH at its own counts (l + 1)². Horizontal lines: brute force (eq. 3 over every light of the grid, computed here as the full-coefficient relight, which equals it to rounding) against the control — the grid's discretisation floor, which no selection on that grid can beat.")
             .image("Fig. 14", "fig14.png")
             .subheading("Discretisation floors")
-            .table(&floors),
+            .table(&floors)
+            .paragraph(floor_rule_sentence(cfg, r))
+            .subheading("Is the control accurate enough? (triangulation)")
+            .paragraph("Every floor and image error is measured against the dense control C. With the brute-force images A and B of two grids, if the three errors are independent, e(A, C) + e(B, C) − e(A, B) = 2c², c² the control's own squared error in eq. 16's form (relative to Σ C²). The pairs: the isocube and the cube map at the same N, and one grid at N and 2N (TEAPOT), on the frames both measured; mean over those frames. A value near zero or negative means the pair cannot resolve the control's error (or the grids' errors are correlated). A brute-force value counts as a grid's floor only where the control's error is at most a tenth of it.")
+            .table(&triangulation_table(cfg, r)),
     );
 
     // Selection schemes.
@@ -502,6 +515,88 @@ fn build_options_text(lmaps: &[super::lightmaps::LmapFile]) -> String {
     if texts.is_empty() { "no lightmap sets".to_owned() } else { texts.join("; ") }
 }
 
+/// The triangulation estimates of a setting's control error: (which pair, mean c² over the frames).
+fn control_estimates(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    for n in [cfg.n, cfg.n_fine] {
+        let m = 6 * (n as usize).pow(2);
+        let grids =
+            Key::new(scene, seq, Method::BruteForce, n, Choice::All, Metric::ControlByGrids);
+        if let Some(v) = r.mean(&grids, m) {
+            out.push((format!("isocube vs cube map at N = {n}"), v));
+        }
+        for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
+            let res = Key::new(scene, seq, method, n, Choice::All, Metric::ControlByResolution);
+            if let Some(v) = r.mean(&res, m) {
+                out.push((format!("{grid} at N = {n} vs {}", 2 * n), v));
+            }
+        }
+    }
+    out
+}
+
+/// The largest triangulation estimate of a setting's control error (the conservative one), if any.
+fn control_error(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> Option<f64> {
+    control_estimates(cfg, r, scene, seq).into_iter().map(|e| e.1).reduce(f64::max)
+}
+
+/// One row per setting: its triangulation estimates.
+fn triangulation_table(cfg: &PaperConfig, r: &Results) -> Table {
+    let mut t = Table::new(["setting", "pair", "control's squared error c² (eq. 16 form)"]);
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            for (pair, v) in control_estimates(cfg, r, scene, seq) {
+                t.row([Cell::text(setting_name(scene, seq)), Cell::text(pair), Cell::num(v, 2)]);
+            }
+        }
+    }
+    t
+}
+
+/// Which brute-force values pass the floor rule (the control's largest estimated error at most a tenth of the
+/// value), from the run.
+pub(super) fn floor_rule_sentence(cfg: &PaperConfig, r: &Results) -> String {
+    let (mut pass, mut fail, mut unchecked) = (Vec::new(), Vec::new(), 0);
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            let control = control_error(cfg, r, scene, seq);
+            for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
+                for n in [cfg.n, cfg.n_fine] {
+                    let Some(f) = r.floor(scene, seq, method, n, 6 * (n as usize).pow(2)) else {
+                        continue;
+                    };
+                    let name = format!("{} {grid} N = {n}", setting_name(scene, seq));
+                    match control {
+                        Some(c) if f >= 10.0 * c => pass.push(name),
+                        Some(_) => fail.push(name),
+                        None => unchecked += 1,
+                    }
+                }
+            }
+        }
+    }
+    let total = pass.len() + fail.len() + unchecked;
+    if total == 0 {
+        return "No brute-force floor was measured in this run.".to_owned();
+    }
+    let mut text = format!(
+        "By the triangulation below, {} of {total} brute-force values are at least 10× the control's estimated error and so are the grid's floor",
+        pass.len()
+    );
+    if !fail.is_empty() {
+        text.push_str(&format!(
+            "; for {} ({}) the control's own error is more than a tenth of the value, so the control, not the grid, limits what it shows",
+            fail.len(),
+            fail.join(", ")
+        ));
+    }
+    if unchecked > 0 {
+        text.push_str(&format!("; {unchecked} could not be checked (no pair of grids)"));
+    }
+    text.push('.');
+    text
+}
+
 /// The brute-force floors (every coefficient) of each setting under `metric`: (setting, isocube, cube map).
 fn floors(cfg: &PaperConfig, r: &Results, m: usize, metric: Metric) -> Vec<Floor> {
     let mut out = Vec::new();
@@ -814,5 +909,51 @@ mod tests {
         let empty = Results::default();
         assert!(floor_sentence(&cfg, &empty, m).contains("no brute-force floor"));
         assert!(point_sampling_sentence(&cfg, &empty, m).is_none());
+    }
+
+    #[test]
+    fn the_floor_rule_follows_the_control_estimates() {
+        let cfg = PaperConfig::new(capture::Scale::Smoke, &crate::repo_root());
+        let m = cfg.coefficient_count();
+        let with_control = |c2: f64| {
+            let mut r = results(&cfg, m, (0.010, 0.011), (0.02, 0.05), 0.1);
+            for scene in SCENES {
+                for seq in SEQUENCES {
+                    let key = Key::new(
+                        scene,
+                        seq,
+                        Method::BruteForce,
+                        cfg.n,
+                        Choice::All,
+                        Metric::ControlByGrids,
+                    );
+                    r.samples.push(Sample { key, count: m, frame: 0, value: c2 });
+                }
+            }
+            r
+        };
+        let settings = SCENES.len() * SEQUENCES.len();
+        // A control 20× below every floor: all pass.
+        let pass = floor_rule_sentence(&cfg, &with_control(0.0005));
+        assert!(
+            pass.starts_with(&format!("By the triangulation below, {0} of {0}", 2 * settings)),
+            "{pass}"
+        );
+        assert!(!pass.contains("limits"), "{pass}");
+        // A control at half the floors: none pass, and the sentence says the control limits them.
+        let fail = floor_rule_sentence(&cfg, &with_control(0.005));
+        assert!(
+            fail.starts_with(&format!("By the triangulation below, 0 of {}", 2 * settings)),
+            "{fail}"
+        );
+        assert!(fail.contains("the control, not the grid, limits"), "{fail}");
+        // No estimate: unchecked, and the table is empty.
+        let none = floor_rule_sentence(&cfg, &results(&cfg, m, (0.01, 0.01), (0.02, 0.02), 0.1));
+        assert!(none.contains("could not be checked"), "{none}");
+        assert!(
+            triangulation_table(&cfg, &with_control(0.0005))
+                .to_string()
+                .contains("isocube vs cube map")
+        );
     }
 }

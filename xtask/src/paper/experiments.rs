@@ -192,11 +192,15 @@ pub(crate) enum ImageRun {
     PointSampling,
 }
 
+/// Brute-force images of one lightmap set, kept for the triangulation of the control's error: (lighting, frame,
+/// covered pixels × 3).
+pub(crate) type BruteImages = Vec<(String, usize, Vec<f32>)>;
+
 /// Figs. 14 and 15, the selection schemes and the floor: eq. 16 of one lightmap set against the controls, at
 /// every count (rendered incrementally: the top M′ of a priority list is a prefix of the top M″), for every
 /// scheme (all three at the main N, area-weighted at the fine N and with point sampling; SH by degree), and brute
-/// force (every coefficient, one GEMM over all lightmaps and frames) for the Haar sets. Reports frames done to
-/// `progress`.
+/// force (every coefficient, one GEMM over all lightmaps and frames) for the Haar sets, whose images are returned
+/// too (for [`triangulate`]; empty for SH and point sampling). Reports frames done to `progress`.
 ///
 /// # Errors
 /// Render, read or metric errors.
@@ -208,7 +212,7 @@ pub(crate) fn image_errors(
     controls: &[Controls],
     run: ImageRun,
     progress: &mut dyn Progress,
-) -> anyhow::Result<Vec<Sample>> {
+) -> anyhow::Result<(Vec<Sample>, BruteImages)> {
     let (sampling, metric) = match run {
         ImageRun::Main => (cfg.sampling, Metric::Image),
         ImageRun::PointSampling => (relight::Sampling::Point, Metric::ImagePoint),
@@ -245,6 +249,7 @@ pub(crate) fn image_errors(
     progress.start(total as u64);
     let max_count = counts.last().copied().unwrap_or(0);
     let mut out = Vec::new();
+    let mut brute_images = BruteImages::new();
     let (mut accum, mut delta) = (vec![0.0f32; len], vec![0.0f32; len]);
     for seq in sequences {
         let Some(ctrl) = controls.iter().find(|c| c.lighting == seq.name()) else { continue };
@@ -288,13 +293,74 @@ pub(crate) fn image_errors(
         }
         if method != Method::Sh {
             let images = full_renders(lmap, &all_coefficients)?;
-            for ((t, control), image) in frames.iter().map(|f| (&f.0, &f.1)).zip(&images) {
+            for ((t, control), image) in frames.iter().map(|f| (&f.0, &f.1)).zip(images) {
                 let key = Key::new(&file.scene, seq.name(), method, file.n(), Choice::All, metric);
-                out.push(Sample { key, count: m, frame: *t, value: image_error(image, control)? });
+                out.push(Sample { key, count: m, frame: *t, value: image_error(&image, control)? });
+                if run == ImageRun::Main {
+                    brute_images.push((seq.name().to_owned(), *t, image));
+                }
             }
         }
     }
     progress.finish();
+    Ok((out, brute_images))
+}
+
+/// The control's own squared error c² in eq. 16's form (relative to Σ C²), estimated by triangulation from
+/// the brute-force images `a` and `b` of two grids and the control `c`: if the three errors are independent,
+/// e(A, C) + e(B, C) − e(A, B) = 2c². Negative or near-zero values mean the grids' errors are correlated or the
+/// control's error is below what the pair can resolve.
+///
+/// # Errors
+/// Different lengths or non-finite values.
+pub(crate) fn control_error(a: &[f32], b: &[f32], c: &[f32]) -> anyhow::Result<f64> {
+    let (e_ac, e_bc) = (image_error(a, c)?, image_error(b, c)?);
+    let den: f64 = c.iter().map(|&v| f64::from(v).powi(2)).sum();
+    let num: f64 = a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2)).sum();
+    let e_ab = if den > 0.0 { num / den } else { 0.0 };
+    Ok(0.5 * (e_ac + e_bc - e_ab))
+}
+
+/// The triangulation check of the controls (issue 19) for one scene: per lighting frame measured by both sets
+/// of a pair, [`control_error`] of the isocube and cube-map sets at the same N ([`Metric::ControlByGrids`]) and
+/// of one grid's sets at N and 2N ([`Metric::ControlByResolution`], keyed by the coarser N). `sets` holds each
+/// Haar set's (method, N, brute-force images).
+///
+/// # Errors
+/// Mismatched images.
+pub(crate) fn triangulate(
+    scene: &str,
+    sets: &[(Method, u32, BruteImages)],
+    controls: &[Controls],
+) -> anyhow::Result<Vec<Sample>> {
+    let find = |method: Method, n: u32| sets.iter().find(|s| (s.0, s.1) == (method, n));
+    let mut out = Vec::new();
+    let mut pair = |a: &BruteImages, b: &BruteImages, key: &dyn Fn(&str) -> Key, count: usize| {
+        for (lighting, t, ia) in a {
+            let Some((_, _, ib)) = b.iter().find(|(l, u, _)| (l, u) == (lighting, t)) else {
+                continue;
+            };
+            let Some(ctrl) = controls.iter().find(|c| &c.lighting == lighting) else { continue };
+            let Some((_, control)) = ctrl.frames.iter().find(|(u, _)| u == t) else { continue };
+            let value = control_error(ia, ib, control)?;
+            out.push(Sample { key: key(lighting), count, frame: *t, value });
+        }
+        anyhow::Ok(())
+    };
+    for &(method, n, ref images) in sets {
+        let count = 6 * (n as usize).pow(2);
+        if let (Method::IsoSw, Some((_, _, cube))) = (method, find(Method::Csw, n)) {
+            let key = |l: &str| {
+                Key::new(scene, l, Method::BruteForce, n, Choice::All, Metric::ControlByGrids)
+            };
+            pair(images, cube, &key, count)?;
+        }
+        if let Some((_, _, fine)) = find(method, 2 * n) {
+            let key =
+                |l: &str| Key::new(scene, l, method, n, Choice::All, Metric::ControlByResolution);
+            pair(images, fine, &key, count)?;
+        }
+    }
     Ok(out)
 }
 
@@ -522,5 +588,55 @@ mod tests {
                 assert!(error < 1e-6, "{grid:?} {channels:?} {weighting:?}: {error}");
             }
         }
+    }
+
+    /// The triangulation recovers a known control error: truth T, control C = T + c, grids A = T + a and
+    /// B = T + b with independent seeded noise of known sizes; c² ≈ Σc²/ΣC² to the noise's sampling error.
+    #[test]
+    fn control_error_recovers_a_known_control_error() {
+        // A seeded xorshift64* stream of uniforms in [0, 1).
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut uniform = move || {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let len = 200_000;
+        let truth: Vec<f32> = (0..len).map(|i| 1.0 + (i as f32 * 0.001).sin() * 0.5).collect();
+        let mut noisy = |sigma: f32| -> Vec<f32> {
+            truth.iter().map(|&t| t + sigma * (uniform() - 0.5) * 3.46).collect()
+        };
+        let (c, a, b) = (noisy(0.01), noisy(0.03), noisy(0.02));
+        let norm: f64 = c.iter().map(|&v| f64::from(v).powi(2)).sum();
+        let expected: f64 =
+            c.iter().zip(&truth).map(|(&x, &t)| (f64::from(x) - f64::from(t)).powi(2)).sum::<f64>()
+                / norm;
+        let estimate = control_error(&a, &b, &c).unwrap();
+        assert!((estimate / expected - 1.0).abs() < 0.05, "{estimate:e} vs {expected:e}");
+        // A perfect control and two grids with errors: zero to the noise's sampling error.
+        let perfect = control_error(&a, &b, &truth).unwrap();
+        assert!(perfect.abs() < 0.05 * expected, "{perfect:e}");
+        // The pairs: isocube against cube map at N, a grid at N against 2N, on the frames both measured.
+        let image = |v: f32| vec![v; 6];
+        let control =
+            Controls { lighting: "grace".into(), frames: vec![(0, image(1.0)), (2, image(1.0))] };
+        let set = |v: f32, frames: &[usize]| -> BruteImages {
+            frames.iter().map(|&t| ("grace".to_owned(), t, image(v))).collect()
+        };
+        let sets = vec![
+            (Method::IsoSw, 4, set(1.1, &[0, 2])),
+            (Method::Csw, 4, set(0.9, &[0, 2])),
+            (Method::IsoSw, 8, set(1.05, &[2])),
+        ];
+        let samples = triangulate("teapot", &sets, &[control]).unwrap();
+        let of = |metric| samples.iter().filter(|s| s.key.metric == metric).collect::<Vec<_>>();
+        let grids = of(Metric::ControlByGrids);
+        assert_eq!(grids.len(), 2);
+        // e(A,C) = e(B,C) = 0.01, e(A,B) = 0.04: c² = (0.01 + 0.01 − 0.04)/2 = −0.01 (correlated grids).
+        assert!((grids[0].value + 0.01).abs() < 1e-6, "{}", grids[0].value);
+        let res = of(Metric::ControlByResolution);
+        assert_eq!(res.len(), 1, "only frame 2 is in both");
+        assert_eq!((res[0].key.method, res[0].key.n, res[0].frame), (Method::IsoSw, 4, 2));
     }
 }

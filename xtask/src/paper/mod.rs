@@ -114,20 +114,24 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
                 Controls::load(control, s.name(), &frames)
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
+        let mut brute_sets = Vec::new();
         for file in lmaps.iter().filter(|l| l.scene == scene) {
             let lmap = LmapReader::open(&file.path)
                 .with_context(|| format!("reading {}", file.path.display()))?;
             let name = format!("{scene} {}-n{}", basis_label(file.basis), file.n());
             let mut bar = bars.stage(&name, "frames");
             let main = ImageRun::Main;
-            let samples = experiments::image_errors(
+            let (samples, brute_images) = experiments::image_errors(
                 config, file, &lmap, &sequences, &controls, main, &mut bar,
             )?;
             results.samples.extend(samples);
+            if !brute_images.is_empty() {
+                brute_sets.push((file.method, file.n(), brute_images));
+            }
             clock.lap(format!("image errors {name}"));
             if file.n() == config.n && file.method != Method::Sh {
                 let mut bar = bars.stage(&format!("{name} point"), "frames");
-                let samples = experiments::image_errors(
+                let (samples, _) = experiments::image_errors(
                     config,
                     file,
                     &lmap,
@@ -156,6 +160,7 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
             }
             clock.lap(format!("timing {name}"));
         }
+        results.samples.extend(experiments::triangulate(scene, &brute_sets, &controls)?);
     }
 
     std::fs::create_dir_all(&config.out_dir)

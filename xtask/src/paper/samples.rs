@@ -19,6 +19,11 @@ pub(crate) enum Metric {
     Image,
     /// Eq. 16 with the environment sampled at texel centres (the paper's `Sampling::Point`).
     ImagePoint,
+    /// The control's own squared error (eq. 16 form) estimated by triangulation from the brute-force images of
+    /// the isocube and the cube map at the same N (key: [`Method::BruteForce`], that N, [`Choice::All`]).
+    ControlByGrids,
+    /// The same from one grid's brute-force images at N and 2N (key: that grid's method and N, [`Choice::All`]).
+    ControlByResolution,
 }
 
 impl Metric {
@@ -29,6 +34,8 @@ impl Metric {
             Metric::LightingDense => "eq15_dense",
             Metric::Image => "eq16_image",
             Metric::ImagePoint => "eq16_image_point_sampling",
+            Metric::ControlByGrids => "control_error_grids",
+            Metric::ControlByResolution => "control_error_resolutions",
         }
     }
 }
@@ -262,8 +269,14 @@ impl Results {
             Choice::Degree,
             Choice::All,
         ];
-        let metrics =
-            [Metric::LightingGrid, Metric::LightingDense, Metric::Image, Metric::ImagePoint];
+        let metrics = [
+            Metric::LightingGrid,
+            Metric::LightingDense,
+            Metric::Image,
+            Metric::ImagePoint,
+            Metric::ControlByGrids,
+            Metric::ControlByResolution,
+        ];
         let mut samples = Vec::new();
         for (i, line) in text.lines().enumerate().skip(1) {
             let f: Vec<&str> = line.split(',').collect();

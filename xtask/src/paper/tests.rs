@@ -25,6 +25,7 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
         "Selection schemes",
         "Run time",
         "Image figures",
+        "Is the control accurate enough? (triangulation)",
     ] {
         assert!(report.contains(heading), "report lacks {heading}");
     }
@@ -52,6 +53,9 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
     assert_eq!(montages.len(), 4, "Figs. 1, 16, 17, 18");
     let csv = std::fs::read_to_string(&outcome.csv)?;
     assert!(csv.lines().count() > 100 && csv.contains("eq16_image") && csv.contains("total_ms"));
+    // The controls' triangulation: both grids at the main N, and TEAPOT's grids at N and 2N.
+    assert!(csv.contains("control_error_grids") && csv.contains("control_error_resolutions"));
+    assert!(report.contains("isocube vs cube map at N ="), "no triangulation rows");
     let params: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&outcome.params)?)?;
     assert!(params["git_revision"].is_string() && params["machine"]["threads"].as_u64() >= Some(1));
