@@ -113,16 +113,17 @@ pub(crate) fn report_text(
 
     // Fig. 14 + floors.
     let mut floors = Table::new([
-        "setting",
-        "grid",
-        "N",
-        "brute-force floor (eq. 16)",
-        "area-weighted at 100",
-        "at 200",
-        "at 1000",
-        "floor / error at 200",
-        "control's error (largest estimate)",
-        "floor ≥ 10× control's error",
+        "setting".to_owned(),
+        "grid".into(),
+        "N".into(),
+        "brute-force floor (eq. 16)".into(),
+        "area-weighted at 100".into(),
+        "at 200".into(),
+        "at 1000".into(),
+        "floor / error at 200".into(),
+        "control's error (largest estimate)".into(),
+        "floor ≥ 10× control's error".into(),
+        format!("N = {} floor on the same frames", cfg.n),
     ]);
     for scene in SCENES {
         for seq in SEQUENCES {
@@ -133,6 +134,12 @@ pub(crate) fn report_text(
                     let key = Key::image(scene, seq, method, n, AREA);
                     let at = |c| r.mean(&key, c).map_or(Cell::empty(), |v| Cell::num(v, 3));
                     let ratio = r.mean(&key, 200).map_or(Cell::empty(), |e| Cell::num(f / e, 2));
+                    let same_frames = if n == cfg.n {
+                        Cell::empty()
+                    } else {
+                        coarse_floor_on_frames(cfg, r, scene, seq, method, n)
+                            .map_or(Cell::empty(), |v| Cell::num(v, 3))
+                    };
                     floors.row([
                         Cell::text(setting_name(scene, seq)),
                         Cell::text(grid),
@@ -148,6 +155,7 @@ pub(crate) fn report_text(
                             Some(_) => "no: the control limits it",
                             None => "not checked",
                         }),
+                        same_frames,
                     ]);
                 }
             }
@@ -513,6 +521,24 @@ fn build_options_text(lmaps: &[super::lightmaps::LmapFile]) -> String {
     texts.sort();
     texts.dedup();
     if texts.is_empty() { "no lightmap sets".to_owned() } else { texts.join("; ") }
+}
+
+/// The brute-force floor at the main N averaged over only the frames measured at `n` (the fine N measures every
+/// `fine_frame_stride`-th frame), so the two resolutions' floors compare on the same frames.
+fn coarse_floor_on_frames(
+    cfg: &PaperConfig,
+    r: &Results,
+    scene: &str,
+    seq: &str,
+    method: Method,
+    n: u32,
+) -> Option<f64> {
+    let key = |n| Key::new(scene, seq, method, n, Choice::All, Metric::Image);
+    let frames: Vec<f64> =
+        r.per_frame(&key(n), 6 * (n as usize).pow(2)).iter().map(|p| p.0).collect();
+    let coarse = r.per_frame(&key(cfg.n), cfg.coefficient_count());
+    let v: Vec<f64> = coarse.iter().filter(|p| frames.contains(&p.0)).map(|p| p.1).collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
 /// The triangulation estimates of a setting's control error: (which pair, mean c² over the frames).
