@@ -126,10 +126,10 @@ fn band_omega(w: usize, t0: f64, t1: f64) -> f64 {
 /// The map reduced for area integration on a grid of resolution `n`: while it has at least twice the
 /// 32·N columns that put 8 pixels across a texel, 2×2 blocks are averaged with solid-angle weights, so every
 /// block keeps its power exactly (a sun stays as bright, placed within 1/8 texel). Returns (width, height,
-/// RGB pixels).
-fn reduce(env: &EnvMap, n: u32) -> (usize, usize, Vec<f32>) {
+/// RGB pixels, borrowed when the map needs no reduction).
+fn reduce(env: &EnvMap, n: u32) -> (usize, usize, std::borrow::Cow<'_, [f32]>) {
     let (mut w, mut h) = (env.width() as usize, env.height() as usize);
-    let mut px = env.pixels().to_vec();
+    let mut px = std::borrow::Cow::Borrowed(env.pixels());
     let target = 32 * n as usize;
     while w >= 2 * target && w.is_multiple_of(2) && h.is_multiple_of(2) {
         let (w2, h2) = (w / 2, h / 2);
@@ -150,7 +150,7 @@ fn reduce(env: &EnvMap, n: u32) -> (usize, usize, Vec<f32>) {
                 }
             }
         }
-        (w, h, px) = (w2, h2, out);
+        (w, h, px) = (w2, h2, std::borrow::Cow::Owned(out));
     }
     (w, h, px)
 }
@@ -207,7 +207,9 @@ impl CentreLine<'_> {
 
     /// ⌊c⌋ clamped to the face's cells.
     fn cell(&self, c: f64) -> u32 {
-        (c.floor().max(0.0) as u32).min(self.n - 1)
+        // `as` truncates towards zero (= ⌊c⌋ for c ≥ 0) and maps NaN and negatives to 0, with no call to floor
+        // (a library call on baseline x86-64).
+        (c as u32).min(self.n - 1)
     }
 
     fn texel(&self, p: FacePoint) -> u32 {
@@ -390,36 +392,29 @@ impl LatLongArea {
                 }
             }
         };
-        let mut tables: Vec<[f64; 3]> = Vec::new();
-        let mut push_table = |prefix: &[[f64; 3]]| -> usize {
-            let base = tables.len();
-            tables.extend_from_slice(prefix);
-            base
-        };
+        // Which rows (with weights) each table sums, in table order; filled in parallel below.
+        let mut specs: Vec<&[(usize, f64)]> = Vec::new();
+        let unit: Vec<[(usize, f64); 1]> = (0..h).map(|y| [(y, 1.0)]).collect();
         let mut row_table: Vec<Option<usize>> = vec![None; h];
         let mut frame_bands = Vec::with_capacity(groups.len());
         let mut runs: Vec<RunEnd> = Vec::new();
         let mut area = vec![0.0f64; grid.texel_count()];
-        let mut scratch = vec![[0.0f64; 3]; stride];
         for g in &groups {
             let (total, rows) = (g.omega, &g.rows);
-            let (base, weight) = match rows[..] {
+            let (table, weight) = match rows[..] {
                 [(y, omega)] => {
                     let table = *row_table[y].get_or_insert_with(|| {
-                        scratch.fill([0.0; 3]);
-                        row_prefix(y, 1.0, &mut scratch);
-                        push_table(&scratch)
+                        specs.push(&unit[y]);
+                        specs.len() - 1
                     });
                     (table, omega)
                 }
                 _ => {
-                    scratch.fill([0.0; 3]);
-                    for &(y, omega) in rows {
-                        row_prefix(y, omega, &mut scratch);
-                    }
-                    (push_table(&scratch), 1.0)
+                    specs.push(rows);
+                    (specs.len() - 1, 1.0)
                 }
             };
+            let base = table * stride;
             let start = runs.len();
             let mut x0 = 0.0;
             for (&(t, _, _), &sum) in band_runs[g.first].iter().zip(&g.end_sums) {
@@ -430,7 +425,7 @@ impl LatLongArea {
                     (sum / total).clamp(x0, w as f64)
                 };
                 area[t as usize] += total * (x1 - x0);
-                let column = (x1.floor() as u32).min(w as u32);
+                let column = (x1 as u32).min(w as u32);
                 runs.push(RunEnd {
                     texel: t,
                     column,
@@ -440,6 +435,12 @@ impl LatLongArea {
             }
             frame_bands.push(Band { base, weight, runs: start..runs.len() });
         }
+        let mut tables = vec![[0.0f64; 3]; specs.len() * stride];
+        tables.par_chunks_mut(stride).zip(&specs).for_each(|(table, rows)| {
+            for &(y, omega) in rows.iter() {
+                row_prefix(y, omega, table);
+            }
+        });
         // Split the bands into chunks of about equal run counts.
         let chunks = std::array::from_fn(|c| {
             let at = |c: usize| {
