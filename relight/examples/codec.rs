@@ -1,0 +1,769 @@
+//! Which lightmap encoding reaches dense f16's accuracy with at most a third of dense f32's bytes? An experiment
+//! for issue 15: the render benchmark's scene (`benches/render.rs`, here at WIDTH × WIDTH, default 128), isocube
+//! N = 32 (M = 6144), transport rounded to f16 like the benchmark's `.iai`, lightmaps computed in memory (f32
+//! input, as `relight::build_lightmaps` hands them to the writer), the benchmark's sky + sun lighting, terms the
+//! top M′ by |μ_k|·A_k. Each candidate encoding is simulated block by block (B = 1024 pixels, the default), the
+//! selected lightmaps decoded and summed in f64; the image error is ‖Î − I‖/‖I‖ against the all-terms sum of the
+//! f32 input lightmaps (eq. 3 on the f16 transport, to f32 rounding of the lightmaps). "Bytes read" is what a
+//! render at M′ must touch: the selected lightmaps' payloads plus, for the colour-basis encodings, the per-pixel
+//! basis read once per frame; "file" is every lightmap's payloads plus that basis.
+//!
+//! `cargo run --release -p relight --example codec [WIDTH] [GAMMA ...]`; GAMMA (default 0.5) is the extra
+//! error-energy budget of the budgeted encodings, as a fraction of each block's (or lightmap's) own f16 rounding
+//! energy F: a block is stored in the cheapest form whose error energy is ≤ (1 + GAMMA)·F, so it is never more
+//! than √(1 + GAMMA) times f16's error. Nothing in the choice knows the scene: it is made per block from the
+//! block's values and the per-pixel colour basis the writer derives from the transport itself.
+//!
+//! Encodings:
+//! - `dense f32`, `dense f16`: the existing DenseF32 / DenseF16 blocks (Zero for all-zero blocks);
+//! - `12-bit RGB`: per block and channel a fixed-point step max|v|/2047, 1.5 bytes a value;
+//! - `budget sparse f16`: per lightmap, the smallest pixels dropped while their energy stays ≤ GAMMA·F of the
+//!   lightmap, each block then DenseF16 or SparseF16, whichever is smaller (existing encodings only);
+//! - `colour basis`: per pixel an orthonormal colour basis (e₁, e₂, n) from the eigenvectors of Σ_ω P Pᵀ
+//!   (e₁ the largest, n the smallest), stored once per file as e₁ and n in f32 (24 bytes a pixel); each block
+//!   stores coordinates along e₁, e₂ and is the cheapest within budget of: rank 1 (a₁ f16, 2 bytes a pixel),
+//!   rank 2 with a₂ as i8 at a per-block step (3), rank 2 in f16 (4), or full RGB f16 (6, the fallback that
+//!   keeps it general).
+//! - `fixed point`: the block's values rotated into a colour frame — RGB itself, the eigenvectors of the
+//!   block's own Σ v vᵀ (a 3 × 3 f32 frame in each payload, "block PCA"), or the per-pixel frame above ("pixel
+//!   PCA", 24 bytes a pixel once per file and once per frame) — and each of the three coordinate planes stored
+//!   as signed integers q at one step Δ (value = Σ_j q_j Δ e_j), each plane at the fewest bits that hold its
+//!   largest |q| (0 bits when every q is 0; "4-bit widths" rounds that up to 0, 4, 8, 12 or 16, which a SIMD
+//!   kernel unpacks with shifts), 16 bytes of header a block (Δ, widths). "Step per block": Δ from the block's
+//!   own budget; "step per lightmap": one Δ for the whole lightmap from the lightmap's budget (1 + γ)·F_k, the
+//!   uniform step that minimises the bits for that L2 error, so that low-energy blocks get few bits or none.
+//!   Δ starts at √(12 (1 + γ) F / values) and shrinks by 10 % until the measured error fits; a block needing
+//!   more than 16 bits, or no smaller than dense f16, is stored dense f16.
+//!
+//! The budgets bound each lightmap's (or block's) L2 storage error by √(1 + γ) times its own f16 rounding
+//! error, so for any lighting the image error stays near that factor times f16's (the rounding errors of
+//! different lightmaps are independent); the bound is on the L2 norm over the lightmap, as the image error is,
+//! not per pixel: with one step per lightmap, dark pixels get a larger relative error than f16 gives them.
+#![allow(clippy::print_stdout)]
+
+use glam::{DVec3, Vec3};
+use half::f16;
+use iai_io::{EnvLayout, EnvMap, Orientation};
+use rayon::prelude::*;
+use relight::{Grid, LightingBasis, Priority, Projector, Sampling, Selector, Term, Weighting};
+
+const N: u32 = 32;
+const M: usize = 6 * (N * N) as usize;
+const BLOCK: usize = relight::DEFAULT_BLOCK_PIXELS as usize;
+const TERM_COUNTS: [usize; 6] = [25, 50, 100, 200, 400, 6144];
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let width: u32 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(128);
+    let gammas: Vec<f64> = args.map(|s| s.parse()).collect::<Result<_, _>>()?;
+    let gammas = if gammas.is_empty() { vec![0.5] } else { gammas };
+    let t0 = std::time::Instant::now();
+    let scene = Scene::new(width);
+    let p = scene.surfaces.len();
+    let iso = isocube::Isocube::new(N)?;
+    let dirs: Vec<Vec3> = iso.texel_iter().map(|t| iso.texel_center(t).as_vec3()).collect();
+    let grid = Grid::isocube(N)?;
+    let basis = relight::WaveletBasis::new(grid)?;
+
+    // Lightmaps, lm[k·3P + 3p + c], and each pixel's colour second moment Σ_ω P Pᵀ.
+    let mut lm = vec![0f32; M * p * 3];
+    let mut frames = vec![[[0f32; 3]; 2]; p];
+    for chunk0 in (0..p).step_by(1024) {
+        let chunk = chunk0..(chunk0 + 1024).min(p);
+        let tiles: Vec<(Vec<f32>, [[f32; 3]; 2])> = chunk
+            .clone()
+            .into_par_iter()
+            .map(|px| {
+                let s = &scene.surfaces[px];
+                let mut planes = vec![0f64; 3 * M];
+                let mut moment = [[0f64; 3]; 3];
+                for (t, &w) in dirs.iter().enumerate() {
+                    let v = scene.transport(s, w).map(|x| f16::from_f32(x).to_f32() as f64);
+                    for c in 0..3 {
+                        planes[c * M + t] = v[c];
+                        for d in 0..3 {
+                            moment[c][d] += v[c] * v[d];
+                        }
+                    }
+                }
+                for c in 0..3 {
+                    basis.forward(&mut planes[c * M..(c + 1) * M]);
+                }
+                let mut tile = vec![0f32; 3 * M];
+                for k in 0..M {
+                    for c in 0..3 {
+                        tile[k * 3 + c] = planes[c * M + k] as f32;
+                    }
+                }
+                (tile, colour_frame(moment))
+            })
+            .collect();
+        for (px, (tile, frame)) in chunk.zip(tiles) {
+            frames[px] = frame;
+            for k in 0..M {
+                lm[k * 3 * p + 3 * px..][..3].copy_from_slice(&tile[k * 3..k * 3 + 3]);
+            }
+        }
+    }
+    eprintln!("lightmaps of {width}² in {:.1} s", t0.elapsed().as_secs_f64());
+
+    let lighting_basis = LightingBasis::Haar { grid, weighting: Weighting::Lighting };
+    let projector = Projector::new(&lighting_basis, &sky(), Sampling::Area)?;
+    let lighting = projector.project(0.0)?;
+    let mut selector = Selector::new(Priority::Area, projector.transform().areas())?;
+    let term_sets: Vec<Vec<Term>> = TERM_COUNTS
+        .iter()
+        .map(|&n| selector.select(lighting.coefficients(), n))
+        .collect::<Result<_, _>>()?;
+    let reference = relight_sum(&lighting.all_terms(), p, |k| &lm[k * 3 * p..(k + 1) * 3 * p]);
+
+    let mut encodings = vec![Encoding::F32, Encoding::F16, Encoding::Q12];
+    for &g in &gammas {
+        encodings.push(Encoding::BudgetSparse(g));
+        encodings.push(Encoding::Colour(g));
+        for frame in [Frame::Rgb, Frame::Block, Frame::Pixel] {
+            for nibbles in [false, true] {
+                encodings.push(Encoding::Fixed { gamma: g, frame, nibbles });
+                encodings.push(Encoding::FixedLightmap { gamma: g, frame, nibbles });
+            }
+        }
+    }
+    let f32_bytes: Vec<u64> = term_sets
+        .iter()
+        .map(|terms| {
+            terms
+                .iter()
+                .map(|t| encode(Encoding::F32, &lm, t.k as usize, p, &frames).1.total())
+                .sum()
+        })
+        .collect();
+    println!(
+        "| encoding | M′ | bytes read | of dense f32's | image error | file MB | blocks by form 0 / 1 / 2 / 3 / 4 |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---|");
+    for enc in encodings {
+        // Every lightmap once: the file size, the block mix, and the decoded selected lightmaps.
+        let needed: std::collections::BTreeSet<usize> =
+            term_sets.iter().flatten().map(|t| t.k as usize).collect();
+        let coded: Vec<(Option<Vec<f32>>, Cost)> = (0..M)
+            .into_par_iter()
+            .map(|k| {
+                let (dec, cost) = encode(enc, &lm, k, p, &frames);
+                (needed.contains(&k).then_some(dec), cost)
+            })
+            .collect();
+        let frame_bytes = match enc {
+            Encoding::Colour(_)
+            | Encoding::Fixed { frame: Frame::Pixel, .. }
+            | Encoding::FixedLightmap { frame: Frame::Pixel, .. } => 24 * p as u64,
+            _ => 0,
+        };
+        let file: u64 = coded.iter().map(|c| c.1.total()).sum::<u64>() + frame_bytes;
+        let mut mix = [0u64; 5];
+        for (_, c) in &coded {
+            for (m, b) in mix.iter_mut().zip(c.blocks) {
+                *m += b;
+            }
+        }
+        for ((terms, n), f32_bytes) in term_sets.iter().zip(TERM_COUNTS).zip(&f32_bytes) {
+            let image = relight_sum(terms, p, |k| coded[k].0.as_deref().expect("selected"));
+            let bytes: u64 =
+                terms.iter().map(|t| coded[t.k as usize].1.total()).sum::<u64>() + frame_bytes;
+            let error = rel_l2(&image, &reference);
+            println!(
+                "| {} | {n} | {:.2} MB | {:.1} % | {error:.2e} | {:.1} | {} |",
+                enc.name(),
+                bytes as f64 / 1e6,
+                100.0 * bytes as f64 / *f32_bytes as f64,
+                file as f64 / 1e6,
+                mix.map(|m| m.to_string()).join(" / ")
+            );
+        }
+    }
+    eprintln!("total {:.1} s", t0.elapsed().as_secs_f64());
+    Ok(())
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Encoding {
+    F32,
+    F16,
+    Q12,
+    BudgetSparse(f64),
+    Colour(f64),
+    /// Fixed point at one step per block from the budget γ, planes along a colour frame, widths any of 0..=16
+    /// bits (`nibbles` false) or multiples of 4.
+    Fixed {
+        gamma: f64,
+        frame: Frame,
+        nibbles: bool,
+    },
+    /// Fixed point at one step for the whole lightmap from its budget (1 + γ)·F_k.
+    FixedLightmap {
+        gamma: f64,
+        frame: Frame,
+        nibbles: bool,
+    },
+}
+
+/// The colour frame the fixed-point planes are taken along.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Frame {
+    /// R, G, B.
+    Rgb,
+    /// The eigenvectors of the block's own Σ v vᵀ (3 × 3 f32 in the payload).
+    Block,
+    /// The per-pixel frame (e₁, e₂, n) of the file (24 bytes a pixel, read once per frame).
+    Pixel,
+}
+
+impl Encoding {
+    fn name(self) -> String {
+        match self {
+            Encoding::F32 => "dense f32".into(),
+            Encoding::F16 => "dense f16".into(),
+            Encoding::Q12 => "12-bit RGB per block".into(),
+            Encoding::BudgetSparse(g) => format!("budget sparse f16, γ = {g}"),
+            Encoding::Colour(g) => format!("colour basis, γ = {g}"),
+            Encoding::Fixed { gamma, frame, nibbles }
+            | Encoding::FixedLightmap { gamma, frame, nibbles } => format!(
+                "fixed point, step per {}, {} frame, {} widths, γ = {gamma}",
+                if matches!(self, Encoding::Fixed { .. }) { "block" } else { "lightmap" },
+                match frame {
+                    Frame::Rgb => "RGB",
+                    Frame::Block => "block PCA",
+                    Frame::Pixel => "pixel PCA",
+                },
+                if nibbles { "4-bit" } else { "any" }
+            ),
+        }
+    }
+}
+
+/// Payload bytes of one lightmap and its blocks by form: 0 zero; 1, 2, 3 the colour-basis forms (rank 1, rank 2
+/// with i8, rank 2 in f16) or the fixed-point blocks with 1, 2 or 3 planes of non-zero width, or sparse f16;
+/// 4 dense (f32 or f16, or the f16 fallback).
+#[derive(Clone, Copy, Debug, Default)]
+struct Cost {
+    bytes: u64,
+    blocks: [u64; 5],
+}
+
+impl Cost {
+    fn total(&self) -> u64 {
+        self.bytes
+    }
+    fn add(&mut self, form: usize, bytes: usize) {
+        self.blocks[form] += 1;
+        // Payloads start 64-byte aligned.
+        self.bytes += bytes.div_ceil(64) as u64 * 64;
+    }
+}
+
+fn r16(v: f64) -> f64 {
+    f16::from_f64(v).to_f64()
+}
+
+/// Lightmap k (3P f32 values) encoded with `enc`: the decoded values and the cost.
+fn encode(
+    enc: Encoding,
+    lm: &[f32],
+    k: usize,
+    p: usize,
+    frames: &[[[f32; 3]; 2]],
+) -> (Vec<f32>, Cost) {
+    let v = &lm[k * 3 * p..(k + 1) * 3 * p];
+    let mut out = vec![0f32; 3 * p];
+    let mut cost = Cost::default();
+    if let Encoding::FixedLightmap { gamma, frame, nibbles } = enc {
+        let f16_energy: f64 = v.iter().map(|&x| (r16(x as f64) - x as f64).powi(2)).sum();
+        let budget = (1.0 + gamma) * f16_energy;
+        let mut step = (12.0 * budget / (3.0 * p as f64)).sqrt();
+        for _ in 0..40 {
+            let mut total = 0.0;
+            let mut c2 = Cost::default();
+            for b0 in (0..p).step_by(BLOCK) {
+                let n = BLOCK.min(p - b0);
+                let vb = &v[3 * b0..3 * (b0 + n)];
+                let ob = &mut out[3 * b0..3 * (b0 + n)];
+                if budget <= 0.0 || vb.iter().all(|&x| x == 0.0) {
+                    ob.copy_from_slice(vb);
+                    if vb.iter().all(|&x| x == 0.0) {
+                        c2.add(0, 0)
+                    } else {
+                        c2.add(4, 12 * n)
+                    }
+                    continue;
+                }
+                let (widths, dec) = quantize_block(vb, &frames[b0..b0 + n], step, frame, nibbles);
+                let header = 16 + if frame == Frame::Block { 36 } else { 0 };
+                let bytes = header + (n * widths.iter().sum::<u32>() as usize).div_ceil(8);
+                let form = widths.iter().filter(|&&w| w > 0).count();
+                if widths.iter().any(|&w| w > 16) || bytes >= 6 * n {
+                    for (o, &x) in ob.iter_mut().zip(vb) {
+                        *o = r16(x as f64) as f32;
+                    }
+                    c2.add(4, 6 * n);
+                } else {
+                    for (o, d) in ob.iter_mut().zip(dec) {
+                        *o = d as f32;
+                    }
+                    c2.add(if form == 0 { 0 } else { form }, if form == 0 { 0 } else { bytes });
+                }
+                total +=
+                    ob.iter().zip(vb).map(|(&d, &x)| (d as f64 - x as f64).powi(2)).sum::<f64>();
+            }
+            cost = c2;
+            if total <= budget {
+                break;
+            }
+            step *= 0.9;
+        }
+        return (out, cost);
+    }
+    // For the per-lightmap budget: which pixels drop.
+    let mut dropped = vec![false; p];
+    if let Encoding::BudgetSparse(g) = enc {
+        let f16_energy: f64 = v.iter().map(|&x| (r16(x as f64) - x as f64).powi(2)).sum();
+        let mut order: Vec<(f64, usize)> = (0..p)
+            .map(|i| ((0..3).map(|c| (v[3 * i + c] as f64).powi(2)).sum::<f64>(), i))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut acc = 0.0;
+        for (e, i) in order {
+            if e == 0.0 {
+                dropped[i] = true;
+                continue;
+            }
+            // Dropping a pixel removes its rounding error too: count the net change.
+            let rounding: f64 =
+                (0..3).map(|c| (r16(v[3 * i + c] as f64) - v[3 * i + c] as f64).powi(2)).sum();
+            if acc + e - rounding > g * f16_energy {
+                break;
+            }
+            acc += e - rounding;
+            dropped[i] = true;
+        }
+    }
+    for b0 in (0..p).step_by(BLOCK) {
+        let n = BLOCK.min(p - b0);
+        let vb = &v[3 * b0..3 * (b0 + n)];
+        let ob = &mut out[3 * b0..3 * (b0 + n)];
+        if vb.iter().all(|&x| x == 0.0) {
+            cost.add(0, 0);
+            continue;
+        }
+        match enc {
+            Encoding::FixedLightmap { .. } => unreachable!("handled above"),
+            Encoding::F32 => {
+                ob.copy_from_slice(vb);
+                cost.add(4, 12 * n);
+            }
+            Encoding::F16 => {
+                for (o, &x) in ob.iter_mut().zip(vb) {
+                    *o = r16(x as f64) as f32;
+                }
+                cost.add(4, 6 * n);
+            }
+            Encoding::Q12 => {
+                for c in 0..3 {
+                    let max = (0..n).map(|j| vb[3 * j + c].abs()).fold(0f32, f32::max) as f64;
+                    let step = max / 2047.0;
+                    for j in 0..n {
+                        let x = vb[3 * j + c] as f64;
+                        ob[3 * j + c] =
+                            if step > 0.0 { ((x / step).round() * step) as f32 } else { 0.0 };
+                    }
+                }
+                cost.add(4, 9 * n / 2 + 12);
+            }
+            Encoding::BudgetSparse(_) => {
+                let kept: Vec<usize> = (0..n).filter(|&j| !dropped[b0 + j]).collect();
+                for &j in &kept {
+                    for c in 0..3 {
+                        ob[3 * j + c] = r16(vb[3 * j + c] as f64) as f32;
+                    }
+                }
+                let sparse = (2 * kept.len()).div_ceil(4) * 4 + 6 * kept.len();
+                if kept.is_empty() {
+                    cost.add(0, 0);
+                } else if sparse < 6 * n {
+                    cost.add(3, sparse);
+                } else {
+                    // Dense f16 stores the dropped pixels as well.
+                    for (o, &x) in ob.iter_mut().zip(vb) {
+                        *o = r16(x as f64) as f32;
+                    }
+                    cost.add(4, 6 * n);
+                }
+            }
+            Encoding::Fixed { gamma, frame, nibbles } => {
+                let rgb: Vec<f64> = vb.iter().map(|&x| r16(x as f64)).collect();
+                let f16_energy: f64 =
+                    rgb.iter().zip(vb).map(|(d, &x)| (d - x as f64).powi(2)).sum();
+                let (form, bytes, dec) =
+                    fixed_block(vb, &frames[b0..b0 + n], gamma, frame, nibbles, f16_energy)
+                        .unwrap_or((4, 6 * n, rgb));
+                for (o, d) in ob.iter_mut().zip(dec) {
+                    *o = d as f32;
+                }
+                cost.add(form, bytes);
+            }
+            Encoding::Colour(g) => {
+                let frames = &frames[b0..b0 + n];
+                let err = |dec: &[f64]| -> f64 {
+                    dec.iter().zip(vb).map(|(d, &x)| (d - x as f64).powi(2)).sum()
+                };
+                let rgb: Vec<f64> = vb.iter().map(|&x| r16(x as f64)).collect();
+                let budget = (1.0 + g) * err(&rgb);
+                // Coordinates along e₁, e₂ (e₂ = n × e₁), in f64 from the f32 frame.
+                let (e1s, e2s): (Vec<DVec3>, Vec<DVec3>) = frames
+                    .iter()
+                    .map(|f| {
+                        let e1 = DVec3::from_array(f[0].map(f64::from));
+                        let nn = DVec3::from_array(f[1].map(f64::from));
+                        (e1, nn.cross(e1))
+                    })
+                    .unzip();
+                let a: Vec<(f64, f64)> = (0..n)
+                    .map(|j| {
+                        let x = DVec3::new(
+                            vb[3 * j] as f64,
+                            vb[3 * j + 1] as f64,
+                            vb[3 * j + 2] as f64,
+                        );
+                        (e1s[j].dot(x), e2s[j].dot(x))
+                    })
+                    .collect();
+                let decode = |coord: &dyn Fn(usize) -> (f64, f64)| -> Vec<f64> {
+                    (0..n)
+                        .flat_map(|j| {
+                            let (a1, a2) = coord(j);
+                            (e1s[j] * a1 + e2s[j] * a2).to_array()
+                        })
+                        .collect()
+                };
+                let rank1 = decode(&|j| (r16(a[j].0), 0.0));
+                let max2 = a.iter().map(|x| x.1.abs()).fold(0.0, f64::max);
+                let step = (max2 / 127.0) as f32 as f64;
+                let rank2_i8 = decode(&|j| {
+                    (r16(a[j].0), if step > 0.0 { (a[j].1 / step).round() * step } else { 0.0 })
+                });
+                let rank2 = decode(&|j| (r16(a[j].0), r16(a[j].1)));
+                let candidates = [(1, 2 * n, rank1), (2, 3 * n + 4, rank2_i8), (3, 4 * n, rank2)];
+                let (form, bytes, dec) =
+                    candidates.into_iter().find(|c| err(&c.2) <= budget).unwrap_or((4, 6 * n, rgb));
+                for (o, d) in ob.iter_mut().zip(dec) {
+                    *o = d as f32;
+                }
+                cost.add(form, bytes);
+            }
+        }
+    }
+    (out, cost)
+}
+
+/// The axes of each pixel of a block: the frame's orthonormal (e₁, e₂, n).
+fn block_axes(vb: &[f32], pixel_frames: &[[[f32; 3]; 2]], frame: Frame) -> Vec<[DVec3; 3]> {
+    let n = vb.len() / 3;
+    match frame {
+        Frame::Rgb => vec![[DVec3::X, DVec3::Y, DVec3::Z]; n],
+        Frame::Block => {
+            let mut m = [[0f64; 3]; 3];
+            for x in vb.chunks_exact(3) {
+                for c in 0..3 {
+                    for d in 0..3 {
+                        m[c][d] += x[c] as f64 * x[d] as f64;
+                    }
+                }
+            }
+            let [e1, nn] = colour_frame(m);
+            let e1 = DVec3::from_array(e1.map(f64::from));
+            let nn = DVec3::from_array(nn.map(f64::from));
+            vec![[e1, nn.cross(e1), nn]; n]
+        }
+        Frame::Pixel => pixel_frames
+            .iter()
+            .map(|f| {
+                let e1 = DVec3::from_array(f[0].map(f64::from));
+                let nn = DVec3::from_array(f[1].map(f64::from));
+                [e1, nn.cross(e1), nn]
+            })
+            .collect(),
+    }
+}
+
+/// A block quantized at `step` along `frame`: the plane widths and the decoded values.
+fn quantize_block(
+    vb: &[f32],
+    pixel_frames: &[[[f32; 3]; 2]],
+    step: f64,
+    frame: Frame,
+    nibbles: bool,
+) -> ([u32; 3], Vec<f64>) {
+    let n = vb.len() / 3;
+    let axes = block_axes(vb, pixel_frames, frame);
+    let s = step as f32 as f64;
+    let px = |j: usize| DVec3::new(vb[3 * j] as f64, vb[3 * j + 1] as f64, vb[3 * j + 2] as f64);
+    let q: Vec<[f64; 3]> = (0..n).map(|j| axes[j].map(|e| (e.dot(px(j)) / s).round())).collect();
+    let mut widths = [0u32; 3];
+    for (p, w) in widths.iter_mut().enumerate() {
+        let qmax = q.iter().map(|a| a[p].abs()).fold(0.0, f64::max);
+        if qmax > 0.0 {
+            let mut bits = (qmax + 1.0).log2().ceil() as u32 + 1;
+            if nibbles {
+                bits = bits.div_ceil(4) * 4;
+            }
+            *w = bits;
+        }
+    }
+    let dec = (0..n)
+        .flat_map(|j| {
+            let mut x = DVec3::ZERO;
+            for p in 0..3 {
+                x += axes[j][p] * (q[j][p] * s);
+            }
+            x.to_array()
+        })
+        .collect();
+    (widths, dec)
+}
+
+/// A block in fixed point along `frame` at the step the budget (1 + γ)·F allows: (form, bytes, decoded), form
+/// 1..=3 the number of planes with non-zero width; None when dense f16 is as small or the budget is 0.
+fn fixed_block(
+    vb: &[f32],
+    pixel_frames: &[[[f32; 3]; 2]],
+    gamma: f64,
+    frame: Frame,
+    nibbles: bool,
+    f16_energy: f64,
+) -> Option<(usize, usize, Vec<f64>)> {
+    let n = vb.len() / 3;
+    let budget = (1.0 + gamma) * f16_energy;
+    if budget <= 0.0 {
+        return None;
+    }
+    let px = |j: usize| DVec3::new(vb[3 * j] as f64, vb[3 * j + 1] as f64, vb[3 * j + 2] as f64);
+    // Orthonormal axes per pixel (f32-rounded like a stored frame, then used exactly in f64).
+    let axes: Vec<[DVec3; 3]> = match frame {
+        Frame::Rgb => vec![[DVec3::X, DVec3::Y, DVec3::Z]; n],
+        Frame::Block => {
+            let mut m = [[0f64; 3]; 3];
+            for j in 0..n {
+                let x = px(j).to_array();
+                for c in 0..3 {
+                    for d in 0..3 {
+                        m[c][d] += x[c] * x[d];
+                    }
+                }
+            }
+            let [e1, nn] = colour_frame(m);
+            let e1 = DVec3::from_array(e1.map(f64::from));
+            let nn = DVec3::from_array(nn.map(f64::from));
+            vec![[e1, nn.cross(e1), nn]; n]
+        }
+        Frame::Pixel => pixel_frames
+            .iter()
+            .map(|f| {
+                let e1 = DVec3::from_array(f[0].map(f64::from));
+                let nn = DVec3::from_array(f[1].map(f64::from));
+                [e1, nn.cross(e1), nn]
+            })
+            .collect(),
+    };
+    let coords: Vec<[f64; 3]> = (0..n).map(|j| axes[j].map(|e| e.dot(px(j)))).collect();
+    let mut step = (12.0 * budget / (3.0 * n as f64)).sqrt();
+    for _ in 0..20 {
+        let s = step as f32 as f64;
+        let mut widths = [0u32; 3];
+        for (p, w) in widths.iter_mut().enumerate() {
+            let qmax = coords.iter().map(|a| (a[p] / s).round().abs()).fold(0.0, f64::max);
+            if qmax > 0.0 {
+                // Signed: |q| ≤ 2^(w−1) − 1.
+                let mut bits = (qmax + 1.0).log2().ceil() as u32 + 1;
+                if nibbles {
+                    bits = bits.div_ceil(4) * 4;
+                }
+                *w = bits;
+            }
+        }
+        if widths.iter().any(|&w| w > 16) {
+            return None;
+        }
+        let dec: Vec<f64> = (0..n)
+            .flat_map(|j| {
+                let mut x = DVec3::ZERO;
+                for p in 0..3 {
+                    x += axes[j][p] * ((coords[j][p] / s).round() * s);
+                }
+                x.to_array()
+            })
+            .collect();
+        let err: f64 = dec.iter().zip(vb).map(|(d, &x)| (d - x as f64).powi(2)).sum();
+        if err <= budget {
+            let header = 16 + if frame == Frame::Block { 36 } else { 0 };
+            let bytes = header + (n * widths.iter().sum::<u32>() as usize).div_ceil(8);
+            if bytes >= 6 * n {
+                return None;
+            }
+            let form = widths.iter().filter(|&&w| w > 0).count();
+            return Some((form, bytes, dec));
+        }
+        step *= 0.9;
+    }
+    None
+}
+
+/// The colour frame of a pixel from its second moment S = Σ_ω P Pᵀ: (e₁, n), the unit eigenvectors of the
+/// largest and the smallest eigenvalue (Jacobi), as f32.
+fn colour_frame(s: [[f64; 3]; 3]) -> [[f32; 3]; 2] {
+    let mut a = s;
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0f64]];
+    for _ in 0..50 {
+        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
+        if off <= 1e-300 + 1e-15 * (a[0][0].abs() + a[1][1].abs() + a[2][2].abs()) {
+            break;
+        }
+        for (pi, qi) in [(0, 1), (0, 2), (1, 2)] {
+            if a[pi][qi] == 0.0 {
+                continue;
+            }
+            let theta = (a[qi][qi] - a[pi][pi]) / (2.0 * a[pi][qi]);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let sn = t * c;
+            // A ← Jᵀ A J, V ← V J.
+            for row in &mut a {
+                let (arp, arq) = (row[pi], row[qi]);
+                row[pi] = c * arp - sn * arq;
+                row[qi] = sn * arp + c * arq;
+            }
+            let (ap, aq) = (a[pi], a[qi]);
+            for col in 0..3 {
+                a[pi][col] = c * ap[col] - sn * aq[col];
+                a[qi][col] = sn * ap[col] + c * aq[col];
+            }
+            for row in &mut v {
+                let (vp, vq) = (row[pi], row[qi]);
+                row[pi] = c * vp - sn * vq;
+                row[qi] = sn * vp + c * vq;
+            }
+        }
+    }
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let col = |i: usize| DVec3::new(v[0][i], v[1][i], v[2][i]).normalize();
+    let e1 = col(order[0]);
+    let n = col(order[2]);
+    // Make n exactly orthogonal to e₁ in f64 before rounding.
+    let n = (n - e1 * e1.dot(n)).normalize();
+    [e1.to_array().map(|x| x as f32), n.to_array().map(|x| x as f32)]
+}
+
+/// Σ_terms μ_k · lightmap_k in f64 (3P values).
+fn relight_sum<'a>(
+    terms: &[Term],
+    p: usize,
+    lightmap: impl Fn(usize) -> &'a [f32] + Sync,
+) -> Vec<f64> {
+    let mut out = vec![0f64; 3 * p];
+    out.par_chunks_mut(3 * 1024).enumerate().for_each(|(b, acc)| {
+        for t in terms {
+            let l = &lightmap(t.k as usize)[3 * 1024 * b..][..acc.len()];
+            for (j, (o, &x)) in acc.iter_mut().zip(l).enumerate() {
+                *o += t.weight[j % 3] as f64 * x as f64;
+            }
+        }
+    });
+    out
+}
+
+fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let den: f64 = b.iter().map(|y| y * y).sum();
+    (num / den).sqrt()
+}
+
+// -----------------------------------------------------------------------------------------------------------
+// The render benchmark's scene (benches/render.rs), at any width.
+
+struct Sphere {
+    center: Vec3,
+    radius: f32,
+}
+
+impl Sphere {
+    fn blocks(&self, p: Vec3, w: Vec3) -> bool {
+        let oc = p - self.center;
+        let b = oc.dot(w);
+        let c = oc.length_squared() - self.radius * self.radius;
+        let disc = b * b - c;
+        disc > 0.0 && (c < -1e-5 || -b - disc.sqrt() > 1e-4 * self.radius)
+    }
+}
+
+struct Surface {
+    p: Vec3,
+    n: Vec3,
+    r: Vec3,
+    albedo: [f32; 3],
+    ground: bool,
+}
+
+struct Scene {
+    bump: Sphere,
+    occluder: Sphere,
+    surfaces: Vec<Surface>,
+}
+
+impl Scene {
+    fn new(width: u32) -> Scene {
+        let bump = Sphere { center: Vec3::new(0.5, 0.5, 0.0), radius: 0.3 };
+        let occluder = Sphere { center: Vec3::new(0.78, 0.28, 0.45), radius: 0.12 };
+        let r2 = bump.radius * bump.radius;
+        let surfaces = (0..width * width)
+            .map(|i| {
+                let (x, y) = (i % width, i / width);
+                let u = (x as f32 + 0.5) / width as f32;
+                let v = 1.0 - (y as f32 + 0.5) / width as f32;
+                let d2 = (u - 0.5).powi(2) + (v - 0.5).powi(2);
+                let checker = ((u * 8.0) as i32 + (v * 8.0) as i32) % 2 == 0;
+                let (p, n, albedo, ground) = if d2 < r2 {
+                    let p = Vec3::new(u, v, (r2 - d2).sqrt());
+                    (p, (p - bump.center).normalize(), [0.7, 0.7, 0.65], false)
+                } else {
+                    let albedo = if checker { [0.8, 0.35, 0.2] } else { [0.25, 0.5, 0.8] };
+                    (Vec3::new(u, v, 0.0), Vec3::Z, albedo, true)
+                };
+                Surface { p, n, r: (2.0 * n.z * n - Vec3::Z).normalize(), albedo, ground }
+            })
+            .collect();
+        Scene { bump, occluder, surfaces }
+    }
+
+    fn transport(&self, s: &Surface, w: Vec3) -> [f32; 3] {
+        let cos = s.n.dot(w);
+        let visible =
+            cos > 0.0 && !(s.ground && self.bump.blocks(s.p, w)) && !self.occluder.blocks(s.p, w);
+        let (diffuse, spec) = if visible {
+            (cos / std::f32::consts::PI, 0.3 * s.r.dot(w).max(0.0).powi(20))
+        } else {
+            (0.0, 0.0)
+        };
+        s.albedo.map(|a| a * diffuse + spec)
+    }
+}
+
+fn sky() -> EnvMap {
+    let sun = DVec3::new(0.4, -0.3, 0.87).normalize();
+    EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, |d| {
+        let d = DVec3::from_array(d);
+        let up = d.z.max(0.0) as f32;
+        let base = [0.3 + 0.5 * up, 0.4 + 0.5 * up, 0.6 + 0.6 * up];
+        let s = if d.dot(sun) > 0.995 { 1e4 } else { 0.0 };
+        [base[0] + s, base[1] + 0.9 * s, base[2] + 0.8 * s]
+    })
+    .unwrap()
+}
