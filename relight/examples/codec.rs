@@ -8,10 +8,16 @@
 //! render at M′ must touch: the selected lightmaps' payloads plus, for the colour-basis encodings, the per-pixel
 //! basis read once per frame; "file" is every lightmap's payloads plus that basis.
 //!
+//! A second table times a prototype kernel for the fixed-point pixel-frame encoding (the first GAMMA) against
+//! the same loops for dense f32 and f16 and against `relight::Renderer`'s own dense kernels on the same selected
+//! lightmaps, over four copies of the image per frame (the benchmark's bytes at WIDTH = 128), in turns, with the
+//! streaming read bandwidth of the render benchmark. `CODEC_TIMING_ONLY=1` skips the first table.
+//!
 //! `cargo run --release -p relight --example codec [WIDTH] [GAMMA ...]`; GAMMA (default 0.5) is the extra
 //! error-energy budget of the budgeted encodings, as a fraction of each block's (or lightmap's) own f16 rounding
-//! energy F: a block is stored in the cheapest form whose error energy is ≤ (1 + GAMMA)·F, so it is never more
-//! than √(1 + GAMMA) times f16's error. Nothing in the choice knows the scene: it is made per block from the
+//! energy F: a block (or, for "step per lightmap" and `budget sparse f16`, a whole lightmap) is stored in the
+//! cheapest form whose error energy is ≤ (1 + GAMMA)·F, so its L2 error is never more than √(1 + GAMMA) times
+//! f16's. Nothing in the choice knows the scene: it is made per block from the
 //! block's values and the per-pixel colour basis the writer derives from the transport itself.
 //!
 //! Encodings:
@@ -36,8 +42,8 @@
 //!   more than 16 bits, or no smaller than dense f16, is stored dense f16.
 //!
 //! The budgets bound each lightmap's (or block's) L2 storage error by √(1 + γ) times its own f16 rounding
-//! error, so for any lighting the image error stays near that factor times f16's (the rounding errors of
-//! different lightmaps are independent); the bound is on the L2 norm over the lightmap, as the image error is,
+//! error, so for any lighting the image error stays near that factor times f16's (the storage errors of
+//! different lightmaps are nearly independent); the bound is on the L2 norm over the lightmap, as the image error is,
 //! not per pixel: with one step per lightmap, dark pixels get a larger relative error than f16 gives them.
 #![allow(clippy::print_stdout)]
 
@@ -141,6 +147,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| encoding | M′ | bytes read | of dense f32's | image error | file MB | blocks by form 0 / 1 / 2 / 3 / 4 |"
     );
     println!("|---|---:|---:|---:|---:|---:|---|");
+    // CODEC_TIMING_ONLY=1 skips the table (for working on the prototype kernel).
+    if std::env::var_os("CODEC_TIMING_ONLY").is_some() {
+        encodings.clear();
+    }
     for enc in encodings {
         // Every lightmap once: the file size, the block mix, and the decoded selected lightmaps.
         let needed: std::collections::BTreeSet<usize> =
@@ -177,6 +187,140 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 100.0 * bytes as f64 / *f32_bytes as f64,
                 file as f64 / 1e6,
                 mix.map(|m| m.to_string()).join(" / ")
+            );
+        }
+    }
+    // The prototype kernel and the renderer's own kernels, timed in turns (one frame of each in every round) so
+    // that other work on the machine slows them alike.
+    let fixed = Encoding::FixedLightmap { gamma: gammas[0], frame: Frame::Pixel, nibbles: true };
+    let bandwidth = streaming_bandwidth();
+    println!(
+        "\nKernels, {COPIES} copies of the {width}² image per frame ({} pixels, the benchmark's bytes), 2 threads, \
+         timed in turns ({ROUNDS} rounds, medians); streaming read bandwidth {:.1} GB/s (2 GiB sum, every thread)\n",
+        COPIES * p,
+        bandwidth / 1e9
+    );
+    println!(
+        "| kernel | encoding | M′ | time per frame | CPU per frame | bytes read | GB/s | of streaming | image error |"
+    );
+    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    let timed = &term_sets[..TERM_COUNTS.len() - 1];
+    let needed: std::collections::BTreeSet<usize> =
+        timed.iter().flatten().map(|t| t.k as usize).collect();
+    type Copies = Vec<std::collections::BTreeMap<usize, Vec<Packed>>>;
+    let prototypes: Vec<(Encoding, Copies)> = [Encoding::F32, Encoding::F16, fixed]
+        .into_iter()
+        .map(|enc| {
+            let packed: std::collections::BTreeMap<usize, Vec<Packed>> = needed
+                .par_iter()
+                .map(|&k| {
+                    let v = &lm[k * 3 * p..(k + 1) * 3 * p];
+                    let step = match enc {
+                        Encoding::FixedLightmap { .. } => encode(enc, &lm, k, p, &frames).1.step,
+                        _ => 0.0,
+                    };
+                    (k, pack(enc, v, &frames, step))
+                })
+                .collect();
+            (enc, vec![packed; COPIES])
+        })
+        .collect();
+    // The renderer's own kernels on the same selected lightmaps (the others zero), COPIES copies stacked.
+    let dir = tempfile::tempdir()?;
+    let areas: Vec<f32> = projector.transform().areas().iter().map(|&a| a as f32).collect();
+    let blocks_per_copy = p.div_ceil(BLOCK);
+    let mut sets = Vec::new();
+    for (codec, name) in [(iai_io::Codec::F32, "dense f32"), (iai_io::Codec::F16, "dense f16")] {
+        let path = dir.path().join(format!("{name}.lmap"));
+        let header = iai_io::LmapHeader::new(
+            iai_io::Basis::IsoHaar { n: N },
+            width,
+            width * COPIES as u32,
+            iai_io::Channels::Rgb,
+            BLOCK as u32,
+            areas.clone(),
+        );
+        let options = iai_io::LmapWriteOptions {
+            codec,
+            sparsity: iai_io::Sparsity::Dense,
+            zero_threshold: 0.0,
+        };
+        let mut writer = iai_io::LmapWriter::create(&path, &header, &options)?;
+        let zeros = vec![0f32; 3 * BLOCK];
+        for gb in 0..COPIES * blocks_per_copy {
+            let b = gb % blocks_per_copy;
+            let len = 3 * BLOCK.min(p - b * BLOCK);
+            for k in 0..M {
+                let values = if needed.contains(&k) {
+                    &lm[k * 3 * p + 3 * BLOCK * b..][..len]
+                } else {
+                    &zeros[..len]
+                };
+                writer.write_block(k, gb, values)?;
+            }
+        }
+        writer.finish()?;
+        sets.push((name, iai_io::LmapReader::open(&path)?));
+    }
+    let renderers: Vec<(&str, relight::Renderer<'_>)> = sets
+        .iter()
+        .map(|(name, lmap)| {
+            let options =
+                relight::RenderOptions { verify: relight::Verify::Never, ..Default::default() };
+            (*name, relight::Renderer::with_options(lmap, options))
+        })
+        .collect();
+    for (terms, n) in timed.iter().zip(TERM_COUNTS) {
+        let weights: Vec<[f32; 3]> = terms.iter().map(|t| t.weight).collect();
+        let kernels = prototypes.len() + renderers.len();
+        let mut outs = vec![vec![0f32; 3 * p * COPIES]; kernels];
+        let mut times = vec![(Vec::new(), Vec::new()); kernels];
+        for _ in 0..ROUNDS {
+            for (i, out) in outs.iter_mut().enumerate() {
+                let c0 = cpu_seconds();
+                let t0 = std::time::Instant::now();
+                if let Some((_, copies)) = prototypes.get(i) {
+                    let sets: Vec<Vec<&Vec<Packed>>> = copies
+                        .iter()
+                        .map(|m| terms.iter().map(|t| &m[&(t.k as usize)]).collect())
+                        .collect();
+                    render_prototype(&sets, &weights, &frames, out);
+                } else {
+                    renderers[i - prototypes.len()].1.render_into(terms, out)?;
+                }
+                times[i].0.push(t0.elapsed().as_secs_f64());
+                times[i].1.push(cpu_seconds() - c0);
+            }
+        }
+        for (i, out) in outs.iter().enumerate() {
+            let (kernel, name, bytes) = match prototypes.get(i) {
+                Some((enc, copies)) => {
+                    let frame_bytes =
+                        if matches!(enc, Encoding::FixedLightmap { .. }) { 24 * p } else { 0 };
+                    let payload: usize = terms
+                        .iter()
+                        .map(|t| {
+                            copies[0][&(t.k as usize)].iter().map(Packed::bytes).sum::<usize>()
+                        })
+                        .sum();
+                    ("prototype", enc.name(), (COPIES * (frame_bytes + payload)) as f64)
+                }
+                None => {
+                    let (name, r) = &renderers[i - prototypes.len()];
+                    ("relight::Renderer", name.to_string(), r.cost(terms)?.bytes_read() as f64)
+                }
+            };
+            let t = median(&times[i].0);
+            let cpu = median(&times[i].1);
+            let image: Vec<f64> = out[..3 * p].iter().map(|&x| x as f64).collect();
+            println!(
+                "| {kernel} | {name} | {n} | {:.2} ms | {:.2} ms | {:.1} MB | {:.1} | {:.0} % | {:.2e} |",
+                t * 1e3,
+                cpu * 1e3,
+                bytes / 1e6,
+                bytes / t / 1e9,
+                100.0 * bytes / t / bandwidth,
+                rel_l2(&image, &reference)
             );
         }
     }
@@ -247,6 +391,8 @@ impl Encoding {
 struct Cost {
     bytes: u64,
     blocks: [u64; 5],
+    /// The fixed-point step Δ of a lightmap-step encoding (f32-rounded).
+    step: f64,
 }
 
 impl Cost {
@@ -295,7 +441,8 @@ fn encode(
                     }
                     continue;
                 }
-                let (widths, dec) = quantize_block(vb, &frames[b0..b0 + n], step, frame, nibbles);
+                let (widths, dec, _) =
+                    quantize_block(vb, &frames[b0..b0 + n], step, frame, nibbles);
                 let header = 16 + if frame == Frame::Block { 36 } else { 0 };
                 let bytes = header + (n * widths.iter().sum::<u32>() as usize).div_ceil(8);
                 let form = widths.iter().filter(|&&w| w > 0).count();
@@ -314,6 +461,7 @@ fn encode(
                     ob.iter().zip(vb).map(|(&d, &x)| (d as f64 - x as f64).powi(2)).sum::<f64>();
             }
             cost = c2;
+            cost.step = step as f32 as f64;
             if total <= budget {
                 break;
             }
@@ -500,7 +648,7 @@ fn quantize_block(
     step: f64,
     frame: Frame,
     nibbles: bool,
-) -> ([u32; 3], Vec<f64>) {
+) -> ([u32; 3], Vec<f64>, Vec<[i32; 3]>) {
     let n = vb.len() / 3;
     let axes = block_axes(vb, pixel_frames, frame);
     let s = step as f32 as f64;
@@ -526,7 +674,7 @@ fn quantize_block(
             x.to_array()
         })
         .collect();
-    (widths, dec)
+    (widths, dec, q.iter().map(|a| a.map(|x| x as i32)).collect())
 }
 
 /// A block in fixed point along `frame` at the step the budget (1 + γ)·F allows: (form, bytes, decoded), form
@@ -766,4 +914,330 @@ fn sky() -> EnvMap {
         [base[0] + s, base[1] + 0.9 * s, base[2] + 0.8 * s]
     })
     .unwrap()
+}
+
+// -----------------------------------------------------------------------------------------------------------
+// A prototype render kernel for the fixed-point pixel-frame encoding, timed against the same loops for dense
+// f32 and f16 and against the streaming bandwidth, on `COPIES` copies of the image (distinct memory, so that a
+// frame reads as many bytes as the benchmark's 256² at COPIES = 4). Plain loops, compiled for AVX2 + FMA when
+// the CPU has them (else the baseline), like `render/kernel.rs`; a first cut, not a tuned kernel.
+
+/// Copies of the image in the timed frames.
+const COPIES: usize = 4;
+/// Timed frames of each kernel and M′.
+const ROUNDS: usize = 15;
+/// Pixels decoded per step of a block: the accumulators (3 lighting channels × 3 planes) stay in L1.
+const SUB: usize = 256;
+
+/// One block as the prototype stores it.
+#[derive(Clone)]
+enum Packed {
+    Zero,
+    /// Interleaved RGB f16 (the fallback, or the whole dense f16 set).
+    F16(Vec<f16>),
+    /// Interleaved RGB f32 (the dense f32 set).
+    F32(Vec<f32>),
+    /// Fixed-point planes along the pixel frame: value = Σ_j q_j · step · e_j.
+    Planes {
+        step: f32,
+        widths: [u8; 3],
+        offsets: [usize; 3],
+        data: Vec<u8>,
+    },
+}
+
+/// Nibbles of 64 values in 32 bytes: byte i holds value i (low nibble) and value 32 + i (high nibble).
+fn push_nibbles(q: impl Fn(usize) -> i32, n: usize, out: &mut Vec<u8>) {
+    for g in (0..n).step_by(64) {
+        for i in 0..32 {
+            out.push(((q(g + i) & 0xF) | ((q(g + 32 + i) & 0xF) << 4)) as u8);
+        }
+    }
+}
+
+/// A lightmap's blocks for the prototype, in `enc` (dense f32, dense f16, or fixed point in the pixel frame
+/// with 4-bit widths at the lightmap's step `step`).
+fn pack(enc: Encoding, v: &[f32], frames: &[[[f32; 3]; 2]], step: f64) -> Vec<Packed> {
+    let p = v.len() / 3;
+    (0..p)
+        .step_by(BLOCK)
+        .map(|b0| {
+            let n = BLOCK.min(p - b0);
+            assert!(n.is_multiple_of(SUB), "the prototype needs whole sub-blocks");
+            let vb = &v[3 * b0..3 * (b0 + n)];
+            if vb.iter().all(|&x| x == 0.0) {
+                return Packed::Zero;
+            }
+            let f16s = || Packed::F16(vb.iter().map(|&x| f16::from_f32(x)).collect());
+            match enc {
+                Encoding::F32 => Packed::F32(vb.to_vec()),
+                Encoding::FixedLightmap { .. } => {
+                    let (widths, _, q) =
+                        quantize_block(vb, &frames[b0..b0 + n], step, Frame::Pixel, true);
+                    let bytes = 16 + (n * widths.iter().sum::<u32>() as usize).div_ceil(8);
+                    if widths.iter().any(|&w| w > 16) || bytes >= 6 * n {
+                        return f16s();
+                    }
+                    if widths == [0; 3] {
+                        return Packed::Zero;
+                    }
+                    let mut data = Vec::new();
+                    let mut offsets = [0; 3];
+                    for j in 0..3 {
+                        offsets[j] = data.len();
+                        let qj = |i: usize| q[i][j];
+                        match widths[j] {
+                            0 => {}
+                            4 => push_nibbles(qj, n, &mut data),
+                            8 => data.extend((0..n).map(|i| qj(i) as i8 as u8)),
+                            12 => {
+                                data.extend((0..n).map(|i| (qj(i) >> 4) as i8 as u8));
+                                push_nibbles(qj, n, &mut data);
+                            }
+                            _ => data.extend((0..n).flat_map(|i| (qj(i) as i16).to_le_bytes())),
+                        }
+                    }
+                    Packed::Planes {
+                        step: step as f32,
+                        widths: widths.map(|w| w as u8),
+                        offsets,
+                        data,
+                    }
+                }
+                _ => f16s(),
+            }
+        })
+        .collect()
+}
+
+impl Packed {
+    fn bytes(&self) -> usize {
+        match self {
+            Packed::Zero => 0,
+            Packed::F16(v) => 2 * v.len(),
+            Packed::F32(v) => 4 * v.len(),
+            Packed::Planes { data, .. } => 16 + data.len(),
+        }
+    }
+}
+
+/// Decodes values `s0..s0 + SUB` of a plane of width `w` (n values) into `stage`.
+#[inline(always)]
+fn decode_plane(data: &[u8], w: u8, n: usize, s0: usize, stage: &mut [f32; SUB]) {
+    match w {
+        4 => {
+            let src = &data[s0 / 2..][..SUB / 2];
+            for (g, (src, dst)) in src.chunks_exact(32).zip(stage.chunks_exact_mut(64)).enumerate()
+            {
+                let _ = g;
+                let (lo, hi) = dst.split_at_mut(32);
+                for ((&b, l), h) in src.iter().zip(lo).zip(hi) {
+                    *l = (((b << 4) as i8) >> 4) as f32;
+                    *h = ((b as i8) >> 4) as f32;
+                }
+            }
+        }
+        8 => {
+            for (d, &b) in stage.iter_mut().zip(&data[s0..s0 + SUB]) {
+                *d = b as i8 as f32;
+            }
+        }
+        12 => {
+            let high = &data[s0..s0 + SUB];
+            let nib = &data[n + s0 / 2..][..SUB / 2];
+            for ((src, dst), high) in
+                nib.chunks_exact(32).zip(stage.chunks_exact_mut(64)).zip(high.chunks_exact(64))
+            {
+                let (lo, hi) = dst.split_at_mut(32);
+                let (hl, hh) = high.split_at(32);
+                for (i, &b) in src.iter().enumerate() {
+                    lo[i] = ((((hl[i] as i8) as i32) << 4) | (b & 0xF) as i32) as f32;
+                    hi[i] = ((((hh[i] as i8) as i32) << 4) | (b >> 4) as i32) as f32;
+                }
+            }
+        }
+        _ => {
+            for (d, b) in stage.iter_mut().zip(data[2 * s0..2 * (s0 + SUB)].chunks_exact(2)) {
+                *d = i16::from_le_bytes([b[0], b[1]]) as f32;
+            }
+        }
+    }
+}
+
+/// One frame: `out` (3 values a pixel, every copy) = Σ_t weight_t · lightmap_t, lightmap t of copy r being
+/// `sets[r][t]`, with the pixel frames `frames` (one image's).
+fn render_prototype(
+    sets: &[Vec<&Vec<Packed>>],
+    weights: &[[f32; 3]],
+    frames: &[[[f32; 3]; 2]],
+    out: &mut [f32],
+) {
+    let blocks_per_copy = frames.len().div_ceil(BLOCK);
+    #[cfg(target_arch = "x86_64")]
+    let wide =
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    out.par_chunks_mut(3 * BLOCK).enumerate().for_each(|(gb, ob)| {
+        #[cfg(target_arch = "x86_64")]
+        if wide {
+            // SAFETY: AVX2 and FMA were detected on this CPU.
+            unsafe { render_block_avx2(sets, weights, frames, blocks_per_copy, gb, ob) };
+            return;
+        }
+        render_block(sets, weights, frames, blocks_per_copy, gb, ob);
+    });
+}
+
+/// [`render_block`] compiled for AVX2 + FMA (the renderer's wide build; no contraction, so the same bits).
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn render_block_avx2(
+    sets: &[Vec<&Vec<Packed>>],
+    weights: &[[f32; 3]],
+    frames: &[[[f32; 3]; 2]],
+    blocks_per_copy: usize,
+    gb: usize,
+    ob: &mut [f32],
+) {
+    render_block(sets, weights, frames, blocks_per_copy, gb, ob);
+}
+
+/// Output block `gb` (of every copy's blocks in order) of [`render_prototype`].
+#[inline(always)]
+fn render_block(
+    sets: &[Vec<&Vec<Packed>>],
+    weights: &[[f32; 3]],
+    frames: &[[[f32; 3]; 2]],
+    blocks_per_copy: usize,
+    gb: usize,
+    ob: &mut [f32],
+) {
+    let (r, b) = (gb / blocks_per_copy, gb % blocks_per_copy);
+    let n = ob.len() / 3;
+    // Accumulators for the whole block (each payload is read once, front to back), decoded SUB values at a time.
+    let mut acc = vec![0f32; 9 * n];
+    let mut rgb = vec![0f32; 3 * n];
+    let mut stage = [0f32; SUB];
+    let mut stage3 = [0f32; 3 * SUB];
+    for (lm, w) in sets[r].iter().zip(weights) {
+        match &lm[b] {
+            Packed::Zero => {}
+            Packed::F32(v) => {
+                for (a, x) in rgb.chunks_exact_mut(3).zip(v.chunks_exact(3)) {
+                    a[0] += w[0] * x[0];
+                    a[1] += w[1] * x[1];
+                    a[2] += w[2] * x[2];
+                }
+            }
+            Packed::F16(v) => {
+                use half::slice::HalfFloatSliceExt;
+                for (rgb, v) in rgb.chunks_exact_mut(3 * SUB).zip(v.chunks_exact(3 * SUB)) {
+                    v.convert_to_f32_slice(&mut stage3);
+                    for (a, x) in rgb.chunks_exact_mut(3).zip(stage3.chunks_exact(3)) {
+                        a[0] += w[0] * x[0];
+                        a[1] += w[1] * x[1];
+                        a[2] += w[2] * x[2];
+                    }
+                }
+            }
+            Packed::Planes { step, widths, offsets, data } => {
+                let (w0, w1, w2) = (w[0] * step, w[1] * step, w[2] * step);
+                for j in 0..3 {
+                    if widths[j] == 0 {
+                        continue;
+                    }
+                    let [x0, x1, x2] = acc
+                        .get_disjoint_mut([
+                            j * n..(j + 1) * n,
+                            (3 + j) * n..(4 + j) * n,
+                            (6 + j) * n..(7 + j) * n,
+                        ])
+                        .expect("distinct");
+                    for s0 in (0..n).step_by(SUB) {
+                        decode_plane(&data[offsets[j]..], widths[j], n, s0, &mut stage);
+                        for (((x0, x1), x2), &x) in x0[s0..s0 + SUB]
+                            .iter_mut()
+                            .zip(&mut x1[s0..s0 + SUB])
+                            .zip(&mut x2[s0..s0 + SUB])
+                            .zip(&stage)
+                        {
+                            *x0 += w0 * x;
+                            *x1 += w1 * x;
+                            *x2 += w2 * x;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // The pixel frame, once per frame: out_c = Σ_j e_j[c] · acc[c][j] + rgb_c.
+    for i in 0..n {
+        let f = &frames[b * BLOCK + i];
+        let e1 = Vec3::from_array(f[0]);
+        let nn = Vec3::from_array(f[1]);
+        let e = [e1, nn.cross(e1), nn];
+        for c in 0..3 {
+            ob[3 * i + c] = e[0][c] * acc[(3 * c) * n + i]
+                + e[1][c] * acc[(3 * c + 1) * n + i]
+                + e[2][c] * acc[(3 * c + 2) * n + i]
+                + rgb[3 * i + c];
+        }
+    }
+}
+
+/// The median of `v` (the upper one of an even count).
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Median wall seconds and median CPU seconds (summed over the process's threads) of `f` over `runs` calls.
+fn time_median(runs: usize, mut f: impl FnMut()) -> (f64, f64) {
+    let (mut wall, mut cpu): (Vec<f64>, Vec<f64>) = (0..runs)
+        .map(|_| {
+            let c0 = cpu_seconds();
+            let t0 = std::time::Instant::now();
+            f();
+            (t0.elapsed().as_secs_f64(), cpu_seconds() - c0)
+        })
+        .unzip();
+    wall.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
+    (wall[runs / 2], cpu[runs / 2])
+}
+
+/// CPU time of this process so far, summed over its threads (from the scheduler; 0 where unavailable).
+fn cpu_seconds() -> f64 {
+    let mut ns = 0u64;
+    if let Ok(tasks) = std::fs::read_dir("/proc/self/task") {
+        for t in tasks.flatten() {
+            if let Ok(s) = std::fs::read_to_string(t.path().join("schedstat")) {
+                ns += s.split_whitespace().next().and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+            }
+        }
+    }
+    ns as f64 * 1e-9
+}
+
+/// The streaming read bandwidth with every thread (bytes per second): the render benchmark's 2 GiB sum.
+fn streaming_bandwidth() -> f64 {
+    let buf = vec![1f32; (2usize << 30) / 4];
+    let sum = |v: &[f32]| -> f32 {
+        let mut acc = [0f32; 16];
+        let mut chunks = v.chunks_exact(16);
+        for c in &mut chunks {
+            for i in 0..16 {
+                acc[i] += c[i];
+            }
+        }
+        acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
+    };
+    let (t, _) = time_median(7, || {
+        let s: f32 = buf.par_chunks(1 << 20).map(sum).sum();
+        std::hint::black_box(s);
+    });
+    (2usize << 30) as f64 / t
 }
