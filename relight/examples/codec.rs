@@ -1241,3 +1241,113 @@ fn streaming_bandwidth() -> f64 {
     });
     (2usize << 30) as f64 / t
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// A seeded lightmap of `blocks` blocks, block b's values of magnitude `scales[b]` (0: a zero block), and
+    /// random orthonormal per-pixel frames.
+    fn lightmap(seed: u64, scales: &[f32]) -> (Vec<f32>, Vec<[[f32; 3]; 2]>) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let p = scales.len() * BLOCK;
+        let unit = |rng: &mut rand_pcg::Pcg64| {
+            DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            )
+            .normalize()
+        };
+        let frames: Vec<[[f32; 3]; 2]> = (0..p)
+            .map(|_| {
+                let e1 = unit(&mut rng);
+                let n = unit(&mut rng);
+                let n = (n - e1 * e1.dot(n)).normalize();
+                [e1.to_array().map(|x| x as f32), n.to_array().map(|x| x as f32)]
+            })
+            .collect();
+        // Mostly along e₁, less along e₂, little along n (like a transport near a colour plane), smooth across
+        // the block plus noise, so that the three coordinate planes need different widths.
+        let v = (0..p)
+            .flat_map(|j| {
+                let s = scales[j / BLOCK] as f64;
+                let e1 = DVec3::from_array(frames[j][0].map(f64::from));
+                let n = DVec3::from_array(frames[j][1].map(f64::from));
+                let mut c = || (j as f64 * 0.01).sin() + 0.3 * rng.random_range(-1.0..1.0);
+                let x = (e1 * c() + n.cross(e1) * (0.05 * c()) + n * (0.001 * c())) * s;
+                x.to_array().map(|x| x as f32)
+            })
+            .collect();
+        (v, frames)
+    }
+
+    fn energy(a: &[f32], b: &[f32]) -> f64 {
+        a.iter().zip(b).map(|(&x, &y)| (x as f64 - y as f64).powi(2)).sum()
+    }
+
+    #[test]
+    fn budgeted_encodings_stay_within_their_stated_error() {
+        let (v, frames) = lightmap(7, &[1.0, 0.0, 1e-3, 30.0]);
+        let f16_energy: f64 = v.iter().map(|&x| (r16(x as f64) - x as f64).powi(2)).sum();
+        assert!(f16_energy > 0.0);
+        let p = v.len() / 3;
+        for gamma in [0.5, 1.0] {
+            for frame in [Frame::Rgb, Frame::Block, Frame::Pixel] {
+                for nibbles in [false, true] {
+                    for enc in [
+                        Encoding::FixedLightmap { gamma, frame, nibbles },
+                        Encoding::Fixed { gamma, frame, nibbles },
+                        Encoding::BudgetSparse(gamma),
+                        Encoding::Colour(gamma),
+                    ] {
+                        let (dec, cost) = encode(enc, &v, 0, p, &frames);
+                        let e = energy(&dec, &v);
+                        // The decoded values are f32: allow their rounding on top of the budget.
+                        let bound = (1.0 + gamma) * f16_energy * (1.0 + 1e-6) + 1e-12;
+                        assert!(e <= bound, "{}: error energy {e:e} > {bound:e}", enc.name());
+                        assert!(cost.blocks[0] >= 1, "{}: the zero block", enc.name());
+                        assert!(
+                            cost.bytes < 6 * p as u64 + 64 * 4,
+                            "{}: {} bytes",
+                            enc.name(),
+                            cost.bytes
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn prototype_kernel_decodes_what_the_simulation_decodes() {
+        // Blocks of very different magnitudes, so that one step per lightmap gives every plane width.
+        let (v, frames) = lightmap(11, &[1e-4, 3e-3, 0.05, 1.0, 20.0, 0.0]);
+        let p = v.len() / 3;
+        let enc = Encoding::FixedLightmap { gamma: 0.5, frame: Frame::Pixel, nibbles: true };
+        let (dec, cost) = encode(enc, &v, 0, p, &frames);
+        let packed = pack(enc, &v, &frames, cost.step);
+        let mut widths = std::collections::BTreeSet::new();
+        for b in &packed {
+            if let Packed::Planes { widths: w, .. } = b {
+                widths.extend(w.iter().copied());
+            }
+        }
+        for w in [4, 8, 12, 16] {
+            assert!(widths.contains(&w), "width {w} not exercised: {widths:?}");
+        }
+        let weights = [[1.0f32, 1.0, 1.0], [0.5, -2.0, 3.0]];
+        let sets = vec![vec![&packed, &packed]];
+        let mut out = vec![0f32; 3 * p];
+        render_prototype(&sets, &weights, &frames, &mut out);
+        let scale = [1.5f32, -1.0, 4.0];
+        for (i, (&o, &d)) in out.iter().zip(&dec).enumerate() {
+            let want = scale[i % 3] * d;
+            // f32 frame arithmetic against the simulation's f64, relative to the pixel's magnitude.
+            let px = &dec[i / 3 * 3..][..3];
+            let norm = px.iter().map(|x| x * x).sum::<f32>().sqrt();
+            assert!((o - want).abs() <= 1e-5 * 4.0 * norm, "value {i}: {o} against {want}");
+        }
+    }
+}
