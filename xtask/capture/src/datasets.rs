@@ -34,7 +34,7 @@ use relight::{Grid, Progress, SphereGrid};
 use serde_json::{Value, json};
 
 use config::{CAPTURE_VERSION, PREVIEW_WIDTH};
-pub use config::{CaptureConfig, ControlSpec, IaiSpec, Scale};
+pub use config::{CaptureConfig, ControlSpec, IaiSpec, PLACEMENT_SEQUENCES, Scale};
 pub use files::git_revision;
 use files::{
     Build, frame_file, full_image, is_complete, mean, read_mask, write_json, write_mask,

@@ -12,6 +12,8 @@
 //!   +x, the centre of cube-map face 0 (+X) on the horizon, where cube-map texels are largest (4.9× a corner
 //!   texel at N = 32) and the cube map samples most sparsely. The lower half of the disc is below the horizon:
 //!   the ground blocks it for the scenes, but it still counts in the lighting approximation error.
+//! - [`EnvSpec::LatitudeDisc`]: the same disc centred at a given latitude on the meridian φ = 0; the
+//!   placement sequences turn it about +z to sweep every longitude at that latitude.
 //! - [`EnvSpec::Constant`]: uniform radiance (tests, sanity checks).
 //!
 //! Synthetic maps are lat-long [`SYNTHETIC_WIDTH`] × width/2 pictures made with `EnvMap::from_fn` (each pixel
@@ -77,6 +79,13 @@ pub enum EnvSpec {
     ZenithDisc,
     /// The Fig. 18 disc at the centre of cube-map face +X (on the horizon) over a dim sky.
     FaceDisc,
+    /// The same disc centred at latitude `latitude_deg` on the meridian φ = 0 (the +x half of the xz plane);
+    /// turned about +z by a sequence, it sweeps every longitude at that latitude (the fair-placement test of
+    /// Fig. 18: cube-face centres, edges and corners and the positions between).
+    LatitudeDisc {
+        /// Degrees above the horizon, in (−90, 90).
+        latitude_deg: f64,
+    },
     /// Uniform radiance.
     Constant {
         /// Linear RGB radiance.
@@ -107,6 +116,7 @@ impl EnvSpec {
             EnvSpec::Shipped { name } => name.clone(),
             EnvSpec::ZenithDisc => "zenith-disc".into(),
             EnvSpec::FaceDisc => "face-disc".into(),
+            EnvSpec::LatitudeDisc { latitude_deg } => format!("disc-lat{latitude_deg}"),
             EnvSpec::Constant { .. } => "constant".into(),
         }
     }
@@ -133,15 +143,17 @@ impl EnvSpec {
                     "orientation": "blender lat-long, z up",
                 })
             }
-            EnvSpec::ZenithDisc | EnvSpec::FaceDisc => serde_json::json!({
-                "kind": "synthetic",
-                "name": self.name(),
-                "center": self.disc_center().map(|c| c.to_array()),
-                "radius_deg": DISC_RADIUS_DEG,
-                "disc_radiance": DISC_RADIANCE,
-                "sky_radiance": SKY_RADIANCE,
-                "width": SYNTHETIC_WIDTH,
-            }),
+            EnvSpec::ZenithDisc | EnvSpec::FaceDisc | EnvSpec::LatitudeDisc { .. } => {
+                serde_json::json!({
+                    "kind": "synthetic",
+                    "name": self.name(),
+                    "center": self.disc_center().map(|c| c.to_array()),
+                    "radius_deg": DISC_RADIUS_DEG,
+                    "disc_radiance": DISC_RADIANCE,
+                    "sky_radiance": SKY_RADIANCE,
+                    "width": SYNTHETIC_WIDTH,
+                })
+            }
             EnvSpec::Constant { rgb } => serde_json::json!({"kind": "constant", "rgb": rgb}),
         })
     }
@@ -151,6 +163,10 @@ impl EnvSpec {
         match self {
             EnvSpec::ZenithDisc => Some(DVec3::Z),
             EnvSpec::FaceDisc => Some(DVec3::from_array(FACE_DISC_DIRECTION)),
+            EnvSpec::LatitudeDisc { latitude_deg } => {
+                let (s, c) = latitude_deg.to_radians().sin_cos();
+                Some(DVec3::new(c, 0.0, s))
+            }
             _ => None,
         }
     }
@@ -166,7 +182,7 @@ impl EnvSpec {
                 let map = read_map(&path)?;
                 Ok(LoadedMap { clamped: map.clamped(), map, file: Some(path) })
             }
-            EnvSpec::ZenithDisc | EnvSpec::FaceDisc => {
+            EnvSpec::ZenithDisc | EnvSpec::FaceDisc | EnvSpec::LatitudeDisc { .. } => {
                 let center = self.disc_center().unwrap_or(DVec3::Z);
                 let cos_radius = DISC_RADIUS_DEG.to_radians().cos();
                 let map = EnvMap::from_fn(

@@ -60,8 +60,8 @@ mod test_support;
 
 pub use bench::{BenchOptions, run as bench};
 pub use datasets::{
-    CaptureConfig, ControlDataset, ControlSpec, Datasets, IaiDataset, IaiSpec, LightingData, Scale,
-    StageReport, ensure, git_revision,
+    CaptureConfig, ControlDataset, ControlSpec, Datasets, IaiDataset, IaiSpec, LightingData,
+    PLACEMENT_SEQUENCES, Scale, StageReport, ensure, git_revision,
 };
 pub use directions::{DENSE_FULL, DENSE_QUICK, grid_label};
 pub use env::{EnvSpec, MapStats, Sequence, map_stats, read_map};

@@ -264,6 +264,18 @@ pub(crate) fn report_text(
     }
     report.push(figs);
 
+    // The area light's placement.
+    let mut placement = Section::new("Where the area light is: Fig. 18 made fair").paragraph(format!(
+        "Fig. 18 puts the disc at a cube-face centre, where the cube map's texels are largest: CSW's worst case. Here the same disc (10° across, over the dim sky) is swept through {} longitudes 22.5° apart at the equator and at the latitude of the cube's corners, atan(1/√2): face centres, cube edges and cube corners and the positions between. Eq. 16 with area-weighted selection at the main N against the dense control; the ratio is CSW's error over IsoSW's (above 1: IsoSW better).",
+        r.placement_frames(SCENES[0])
+    ));
+    for scene in SCENES {
+        let (table, _) = placement_table(cfg, r, scene);
+        placement = placement.subheading(&scene.to_uppercase()).table(&table);
+    }
+    placement = placement.paragraph(placement_sentence(cfg, r));
+    report.push(placement);
+
     // Honest discussion.
     report.push(discussion(cfg, r, m, &o.figure_results));
 
@@ -521,6 +533,123 @@ fn build_options_text(lmaps: &[super::lightmaps::LmapFile]) -> String {
     texts.sort();
     texts.dedup();
     if texts.is_empty() { "no lightmap sets".to_owned() } else { texts.join("; ") }
+}
+
+/// Where the disc of placement sequence `seq` is in frame `t` (turned by t · 22.5° about +z from longitude 0):
+/// (latitude°, longitude°, its place on the cube: face centre, edge, corner or between).
+fn placement_of(seq: &str, t: f64) -> Option<(f64, f64, &'static str)> {
+    let (_, latitude) = capture::PLACEMENT_SEQUENCES.iter().find(|(name, _)| *name == seq)?;
+    let longitude = t * 22.5;
+    let (sl, cl) = latitude.to_radians().sin_cos();
+    let (sp, cp) = longitude.to_radians().sin_cos();
+    let mut a = [(cl * cp).abs(), (cl * sp).abs(), sl.abs()];
+    a.sort_by(|x, y| y.total_cmp(x));
+    let place = if a[1] < 1e-9 {
+        "cube-face centre"
+    } else if (a[0] - a[2]).abs() < 1e-9 {
+        "cube corner"
+    } else if (a[0] - a[1]).abs() < 1e-9 && a[2] < 1e-9 {
+        "cube edge"
+    } else {
+        "between"
+    };
+    Some((*latitude, longitude.rem_euclid(360.0), place))
+}
+
+/// The two coefficient counts the placement table shows: 100 and 200, or at small scales the two largest
+/// measured counts below M.
+fn placement_counts(cfg: &PaperConfig) -> (usize, usize) {
+    let counts = cfg.counts_below(cfg.coefficient_count());
+    if counts.contains(&100) && counts.contains(&200) {
+        return (100, 200);
+    }
+    match counts[..] {
+        [.., a, b] => (a, b),
+        [a] => (a, a),
+        [] => (1, 1),
+    }
+}
+
+/// One scene's placements: per position the two methods' eq. 16 at the first of [`placement_counts`] and the
+/// ratio at both; returns the table and the (place, ratio at the first count) pairs.
+fn placement_table(
+    cfg: &PaperConfig,
+    r: &Results,
+    scene: &str,
+) -> (Table, Vec<(&'static str, f64)>) {
+    let (c1, c2) = placement_counts(cfg);
+    let mut t = Table::new([
+        "latitude".to_owned(),
+        "longitude".into(),
+        "place".into(),
+        format!("CSW at {c1}"),
+        format!("IsoSW at {c1}"),
+        format!("CSW ÷ IsoSW at {c1}"),
+        format!("CSW ÷ IsoSW at {c2}"),
+    ]);
+    let mut ratios = Vec::new();
+    for (seq, _) in capture::PLACEMENT_SEQUENCES {
+        let key = |method| Key::image(scene, seq, method, cfg.n, AREA);
+        let (csw, iso) = (r.per_frame(&key(Method::Csw), c1), r.per_frame(&key(Method::IsoSw), c1));
+        let (csw2, iso2) =
+            (r.per_frame(&key(Method::Csw), c2), r.per_frame(&key(Method::IsoSw), c2));
+        for (&(frame, c), &(_, i)) in csw.iter().zip(&iso) {
+            let Some((lat, lon, place)) = placement_of(seq, frame) else { continue };
+            let at2 = csw2
+                .iter()
+                .zip(&iso2)
+                .find(|(a, _)| a.0 == frame)
+                .map_or(Cell::empty(), |(a, b)| Cell::num(a.1 / b.1, 2));
+            ratios.push((place, c / i));
+            t.row([
+                Cell::num(lat, 3),
+                Cell::num(lon, 3),
+                Cell::text(place),
+                Cell::num(c, 3),
+                Cell::num(i, 3),
+                Cell::num(c / i, 2),
+                at2,
+            ]);
+        }
+    }
+    (t, ratios)
+}
+
+/// The placements' verdict per scene: mean, min and max of CSW ÷ IsoSW at the first placement count, the face-centre
+/// value (Fig. 18's position) and how many positions favour each method, from the run.
+pub(super) fn placement_sentence(cfg: &PaperConfig, r: &Results) -> String {
+    let mut parts = Vec::new();
+    for scene in SCENES {
+        let (_, ratios) = placement_table(cfg, r, scene);
+        if ratios.is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = ratios.iter().map(|x| x.1).collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let (min, max) = v.iter().fold((f64::INFINITY, 0.0f64), |a, &x| (a.0.min(x), a.1.max(x)));
+        let iso_better = v.iter().filter(|&&x| x > 1.0).count();
+        let centre: Vec<f64> =
+            ratios.iter().filter(|x| x.0 == "cube-face centre").map(|x| x.1).collect();
+        let centre = if centre.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; at the cube-face centres, Fig. 18's position, {:.2}–{:.2}×",
+                centre.iter().copied().fold(f64::INFINITY, f64::min),
+                centre.iter().copied().fold(0.0, f64::max)
+            )
+        };
+        parts.push(format!(
+            "{}: CSW's error at {} coefficients is {mean:.2}× IsoSW's on average over {} positions (min {min:.2}×, max {max:.2}×; IsoSW better at {iso_better}){centre}",
+            scene.to_uppercase(),
+            placement_counts(cfg).0,
+            v.len()
+        ));
+    }
+    if parts.is_empty() {
+        return "The placement sequences were not measured in this run.".to_owned();
+    }
+    format!("{}.", parts.join(". "))
 }
 
 /// The brute-force floor at the main N averaged over only the frames measured at `n` (the fine N measures every
@@ -981,5 +1110,52 @@ mod tests {
                 .to_string()
                 .contains("isocube vs cube map")
         );
+    }
+
+    #[test]
+    fn placements_are_named_by_the_cube_and_their_sentence_follows_the_data() {
+        let (equator, corner) =
+            (capture::PLACEMENT_SEQUENCES[0].0, capture::PLACEMENT_SEQUENCES[1].0);
+        assert_eq!(placement_of(equator, 0.0).map(|p| p.2), Some("cube-face centre"));
+        assert_eq!(placement_of(equator, 2.0).map(|p| p.2), Some("cube edge"));
+        assert_eq!(placement_of(equator, 1.0).map(|p| p.2), Some("between"));
+        assert_eq!(placement_of(corner, 2.0).map(|p| p.2), Some("cube corner"));
+        assert_eq!(placement_of(corner, 0.0).map(|p| p.2), Some("between"));
+        assert_eq!(placement_of(equator, 4.0).map(|p| p.1), Some(90.0));
+        assert!(placement_of("grace", 0.0).is_none());
+
+        let cfg = PaperConfig::new(capture::Scale::Smoke, &crate::repo_root());
+        // CSW's error twice IsoSW's at the face centre (frame 0 at the equator), half of it elsewhere.
+        let results = |centre: f64, elsewhere: f64| {
+            let mut samples = Vec::new();
+            for scene in SCENES {
+                for (seq, _) in capture::PLACEMENT_SEQUENCES {
+                    for frame in 0..4 {
+                        let ratio = if seq == equator && frame == 0 { centre } else { elsewhere };
+                        for (method, value) in [(Method::Csw, 0.01 * ratio), (Method::IsoSw, 0.01)]
+                        {
+                            for count in [placement_counts(&cfg).0, placement_counts(&cfg).1] {
+                                let key = Key::image(scene, seq, method, cfg.n, AREA);
+                                samples.push(Sample { key, count, frame, value });
+                            }
+                        }
+                    }
+                }
+            }
+            Results { samples, timings: Vec::new() }
+        };
+        let text = placement_sentence(&cfg, &results(2.0, 0.5));
+        assert!(
+            text.contains("over 8 positions (min 0.50×, max 2.00×; IsoSW better at 1)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("at the cube-face centres, Fig. 18's position, 2.00–2.00×"),
+            "{text}"
+        );
+        let flipped = placement_sentence(&cfg, &results(0.5, 3.0));
+        assert!(flipped.contains("IsoSW better at 7"), "{flipped}");
+        assert!(flipped.contains("Fig. 18's position, 0.50–0.50×"), "{flipped}");
+        assert!(placement_sentence(&cfg, &Results::default()).contains("not measured"));
     }
 }

@@ -48,7 +48,7 @@ pub(crate) const FIGURES: [FigureSpec; 4] = [
     },
     FigureSpec {
         name: "fig18",
-        title: "Fig. 18: TEAPOT under a strong area light at a cube-face centre",
+        title: "Fig. 18: TEAPOT under a strong area light at a cube-face centre (the cube map's largest texels: CSW's worst case; every placement is measured below)",
         scene: "teapot",
         lighting: "face-disc",
     },

@@ -100,6 +100,16 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
         .map(|l| Ok(DecodedLighting { data: l, map: l.load_map()? }))
         .collect::<anyhow::Result<Vec<_>>>()?;
 
+    // The area light's placement sequences (the fair test of Fig. 18), measured at the main N only.
+    let placement_lightings = capture::PLACEMENT_SEQUENCES
+        .iter()
+        .map(|(name, _)| data.lighting(name).with_context(|| format!("no lighting {name}")))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let placements = placement_lightings
+        .iter()
+        .map(|l| Ok(DecodedLighting { data: l, map: l.load_map()? }))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+
     let mut panels: Vec<Panels> = FIGURES.iter().map(|&spec| Panels::new(spec)).collect();
     let mut results = Results::default();
     results.samples.extend(experiments::lighting_errors(config, &sequences)?);
@@ -113,6 +123,10 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
                 let frames = PaperConfig::frames(s.data.frames(), config.frame_stride);
                 Controls::load(control, s.name(), &frames)
             })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let placement_controls = placements
+            .iter()
+            .map(|s| Controls::load(control, s.name(), &(0..s.data.frames()).collect::<Vec<_>>()))
             .collect::<anyhow::Result<Vec<_>>>()?;
         let mut brute_sets = Vec::new();
         for file in lmaps.iter().filter(|l| l.scene == scene) {
@@ -142,6 +156,18 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
                 )?;
                 results.samples.extend(samples);
                 clock.lap(format!("point-sampled image errors {name}"));
+                let mut bar = bars.stage(&format!("{name} placements"), "frames");
+                let (samples, _) = experiments::image_errors(
+                    config,
+                    file,
+                    &lmap,
+                    &placements,
+                    &placement_controls,
+                    ImageRun::Main,
+                    &mut bar,
+                )?;
+                results.samples.extend(samples);
+                clock.lap(format!("placement image errors {name}"));
                 for p in panels.iter_mut().filter(|p| p.spec.scene == scene) {
                     p.render(config, &data, file.method, &lmap)?;
                 }

@@ -178,6 +178,20 @@ impl Results {
         Spread::of(&v)
     }
 
+    /// The frames measured for `scene` under the first placement sequence (0 if none).
+    pub(crate) fn placement_frames(&self, scene: &str) -> usize {
+        let seq = capture::PLACEMENT_SEQUENCES[0].0;
+        let mut frames: Vec<usize> = self
+            .samples
+            .iter()
+            .filter(|s| s.key.scene == scene && s.key.lighting == seq)
+            .map(|s| s.frame)
+            .collect();
+        frames.sort_unstable();
+        frames.dedup();
+        frames.len()
+    }
+
     /// (frame, value) at `count`, ascending by frame.
     pub(crate) fn per_frame(&self, key: &Key, count: usize) -> Vec<(f64, f64)> {
         let mut v: Vec<(f64, f64)> =

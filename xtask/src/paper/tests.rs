@@ -26,6 +26,7 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
         "Run time",
         "Image figures",
         "Is the control accurate enough? (triangulation)",
+        "Where the area light is: Fig. 18 made fair",
     ] {
         assert!(report.contains(heading), "report lacks {heading}");
     }
@@ -56,6 +57,10 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
     // The controls' triangulation: both grids at the main N, and TEAPOT's grids at N and 2N.
     assert!(csv.contains("control_error_grids") && csv.contains("control_error_resolutions"));
     assert!(report.contains("isocube vs cube map at N ="), "no triangulation rows");
+    assert!(
+        report.contains("cube-face centre") && report.contains("cube corner"),
+        "no placement rows"
+    );
     let params: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&outcome.params)?)?;
     assert!(params["git_revision"].is_string() && params["machine"]["threads"].as_u64() >= Some(1));

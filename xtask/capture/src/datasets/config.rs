@@ -29,6 +29,17 @@ pub(crate) const STPETER_MAP: &str = "courtyard";
 /// Width of the lat-long previews of the maps (part of the environment folder's key).
 pub(crate) const PREVIEW_WIDTH: u32 = 256;
 
+/// The placement sequences of the area light (the fair test of Fig. 18): the disc at the equator and at the
+/// latitude of the cube's corners, atan(1/√2), each turned through 16 longitudes 22.5° apart. Together they put
+/// it on cube-face centres (equator, φ = 0° mod 90°), cube edges (equator, φ = 45° mod 90°), cube corners (corner
+/// latitude, φ = 45° mod 90°) and 26 positions between.
+pub const PLACEMENT_SEQUENCES: [(&str, f64); 2] =
+    [("place-equator", 0.0), ("place-corner", 35.264_389_682_754_654)];
+
+/// Frames and step of the placement sequences.
+pub(crate) const PLACEMENT_FRAMES: usize = 16;
+pub(crate) const PLACEMENT_STEP_DEG: f64 = 22.5;
+
 /// One IAI to capture.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IaiSpec {
@@ -98,8 +109,14 @@ impl CaptureConfig {
         let scenes = [teapot.clone(), SceneKind::Bunny];
         // The preset resolutions (4, 8, 32, 64) are valid for both mappings.
         let grids = |n: u32| GridKind::ALL.map(|k| Grid::new(k, n).expect("a preset resolution"));
-        let sequences = |frames: usize, step_deg: f64| {
-            vec![
+        let sequences = |frames: usize, step_deg: f64, placement_frames: usize| {
+            let placements = PLACEMENT_SEQUENCES.map(|(name, latitude_deg)| Sequence {
+                name: name.into(),
+                env: EnvSpec::LatitudeDisc { latitude_deg },
+                frames: placement_frames,
+                step_deg: PLACEMENT_STEP_DEG,
+            });
+            let mut all = vec![
                 Sequence {
                     name: "grace".into(),
                     env: EnvSpec::shipped(GRACE_MAP),
@@ -114,7 +131,9 @@ impl CaptureConfig {
                 },
                 Sequence::still(EnvSpec::ZenithDisc),
                 Sequence::still(EnvSpec::FaceDisc),
-            ]
+            ];
+            all.extend(placements);
+            all
         };
         let (resolution, n, n_fine, dense, dense_fine, lightings, cell_samples) = match scale {
             // The N = 64 grid has 24,576 directions, more than 20,480: its scene's control needs the
@@ -125,7 +144,7 @@ impl CaptureConfig {
                 64,
                 DENSE_QUICK,
                 DENSE_FULL,
-                sequences(PAPER_FRAMES, PAPER_STEP_DEG),
+                sequences(PAPER_FRAMES, PAPER_STEP_DEG, PLACEMENT_FRAMES),
                 DEFAULT_CELL_SAMPLES,
             ),
             Scale::Full => (
@@ -134,10 +153,10 @@ impl CaptureConfig {
                 64,
                 DENSE_FULL,
                 DENSE_FULL,
-                sequences(PAPER_FRAMES, PAPER_STEP_DEG),
+                sequences(PAPER_FRAMES, PAPER_STEP_DEG, PLACEMENT_FRAMES),
                 DEFAULT_CELL_SAMPLES,
             ),
-            Scale::Smoke => (16, 4, 8, 2048, 2048, sequences(3, 30.0), 4),
+            Scale::Smoke => (16, 4, 8, 2048, 2048, sequences(3, 30.0, 3), 4),
         };
         let teapot =
             if scale == Scale::Smoke { SceneKind::Teapot { tessellation: 4 } } else { teapot };
