@@ -25,10 +25,10 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput};
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use iai_io::{
-    Basis, Channels, Codec, DirectionSource, EnvLayout, EnvMap, IaiHeader, IaiReader, IaiWriter,
-    LmapReader, LmapWriteOptions, Orientation, QuantScale, Quantization, SampleType, Sparsity,
+    Basis, Channels, Codec, DirectionSource, IaiHeader, IaiReader, IaiWriter, LmapReader,
+    LmapWriteOptions, QuantScale, Quantization, SampleType, Sparsity,
 };
 use rayon::prelude::*;
 use relight::metrics::relative_l2_error;
@@ -112,97 +112,11 @@ fn bench(
 }
 
 // ---------------------------------------------------------------------------------------------------------------
-// The synthetic scene.
+// The synthetic scene (shared with the codec experiment).
 
-struct Sphere {
-    center: Vec3,
-    radius: f32,
-}
-
-impl Sphere {
-    /// Whether the ray p + tω, t > 0, hits the sphere (p outside it or on its surface).
-    fn blocks(&self, p: Vec3, w: Vec3) -> bool {
-        let oc = p - self.center;
-        let b = oc.dot(w);
-        let c = oc.length_squared() - self.radius * self.radius;
-        let disc = b * b - c;
-        // Outside the sphere: the nearer intersection must lie ahead; inside it, every ray is blocked.
-        disc > 0.0 && (c < -1e-5 || -b - disc.sqrt() > 1e-4 * self.radius)
-    }
-}
-
-/// What pixel (x, y) sees: its surface point, normal, mirror direction of the view, albedo, and whether it lies
-/// on the ground (which the bump can shadow).
-struct Surface {
-    p: Vec3,
-    n: Vec3,
-    r: Vec3,
-    albedo: [f32; 3],
-    ground: bool,
-}
-
-struct Scene {
-    bump: Sphere,
-    occluder: Sphere,
-    surfaces: Vec<Surface>,
-}
-
-impl Scene {
-    fn new() -> Scene {
-        let bump = Sphere { center: Vec3::new(0.5, 0.5, 0.0), radius: 0.3 };
-        let occluder = Sphere { center: Vec3::new(0.78, 0.28, 0.45), radius: 0.12 };
-        let r2 = bump.radius * bump.radius;
-        let surfaces = (0..WIDTH * WIDTH)
-            .map(|i| {
-                let (x, y) = (i % WIDTH, i / WIDTH);
-                let u = (x as f32 + 0.5) / WIDTH as f32;
-                let v = 1.0 - (y as f32 + 0.5) / WIDTH as f32;
-                let d2 = (u - 0.5).powi(2) + (v - 0.5).powi(2);
-                let checker = ((u * 8.0) as i32 + (v * 8.0) as i32) % 2 == 0;
-                let (p, n, albedo, ground) = if d2 < r2 {
-                    let p = Vec3::new(u, v, (r2 - d2).sqrt());
-                    (p, (p - bump.center).normalize(), [0.7, 0.7, 0.65], false)
-                } else {
-                    let albedo = if checker { [0.8, 0.35, 0.2] } else { [0.25, 0.5, 0.8] };
-                    (Vec3::new(u, v, 0.0), Vec3::Z, albedo, true)
-                };
-                Surface { p, n, r: (2.0 * n.z * n - Vec3::Z).normalize(), albedo, ground }
-            })
-            .collect();
-        Scene { bump, occluder, surfaces }
-    }
-
-    /// Reference image of light direction `w`: every pixel's RGB transport.
-    fn image(&self, w: Vec3, out: &mut [f32]) {
-        for (s, px) in self.surfaces.iter().zip(out.chunks_exact_mut(3)) {
-            let cos = s.n.dot(w);
-            let visible = cos > 0.0
-                && !(s.ground && self.bump.blocks(s.p, w))
-                && !self.occluder.blocks(s.p, w);
-            let (diffuse, spec) = if visible {
-                (cos / std::f32::consts::PI, 0.3 * s.r.dot(w).max(0.0).powi(20))
-            } else {
-                (0.0, 0.0)
-            };
-            for (v, a) in px.iter_mut().zip(s.albedo) {
-                *v = a * diffuse + spec;
-            }
-        }
-    }
-}
-
-/// The lighting: a sky gradient and a small sun 10⁴ times brighter.
-fn sky() -> EnvMap {
-    let sun = DVec3::new(0.4, -0.3, 0.87).normalize();
-    EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, |d| {
-        let d = DVec3::from_array(d);
-        let up = d.z.max(0.0) as f32;
-        let base = [0.3 + 0.5 * up, 0.4 + 0.5 * up, 0.6 + 0.6 * up];
-        let s = if d.dot(sun) > 0.995 { 1e4 } else { 0.0 };
-        [base[0] + s, base[1] + 0.9 * s, base[2] + 0.8 * s]
-    })
-    .unwrap()
-}
+#[path = "support/scene.rs"]
+mod scene;
+use scene::{Scene, sky};
 
 // ---------------------------------------------------------------------------------------------------------------
 // The files.
@@ -284,7 +198,7 @@ fn files(dir: &Path) -> (PathBuf, Vec<Set>, PathBuf) {
     } else {
         let t0 = Instant::now();
         eprintln!("writing {} …", iai_path.display());
-        write_iai(&iai_path, &Scene::new());
+        write_iai(&iai_path, &Scene::new(WIDTH));
         eprintln!("  {:.0} s", t0.elapsed().as_secs_f64());
     }
     // SAFETY: the benchmark owns these files and nothing modifies them while they are mapped.

@@ -49,7 +49,6 @@
 
 use glam::{DVec3, Vec3};
 use half::f16;
-use iai_io::{EnvLayout, EnvMap, Orientation};
 use rayon::prelude::*;
 use relight::{Grid, LightingBasis, Priority, Projector, Sampling, Selector, Term, Weighting};
 
@@ -835,86 +834,11 @@ fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
 }
 
 // -----------------------------------------------------------------------------------------------------------
-// The render benchmark's scene (benches/render.rs), at any width.
+// The render benchmark's scene, at any width.
 
-struct Sphere {
-    center: Vec3,
-    radius: f32,
-}
-
-impl Sphere {
-    fn blocks(&self, p: Vec3, w: Vec3) -> bool {
-        let oc = p - self.center;
-        let b = oc.dot(w);
-        let c = oc.length_squared() - self.radius * self.radius;
-        let disc = b * b - c;
-        disc > 0.0 && (c < -1e-5 || -b - disc.sqrt() > 1e-4 * self.radius)
-    }
-}
-
-struct Surface {
-    p: Vec3,
-    n: Vec3,
-    r: Vec3,
-    albedo: [f32; 3],
-    ground: bool,
-}
-
-struct Scene {
-    bump: Sphere,
-    occluder: Sphere,
-    surfaces: Vec<Surface>,
-}
-
-impl Scene {
-    fn new(width: u32) -> Scene {
-        let bump = Sphere { center: Vec3::new(0.5, 0.5, 0.0), radius: 0.3 };
-        let occluder = Sphere { center: Vec3::new(0.78, 0.28, 0.45), radius: 0.12 };
-        let r2 = bump.radius * bump.radius;
-        let surfaces = (0..width * width)
-            .map(|i| {
-                let (x, y) = (i % width, i / width);
-                let u = (x as f32 + 0.5) / width as f32;
-                let v = 1.0 - (y as f32 + 0.5) / width as f32;
-                let d2 = (u - 0.5).powi(2) + (v - 0.5).powi(2);
-                let checker = ((u * 8.0) as i32 + (v * 8.0) as i32) % 2 == 0;
-                let (p, n, albedo, ground) = if d2 < r2 {
-                    let p = Vec3::new(u, v, (r2 - d2).sqrt());
-                    (p, (p - bump.center).normalize(), [0.7, 0.7, 0.65], false)
-                } else {
-                    let albedo = if checker { [0.8, 0.35, 0.2] } else { [0.25, 0.5, 0.8] };
-                    (Vec3::new(u, v, 0.0), Vec3::Z, albedo, true)
-                };
-                Surface { p, n, r: (2.0 * n.z * n - Vec3::Z).normalize(), albedo, ground }
-            })
-            .collect();
-        Scene { bump, occluder, surfaces }
-    }
-
-    fn transport(&self, s: &Surface, w: Vec3) -> [f32; 3] {
-        let cos = s.n.dot(w);
-        let visible =
-            cos > 0.0 && !(s.ground && self.bump.blocks(s.p, w)) && !self.occluder.blocks(s.p, w);
-        let (diffuse, spec) = if visible {
-            (cos / std::f32::consts::PI, 0.3 * s.r.dot(w).max(0.0).powi(20))
-        } else {
-            (0.0, 0.0)
-        };
-        s.albedo.map(|a| a * diffuse + spec)
-    }
-}
-
-fn sky() -> EnvMap {
-    let sun = DVec3::new(0.4, -0.3, 0.87).normalize();
-    EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, |d| {
-        let d = DVec3::from_array(d);
-        let up = d.z.max(0.0) as f32;
-        let base = [0.3 + 0.5 * up, 0.4 + 0.5 * up, 0.6 + 0.6 * up];
-        let s = if d.dot(sun) > 0.995 { 1e4 } else { 0.0 };
-        [base[0] + s, base[1] + 0.9 * s, base[2] + 0.8 * s]
-    })
-    .unwrap()
-}
+#[path = "../benches/support/scene.rs"]
+mod scene;
+use scene::{Scene, sky};
 
 // -----------------------------------------------------------------------------------------------------------
 // A prototype render kernel for the fixed-point pixel-frame encoding, timed against the same loops for dense
