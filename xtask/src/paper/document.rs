@@ -232,7 +232,8 @@ pub(crate) fn report_text(
                 cfg.timing_frames, cfg.brute_timing_frames, cpu_model(), utc_now(), cfg.n_fine
             ))
             .image("Pareto", "pareto.png")
-            .table(&tt),
+            .table(&tt)
+            .paragraph(lighting_work_sentence(cfg, r)),
     );
     if o.plots.iter().any(|p| p.ends_with("floor_n64.png")) {
         report.push(
@@ -650,6 +651,53 @@ pub(super) fn placement_sentence(cfg: &PaperConfig, r: &Results) -> String {
         return "The placement sequences were not measured in this run.".to_owned();
     }
     format!("{}.", parts.join(". "))
+}
+
+/// The lighting work in a frame (its time less its render: projection of the rotated map and selection) on
+/// each grid at the smallest timed count, median over scenes and lightings, at each N: a frame-time comparison
+/// of the grids includes it, and this implementation's area sampler costs more on the cube map (its
+/// great-circle boundaries need 4 sub-bands per map row; the isocube's equatorial zone is one lookup per texel).
+pub(super) fn lighting_work_sentence(cfg: &PaperConfig, r: &Results) -> String {
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (!v.is_empty()).then(|| v[v.len() / 2])
+    };
+    let mut parts = Vec::new();
+    for n in [cfg.n, cfg.n_fine] {
+        let work = |method: Method| {
+            let timed: Vec<_> =
+                r.timings.iter().filter(|t| t.method == method && t.n == n).collect();
+            let count = timed.iter().map(|t| t.count).min()?;
+            median(
+                timed
+                    .iter()
+                    .filter(|t| t.count == count)
+                    .map(|t| t.total_ms - t.render_ms)
+                    .collect(),
+            )
+            .map(|ms| (count, ms))
+        };
+        let (Some((count, iso)), Some((_, cube))) = (work(Method::IsoSw), work(Method::Csw)) else {
+            continue;
+        };
+        let verdict = if cube > 1.2 * iso {
+            format!("CSW's frames carry {:.2} ms more of it than IsoSW's", cube - iso)
+        } else if iso > 1.2 * cube {
+            format!("IsoSW's frames carry {:.2} ms more of it than CSW's", iso - cube)
+        } else {
+            "the grids' lighting work is within 1.2× of each other".to_owned()
+        };
+        parts.push(format!(
+            "at N = {n} and {count} coefficients, isocube {iso:.2} ms and cube map {cube:.2} ms: {verdict}"
+        ));
+    }
+    if parts.is_empty() {
+        return "No frame was timed on both grids in this run.".to_owned();
+    }
+    format!(
+        "The lighting work in a frame (its time less its render: sampling the rotated map onto the grid, the Haar transform and the selection; median over scenes and lightings): {}. Part of any difference in frame time between the grids is this sampling, not the wavelets: the area sampler integrates the isocube's equatorial zone with one prefix lookup per texel, while the cube map's great-circle boundaries need 4 sub-bands per map row (`cargo bench -p relight --bench lighting`).",
+        parts.join("; ")
+    )
 }
 
 /// The brute-force floor at the main N averaged over only the frames measured at `n` (the fine N measures every
@@ -1157,5 +1205,41 @@ mod tests {
         assert!(flipped.contains("IsoSW better at 7"), "{flipped}");
         assert!(flipped.contains("Fig. 18's position, 0.50–0.50×"), "{flipped}");
         assert!(placement_sentence(&cfg, &Results::default()).contains("not measured"));
+    }
+
+    #[test]
+    fn the_lighting_work_sentence_follows_the_timings() {
+        use super::super::samples::Timing;
+        let cfg = PaperConfig::new(capture::Scale::Smoke, &crate::repo_root());
+        let timings = |iso: f64, cube: f64| {
+            let mut t = Vec::new();
+            for (method, grid, work) in [
+                (Method::IsoSw, relight::GridKind::Isocube, iso),
+                (Method::Csw, relight::GridKind::Cubemap, cube),
+            ] {
+                for count in [10, 100] {
+                    t.push(Timing {
+                        scene: "teapot".into(),
+                        lighting: "grace".into(),
+                        method,
+                        grid,
+                        n: cfg.n,
+                        count,
+                        frames: 3,
+                        total_ms: 5.0 + work + count as f64 * 0.01,
+                        render_ms: 5.0 + count as f64 * 0.01,
+                    });
+                }
+            }
+            Results { samples: Vec::new(), timings: t }
+        };
+        let csw = lighting_work_sentence(&cfg, &timings(0.5, 1.5));
+        assert!(csw.contains("isocube 0.50 ms and cube map 1.50 ms"), "{csw}");
+        assert!(csw.contains("CSW's frames carry 1.00 ms more"), "{csw}");
+        let iso = lighting_work_sentence(&cfg, &timings(2.0, 1.0));
+        assert!(iso.contains("IsoSW's frames carry 1.00 ms more"), "{iso}");
+        let even = lighting_work_sentence(&cfg, &timings(1.0, 1.1));
+        assert!(even.contains("within 1.2×"), "{even}");
+        assert!(lighting_work_sentence(&cfg, &Results::default()).contains("No frame was timed"));
     }
 }
