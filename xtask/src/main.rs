@@ -58,7 +58,7 @@ enum Command {
     /// Capture every dataset of the experiments (IAIs, lighting sequences, control images) into
     /// `target/paper/data/`, reusing what an earlier run with the same parameters made.
     Capture {
-        /// 128² images, controls at D = 20,480 (81,920 for the N = 64 scene), T = 120 (the default).
+        /// 128² images, controls at D = 81,920, T = 120 (the default).
         #[arg(long, conflicts_with_all = ["full", "smoke"])]
         quick: bool,
         /// The paper's scale: 256² images, controls at D = 81,920.

@@ -386,8 +386,11 @@ fn discussion(cfg: &PaperConfig, r: &Results, m: usize, figures: &[FigureResult]
     }
     let reasons = [
         floor_sentence(cfg, r, m),
-        "ΔΩ weighting: with ΔΩ on the lighting (Ng et al.'s weighting, used for both grids), CSW's coefficients already carry the cube map's unequal texel solid angles, and its area-weighted priority |μ_k|·A_k uses the true spherical areas, which removes much of the bias the paper attributes to the cube map.".to_owned(),
-        "Sampling: we integrate the environment over each texel (`Sampling::Area`); the paper samples texel centres, where a small light on a large face-centre texel of the cube map aliases — the error IsoSW's equal areas avoid. Our stand-in maps (studio, courtyard) are not the paper's light probes.".to_owned(),
+        "Weighting and priority (the configuration, not a finding): both grids' sets are built with the same options (see Parameters) and ranked by |μ_k|·A_k with each basis function's true spherical area A_k, so CSW's coefficients and priorities already carry the cube map's unequal texel solid angles.".to_owned(),
+        format!(
+            "Sampling (the configuration): the environment is sampled with `{}`; the paper samples texel centres, which the point-sampled rows measure. The stand-in maps (studio, courtyard) are not the paper's light probes.",
+            cfg.sampling
+        ),
     ];
     if let Some(sentence) = point_sampling_sentence(cfg, r, m) {
         items.push(sentence);

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::ensure as check;
 use relight::{Grid, GridKind};
 
-use crate::directions::{DENSE_FULL, DENSE_QUICK};
+use crate::directions::DENSE_FULL;
 use crate::env::{DEFAULT_CELL_SAMPLES, EnvSpec, Sequence};
 use crate::mesh::UpAxis;
 use crate::scene::{SceneKind, TEAPOT_TESSELLATION};
@@ -136,13 +136,14 @@ impl CaptureConfig {
             all
         };
         let (resolution, n, n_fine, dense, dense_fine, lightings, cell_samples) = match scale {
-            // The N = 64 grid has 24,576 directions, more than 20,480: its scene's control needs the
-            // paper's 81,920 even in the quick capture, or the control would be coarser than the grid.
+            // Both controls at the paper's 81,920: the N = 64 grid has 24,576 directions (more than 20,480),
+            // and the report's triangulation check found BUNNY's 20,480-direction control error at about a
+            // third of its N = 32 floors.
             Scale::Quick => (
                 128,
                 32,
                 64,
-                DENSE_QUICK,
+                DENSE_FULL,
                 DENSE_FULL,
                 sequences(PAPER_FRAMES, PAPER_STEP_DEG, PLACEMENT_FRAMES),
                 DEFAULT_CELL_SAMPLES,
