@@ -621,6 +621,54 @@ fn a_sequence_writes_every_frame_and_nothing_else() {
 }
 
 #[test]
+fn sequence_ranges_rendered_apart_add_up_to_the_whole() {
+    let dir = workspace();
+    let d = dir.path();
+    succeeds(d, &["build", "scene.iai", "-o", "s.lmap", "-q"]);
+    let sequence = |frames: &str, out: &str| {
+        let args = [
+            "sequence",
+            "s.lmap",
+            "--env",
+            "sky.exr",
+            "--frames",
+            frames,
+            "--step-deg",
+            "40",
+            "-o",
+            out,
+            "-q",
+        ];
+        let run = relight(d, &args);
+        assert!(run.status.success(), "{frames}: {}", String::from_utf8_lossy(&run.stderr));
+    };
+    sequence("5", "whole");
+    sequence("0..2", "parts");
+    sequence("2..5", "parts");
+    for t in 0..5 {
+        let name = format!("frame_{t:04}.exr");
+        let (whole, part) = (
+            std::fs::read(d.join("whole").join(&name)).unwrap(),
+            std::fs::read(d.join("parts").join(&name)).unwrap(),
+        );
+        assert!(whole == part, "{name} differs");
+    }
+    // A range names its frames by their number in the sequence; a backwards one is refused.
+    sequence("3..4", "late");
+    let names: Vec<String> = std::fs::read_dir(d.join("late"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["frame_0003.exr"]);
+    let backwards = relight(
+        d,
+        &["sequence", "s.lmap", "--env", "sky.exr", "--frames", "4..2", "-o", "x", "-q"],
+    );
+    assert!(!backwards.status.success());
+    assert!(String::from_utf8_lossy(&backwards.stderr).contains("runs backwards"));
+}
+
+#[test]
 fn captured_pictures_import_and_resample_onto_the_grid() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

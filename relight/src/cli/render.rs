@@ -91,9 +91,10 @@ pub(crate) struct SequenceArgs {
     lmap: PathBuf,
     #[command(flatten)]
     frame: FrameArgs,
-    /// The number of frames.
-    #[arg(long, default_value_t = 120)]
-    frames: usize,
+    /// The frames: a count N (frames 0 to N − 1) or a range A..B (frames A to B − 1 of the same sequence, named
+    /// by their number, so ranges rendered apart — by other processes or machines — add up to the whole).
+    #[arg(long, default_value = "120", value_name = "N|A..B", value_parser = parse_frames)]
+    frames: std::ops::Range<usize>,
     /// Degrees the environment turns from one frame to the next.
     #[arg(long, default_value_t = 3.0, value_name = "DEG", allow_negative_numbers = true)]
     step_deg: f64,
@@ -106,6 +107,21 @@ pub(crate) struct SequenceArgs {
     /// The folder to write the frames into (created if missing; its parent must exist).
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
+}
+
+/// `--frames`: `N` is `0..N`, `A..B` itself (A ≤ B).
+fn parse_frames(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let number = |v: &str| v.trim().parse::<usize>().map_err(|e| format!("{v:?}: {e}"));
+    match s.split_once("..") {
+        None => Ok(0..number(s)?),
+        Some((a, b)) => {
+            let (a, b) = (number(a)?, number(b)?);
+            if a > b {
+                return Err(format!("the range {a}..{b} runs backwards"));
+            }
+            Ok(a..b)
+        }
+    }
 }
 
 /// The `--format` values of `sequence`.
@@ -279,19 +295,20 @@ pub(crate) fn run_sequence(a: &SequenceArgs, progress: Progress) -> anyhow::Resu
         .with_context(|| format!("creating a temporary folder in {}", a.output.display()))?;
     let ext = a.format.extension();
     let name = |t: usize| format!("frame_{t:04}.{ext}");
-    let bar = progress.bar(a.frames as u64, "frames");
+    let frames = a.frames.clone();
+    let bar = progress.bar(frames.len() as u64, "frames");
     let layout = FrameLayout::of_lmap(&lmap);
     let mut covered = vec![0.0; relighter.output_len()];
     let (w, h) = (lmap.header().width, lmap.header().height);
     let mut image = Image::from_fn(w, h, 3, |_, _, _| {});
-    let mut stats = Vec::with_capacity(a.frames);
+    let mut stats = Vec::with_capacity(frames.len());
     let start = Instant::now();
-    for t in 0..a.frames {
+    for t in frames.clone() {
         let rotation = (a.start_deg + t as f64 * a.step_deg).to_radians();
         let timings = relighter
             .relight_into(&env, rotation, &mut covered)
             .with_context(|| format!("rendering frame {t} of {}", a.lmap.display()))?;
-        if t == 0 {
+        if t == frames.start {
             check_terms(&lmap, &relighter, &a.frame)?;
         }
         let t_write = Instant::now();
@@ -309,7 +326,7 @@ pub(crate) fn run_sequence(a: &SequenceArgs, progress: Progress) -> anyhow::Resu
         bar.inc(1);
     }
     bar.finish_and_clear();
-    for t in 0..a.frames {
+    for t in frames.clone() {
         let (from, to) = (scratch.path().join(name(t)), a.output.join(name(t)));
         std::fs::rename(&from, &to)
             .with_context(|| format!("moving {} to {}", from.display(), to.display()))?;
@@ -318,11 +335,11 @@ pub(crate) fn run_sequence(a: &SequenceArgs, progress: Progress) -> anyhow::Resu
     eprintln!(
         "{}: {} frames ({} terms each, {}) in {:.2} s, {:.1} frames/s including writing",
         a.output.display(),
-        a.frames,
+        frames.len(),
         relighter.term_budget(),
         ext,
         total.as_secs_f64(),
-        a.frames as f64 / total.as_secs_f64().max(1e-9)
+        frames.len() as f64 / total.as_secs_f64().max(1e-9)
     );
     print_timings(&stats);
     Ok(())
