@@ -463,3 +463,47 @@ fn write_index(d: &Datasets) -> anyhow::Result<()> {
 
 #[cfg(test)]
 mod tests;
+
+/// The control-convergence check's images (issue 14): `scene` at `resolution`² pixels, lit by `lightings`
+/// (each a sequence whose frames are the ones to check), rendered once per direction count of `dense_counts`
+/// over the spherical-Fibonacci lattice of that many directions, each cell-averaged as the run's controls are.
+/// Small images, so nothing is cached. Returns the scene's name and, per direction count, the frames of every
+/// lighting in order (covered pixels × 3, covered-pixel order).
+///
+/// # Errors
+/// If the scene or a map cannot be loaded, or a control fails.
+pub fn convergence_controls(
+    config: &CaptureConfig,
+    scene: &crate::scene::SceneKind,
+    resolution: u32,
+    dense_counts: &[usize],
+    lightings: &[Sequence],
+    bars: Bars,
+) -> anyhow::Result<(String, Vec<Vec<Vec<f32>>>)> {
+    let mut scenes = Scenes { loaded: Vec::new() };
+    let si = scenes.get(scene, &config.data_dir)?;
+    let label = scenes.loaded[si].1.name.clone();
+    let maps = lightings
+        .iter()
+        .map(|l| Ok(l.env.load(&config.data_dir)?.map))
+        .collect::<anyhow::Result<Vec<EnvMap>>>()?;
+    let pairs: Vec<(&EnvMap, &Sequence)> = maps.iter().zip(lightings).collect();
+    let capture = scenes.capture(si, resolution)?;
+    let mut out = Vec::with_capacity(dense_counts.len());
+    for &d in dense_counts {
+        let dense = fibonacci_sphere(d);
+        let samples = env::cell_radiance(
+            &dense,
+            &pairs,
+            config.cell_samples,
+            &mut bars.stage(&format!("{label} convergence cells (D = {d})"), "dirs"),
+        )?;
+        let (frames, _) = capture.render_controls(
+            &dense,
+            &samples,
+            &mut bars.stage(&format!("{label} convergence control (D = {d})"), "dirs"),
+        )?;
+        out.push((0..frames.frames()).map(|t| frames.frame(t).to_vec()).collect());
+    }
+    Ok((label, out))
+}

@@ -170,7 +170,15 @@ pub(crate) fn report_text(
             .paragraph(floor_rule_sentence(cfg, r))
             .subheading("Is the control accurate enough? (triangulation)")
             .paragraph("Every floor and image error is measured against the dense control C. With the brute-force images A and B of two grids, if the three errors are independent, e(A, C) + e(B, C) − e(A, B) = 2c², c² the control's own squared error in eq. 16's form (relative to Σ C²). The pairs: the isocube and the cube map at the same N, and one grid at N and 2N (TEAPOT), on the frames both measured; mean over those frames. A value near zero or negative means the pair cannot resolve the control's error (or the grids' errors are correlated). A brute-force value counts as a grid's floor only where the control's error is at most a tenth of it.")
-            .table(&triangulation_table(cfg, r)),
+            .table(&triangulation_table(cfg, r))
+            .subheading("Does the control converge?")
+            .paragraph(format!(
+                "Each scene's control rendered again at {0}×{0} pixels with its D directions, 4D and 16D (spherical Fibonacci lattices, cell-averaged as the run's controls are), lit by {1} frames of each sequence spread over it: eq. 16 of the D and 4D controls against the 16D one, mean over those frames. The first column is one of the estimates the floor rule above uses.",
+                super::experiments::CONVERGENCE_RESOLUTION.min(cfg.capture.resolution),
+                super::experiments::CONVERGENCE_FRAMES
+            ))
+            .table(&convergence_table(cfg, r))
+            .paragraph(convergence_sentence(cfg, r)),
     );
 
     // Selection schemes.
@@ -721,9 +729,15 @@ fn coarse_floor_on_frames(
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// The triangulation estimates of a setting's control error: (which pair, mean c² over the frames).
+/// The estimates of a setting's control error: the convergence check's D against 16D, and the triangulation
+/// pairs' c² (which estimate, mean over the frames).
 fn control_estimates(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> Vec<(String, f64)> {
     let mut out = Vec::new();
+    let convergence =
+        Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, Metric::ControlConvergence);
+    if let Some(v) = r.mean(&convergence, 1) {
+        out.push(("D against 16D at the convergence check's size".to_owned(), v));
+    }
     for n in [cfg.n, cfg.n_fine] {
         let m = 6 * (n as usize).pow(2);
         let grids =
@@ -739,6 +753,69 @@ fn control_estimates(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> 
         }
     }
     out
+}
+
+/// One row per setting: the convergence check's eq. 16 of the D and 4D controls against 16D.
+fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
+    let mut t = Table::new(["setting", "D against 16D", "4D against 16D", "ratio"]);
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            let key = Key::new(
+                scene,
+                seq,
+                Method::BruteForce,
+                cfg.n,
+                Choice::All,
+                Metric::ControlConvergence,
+            );
+            let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) else { continue };
+            t.row([
+                Cell::text(setting_name(scene, seq)),
+                Cell::num(d, 2),
+                Cell::num(d4, 2),
+                Cell::num(d / d4, 2),
+            ]);
+        }
+    }
+    t
+}
+
+/// Whether the controls converge (4D closer to 16D than D is) and how the D control's distance to 16D compares
+/// with the floors at the main N, from the run.
+pub(super) fn convergence_sentence(cfg: &PaperConfig, r: &Results) -> String {
+    let (mut converge, mut settings, mut pass, mut floors) = (0, 0, 0, 0);
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            let key = Key::new(
+                scene,
+                seq,
+                Method::BruteForce,
+                cfg.n,
+                Choice::All,
+                Metric::ControlConvergence,
+            );
+            let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) else { continue };
+            settings += 1;
+            if d4 < d {
+                converge += 1;
+            }
+            for method in [Method::IsoSw, Method::Csw] {
+                if let Some(f) = r.floor(scene, seq, method, cfg.n, cfg.coefficient_count()) {
+                    floors += 1;
+                    if f >= 10.0 * d {
+                        pass += 1;
+                    }
+                }
+            }
+        }
+    }
+    if settings == 0 {
+        return "The convergence check was not run.".to_owned();
+    }
+    format!(
+        "The 4D control is closer to the 16D one than the D control is in {converge} of {settings} settings; {pass} of {floors} floors at N = {} are at least 10× the D control's distance to 16D.",
+        cfg.n
+    )
 }
 
 /// The largest triangulation estimate of a setting's control error (the conservative one), if any.
@@ -1244,5 +1321,45 @@ mod tests {
         let even = lighting_work_sentence(&cfg, &timings(1.0, 1.1));
         assert!(even.contains("within 1.2×"), "{even}");
         assert!(lighting_work_sentence(&cfg, &Results::default()).contains("No frame was timed"));
+    }
+
+    #[test]
+    fn the_convergence_sentence_follows_the_data() {
+        let cfg = PaperConfig::new(capture::Scale::Smoke, &crate::repo_root());
+        let m = cfg.coefficient_count();
+        let with = |d: f64, d4: f64| {
+            let mut r = results(&cfg, m, (0.010, 0.011), (0.02, 0.05), 0.1);
+            for scene in SCENES {
+                for seq in SEQUENCES {
+                    for (count, value) in [(1, d), (4, d4)] {
+                        let key = Key::new(
+                            scene,
+                            seq,
+                            Method::BruteForce,
+                            cfg.n,
+                            Choice::All,
+                            Metric::ControlConvergence,
+                        );
+                        r.samples.push(Sample { key, count, frame: 0, value });
+                    }
+                }
+            }
+            r
+        };
+        let settings = SCENES.len() * SEQUENCES.len();
+        let good = convergence_sentence(&cfg, &with(0.0005, 0.0001));
+        assert!(good.contains(&format!("in {settings} of {settings} settings")), "{good}");
+        assert!(good.contains(&format!("{0} of {0} floors", 2 * settings)), "{good}");
+        let bad = convergence_sentence(&cfg, &with(0.002, 0.003));
+        assert!(bad.contains(&format!("in 0 of {settings} settings")), "{bad}");
+        assert!(bad.contains(&format!("0 of {} floors", 2 * settings)), "{bad}");
+        // The D estimate joins the floor rule's estimates.
+        assert!(
+            floor_rule_sentence(&cfg, &with(0.002, 0.003))
+                .contains("the control, not the grid, limits")
+        );
+        assert!(convergence_sentence(&cfg, &Results::default()).contains("not run"));
+        let table = convergence_table(&cfg, &with(0.0005, 0.0001)).to_string();
+        assert!(table.contains(&format_sig(0.0005 / 0.0001, 2)), "{table}");
     }
 }

@@ -306,6 +306,74 @@ pub(crate) fn image_errors(
     Ok((out, brute_images))
 }
 
+/// Image side of the control-convergence check, in pixels (at most the run's).
+pub(crate) const CONVERGENCE_RESOLUTION: u32 = 32;
+
+/// Frames of each lighting sequence in the control-convergence check (spread evenly over the sequence).
+pub(crate) const CONVERGENCE_FRAMES: usize = 4;
+
+/// The control-convergence check (issue 14): each scene's control at D directions (the run's), 4D and 16D, at
+/// [`CONVERGENCE_RESOLUTION`]² pixels, lit by [`CONVERGENCE_FRAMES`] frames of each lighting sequence; eq. 16 of
+/// the D and 4D controls against the 16D one ([`Metric::ControlConvergence`], count 1 and 4).
+///
+/// # Errors
+/// Capture errors.
+pub(crate) fn control_convergence(
+    cfg: &PaperConfig,
+    bars: capture::Bars,
+) -> anyhow::Result<Vec<Sample>> {
+    let resolution = CONVERGENCE_RESOLUTION.min(cfg.capture.resolution);
+    // Each sequence thinned to its checked frames: frame j of the thinned one is frame j·stride of the run's.
+    let mut seqs = Vec::new();
+    for name in super::config::SEQUENCES {
+        let Some(l) = cfg.capture.lightings.iter().find(|l| l.name == name) else { continue };
+        let frames = CONVERGENCE_FRAMES.min(l.frames).max(1);
+        let stride = (l.frames / frames).max(1);
+        seqs.push((
+            stride,
+            capture::Sequence {
+                name: l.name.clone(),
+                env: l.env.clone(),
+                frames,
+                step_deg: l.step_deg * stride as f64,
+            },
+        ));
+    }
+    let sequences: Vec<capture::Sequence> = seqs.iter().map(|s| s.1.clone()).collect();
+    let mut out = Vec::new();
+    for spec in &cfg.capture.controls {
+        let counts = [spec.dense, 4 * spec.dense, 16 * spec.dense];
+        let (scene, images) = capture::convergence_controls(
+            &cfg.capture,
+            &spec.scene,
+            resolution,
+            &counts,
+            &sequences,
+            bars,
+        )?;
+        let reference = &images[2];
+        for (k, set) in [(1, &images[0]), (4, &images[1])] {
+            let mut index = 0;
+            for (stride, seq) in &seqs {
+                for j in 0..seq.frames {
+                    let key = Key::new(
+                        &scene,
+                        &seq.name,
+                        Method::BruteForce,
+                        cfg.n,
+                        Choice::All,
+                        Metric::ControlConvergence,
+                    );
+                    let value = image_error(&set[index], &reference[index])?;
+                    out.push(Sample { key, count: k, frame: j * stride, value });
+                    index += 1;
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The control's own squared error c² in eq. 16's form (relative to Σ C²), estimated by triangulation from
 /// the brute-force images `a` and `b` of two grids and the control `c`: if the three errors are independent,
 /// e(A, C) + e(B, C) − e(A, B) = 2c². Negative or near-zero values mean the grids' errors are correlated or the

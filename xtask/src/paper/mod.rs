@@ -189,6 +189,9 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
         results.samples.extend(experiments::triangulate(scene, &brute_sets, &controls)?);
     }
 
+    results.samples.extend(experiments::control_convergence(config, bars)?);
+    clock.lap("control convergence");
+
     std::fs::create_dir_all(&config.out_dir)
         .with_context(|| format!("creating {}", config.out_dir.display()))?;
     let figure_dir = config.out_dir.join("figures");

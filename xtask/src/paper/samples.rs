@@ -24,6 +24,9 @@ pub(crate) enum Metric {
     ControlByGrids,
     /// The same from one grid's brute-force images at N and 2N (key: that grid's method and N, [`Choice::All`]).
     ControlByResolution,
+    /// The control-convergence check: eq. 16 of a small-image control at k·D directions against one at 16·D,
+    /// k the sample's count (1 or 4; key: [`Method::BruteForce`], the main N, [`Choice::All`]).
+    ControlConvergence,
 }
 
 impl Metric {
@@ -36,6 +39,7 @@ impl Metric {
             Metric::ImagePoint => "eq16_image_point_sampling",
             Metric::ControlByGrids => "control_error_grids",
             Metric::ControlByResolution => "control_error_resolutions",
+            Metric::ControlConvergence => "control_convergence",
         }
     }
 }
@@ -290,6 +294,7 @@ impl Results {
             Metric::ImagePoint,
             Metric::ControlByGrids,
             Metric::ControlByResolution,
+            Metric::ControlConvergence,
         ];
         let mut samples = Vec::new();
         for (i, line) in text.lines().enumerate().skip(1) {

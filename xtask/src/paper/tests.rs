@@ -27,6 +27,7 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
         "Image figures",
         "Is the control accurate enough? (triangulation)",
         "Where the area light is: Fig. 18 made fair",
+        "Does the control converge?",
     ] {
         assert!(report.contains(heading), "report lacks {heading}");
     }
@@ -56,6 +57,7 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
     assert!(csv.lines().count() > 100 && csv.contains("eq16_image") && csv.contains("total_ms"));
     // The controls' triangulation: both grids at the main N, and TEAPOT's grids at N and 2N.
     assert!(csv.contains("control_error_grids") && csv.contains("control_error_resolutions"));
+    assert!(csv.contains("control_convergence"), "no convergence check");
     assert!(report.contains("isocube vs cube map at N ="), "no triangulation rows");
     assert!(
         report.contains("cube-face centre") && report.contains("cube corner"),
