@@ -236,8 +236,9 @@ pub(crate) fn report_text(
     report.push(
         Section::new("Run time against error")
             .paragraph(format!(
-                "Median wall time per frame of the `Relighter` (projection of the rotated environment, selection, render) over {} frames spread over each lighting sequence after a warm-up frame, and of brute force (grid sampling + eq. 3 over every light, `relight::brute_force_into`) over {} frame(s); the error of each point is Fig. 14's mean for that setting and count, and its time was measured under the same lighting (the projection, the selection and which lightmaps a frame reads depend on it). Machine: {}, {threads} threads, {}; other jobs may share the cores, so only ratios within this run are meaningful. TEAPOT is also shown at N = {} (hollow markers): its brute-force floor moves down while the relight cost stays a function of M′.",
-                cfg.timing_frames, cfg.brute_timing_frames, cpu_model(), utc_now(), cfg.n_fine
+                "Median wall time per frame of the `Relighter` (projection of the rotated environment, selection, render) over {} frames spread over each lighting sequence after a warm-up frame, and of brute force (grid sampling + eq. 3 over every light, `relight::brute_force_into`) over {} frame(s); the error of each point is Fig. 14's mean for that setting and count, and its time was measured under the same lighting (the projection, the selection and which lightmaps a frame reads depend on it). Machine: {}, {threads} threads, {}; other jobs may share the cores, so only ratios within this run are meaningful. TEAPOT is also shown at N = {} (hollow markers). {}",
+                cfg.timing_frames, cfg.brute_timing_frames, cpu_model(), utc_now(), cfg.n_fine,
+                fine_floor_sentence(cfg, r)
             ))
             .image("Pareto", "pareto.png")
             .table(&tt)
@@ -662,6 +663,31 @@ pub(super) fn placement_sentence(cfg: &PaperConfig, r: &Results) -> String {
         return "The placement sequences were not measured in this run.".to_owned();
     }
     format!("{}.", parts.join(". "))
+}
+
+/// Whether TEAPOT's brute-force floors are lower at the fine N than at the main N on the fine N's frames, per
+/// grid and lighting, from the run.
+pub(super) fn fine_floor_sentence(cfg: &PaperConfig, r: &Results) -> String {
+    let (mut lower, mut total) = (0, 0);
+    for seq in SEQUENCES {
+        for method in [Method::IsoSw, Method::Csw] {
+            let fine = r.floor("teapot", seq, method, cfg.n_fine, 6 * (cfg.n_fine as usize).pow(2));
+            let coarse = coarse_floor_on_frames(cfg, r, "teapot", seq, method, cfg.n_fine);
+            if let (Some(f), Some(c)) = (fine, coarse) {
+                total += 1;
+                if f < c {
+                    lower += 1;
+                }
+            }
+        }
+    }
+    if total == 0 {
+        return String::new();
+    }
+    format!(
+        "Its brute-force floor at N = {} is below the N = {} floor on the same frames in {lower} of {total} (grid, lighting) pairs.",
+        cfg.n_fine, cfg.n
+    )
 }
 
 /// The lighting work in a frame (its time less its render: projection of the rotated map and selection) on
@@ -1361,5 +1387,32 @@ mod tests {
         assert!(convergence_sentence(&cfg, &Results::default()).contains("not run"));
         let table = convergence_table(&cfg, &with(0.0005, 0.0001)).to_string();
         assert!(table.contains(&format_sig(0.0005 / 0.0001, 2)), "{table}");
+    }
+
+    #[test]
+    fn the_fine_floor_sentence_compares_the_same_frames() {
+        let cfg = PaperConfig::new(capture::Scale::Smoke, &crate::repo_root());
+        let with = |fine: f64| {
+            let mut samples = Vec::new();
+            for seq in SEQUENCES {
+                for method in [Method::IsoSw, Method::Csw] {
+                    for (n, frame, value) in
+                        [(cfg.n, 0, 0.01), (cfg.n, 1, 1.0), (cfg.n_fine, 0, fine)]
+                    {
+                        let key = Key::new("teapot", seq, method, n, Choice::All, Metric::Image);
+                        samples.push(Sample { key, count: 6 * (n as usize).pow(2), frame, value });
+                    }
+                }
+            }
+            Results { samples, timings: Vec::new() }
+        };
+        let pairs = 2 * SEQUENCES.len();
+        // Below the main N's frame-0 floor (0.01), though above its mean over all frames it would be below too.
+        assert!(
+            fine_floor_sentence(&cfg, &with(0.005)).contains(&format!("in {pairs} of {pairs}"))
+        );
+        // Above frame 0's floor: not lower, although below the mean over every frame (0.505).
+        assert!(fine_floor_sentence(&cfg, &with(0.02)).contains(&format!("in 0 of {pairs}")));
+        assert!(fine_floor_sentence(&cfg, &Results::default()).is_empty());
     }
 }
