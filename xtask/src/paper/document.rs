@@ -404,6 +404,10 @@ fn discussion(cfg: &PaperConfig, r: &Results, m: usize, figures: &[FigureResult]
     if let Some(sentence) = point_sampling_sentence(cfg, r, m) {
         items.push(sentence);
     }
+    items.push(format!(
+        "Placement of the area light (Fig. 18's disc at 32 positions): {}",
+        placement_sentence(cfg, r)
+    ));
     let count = cfg.per_frame_count();
     let mut even = 0;
     let mut settings = 0;
