@@ -893,7 +893,7 @@ pub(super) fn floor_rule_sentence(cfg: &PaperConfig, r: &Results) -> String {
         return "No brute-force floor was measured in this run.".to_owned();
     }
     let mut text = format!(
-        "By the triangulation below, {} of {total} brute-force values are at least 10× the control's estimated error and so are the grid's floor",
+        "By the control-error estimates below (triangulation and convergence; the largest counts), {} of {total} brute-force values are at least 10× the control's estimated error and so are the grid's floor",
         pass.len()
     );
     if !fail.is_empty() {
@@ -1248,17 +1248,11 @@ mod tests {
         let settings = SCENES.len() * SEQUENCES.len();
         // A control 20× below every floor: all pass.
         let pass = floor_rule_sentence(&cfg, &with_control(0.0005));
-        assert!(
-            pass.starts_with(&format!("By the triangulation below, {0} of {0}", 2 * settings)),
-            "{pass}"
-        );
+        assert!(pass.contains(&format!(", {0} of {0} brute-force values", 2 * settings)), "{pass}");
         assert!(!pass.contains("limits"), "{pass}");
         // A control at half the floors: none pass, and the sentence says the control limits them.
         let fail = floor_rule_sentence(&cfg, &with_control(0.005));
-        assert!(
-            fail.starts_with(&format!("By the triangulation below, 0 of {}", 2 * settings)),
-            "{fail}"
-        );
+        assert!(fail.contains(&format!(", 0 of {} brute-force values", 2 * settings)), "{fail}");
         assert!(fail.contains("the control, not the grid, limits"), "{fail}");
         // No estimate: unchecked, and the table is empty.
         let none = floor_rule_sentence(&cfg, &results(&cfg, m, (0.01, 0.01), (0.02, 0.02), 0.1));
