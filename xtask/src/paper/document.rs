@@ -785,27 +785,35 @@ fn control_estimates(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> 
     out
 }
 
+/// The convergence check's means per setting: (scene, lighting, eq. 16 of the D control against 16D, of the 4D
+/// control against 16D), for the settings it measured.
+fn convergence_means(
+    cfg: &PaperConfig,
+    r: &Results,
+) -> Vec<(&'static str, &'static str, f64, f64)> {
+    let mut out = Vec::new();
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            let metric = Metric::ControlConvergence;
+            let key = Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
+            if let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) {
+                out.push((scene, seq, d, d4));
+            }
+        }
+    }
+    out
+}
+
 /// One row per setting: the convergence check's eq. 16 of the D and 4D controls against 16D.
 fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
     let mut t = Table::new(["setting", "D against 16D", "4D against 16D", "ratio"]);
-    for scene in SCENES {
-        for seq in SEQUENCES {
-            let key = Key::new(
-                scene,
-                seq,
-                Method::BruteForce,
-                cfg.n,
-                Choice::All,
-                Metric::ControlConvergence,
-            );
-            let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) else { continue };
-            t.row([
-                Cell::text(setting_name(scene, seq)),
-                Cell::num(d, 2),
-                Cell::num(d4, 2),
-                Cell::num(d / d4, 2),
-            ]);
-        }
+    for (scene, seq, d, d4) in convergence_means(cfg, r) {
+        t.row([
+            Cell::text(setting_name(scene, seq)),
+            Cell::num(d, 2),
+            Cell::num(d4, 2),
+            Cell::num(d / d4, 2),
+        ]);
     }
     t
 }
@@ -813,37 +821,25 @@ fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
 /// Whether the controls converge (4D closer to 16D than D is) and how the D control's distance to 16D compares
 /// with the floors at the main N, from the run.
 pub(super) fn convergence_sentence(cfg: &PaperConfig, r: &Results) -> String {
-    let (mut converge, mut settings, mut pass, mut floors) = (0, 0, 0, 0);
-    for scene in SCENES {
-        for seq in SEQUENCES {
-            let key = Key::new(
-                scene,
-                seq,
-                Method::BruteForce,
-                cfg.n,
-                Choice::All,
-                Metric::ControlConvergence,
-            );
-            let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) else { continue };
-            settings += 1;
-            if d4 < d {
-                converge += 1;
-            }
-            for method in [Method::IsoSw, Method::Csw] {
-                if let Some(f) = r.floor(scene, seq, method, cfg.n, cfg.coefficient_count()) {
-                    floors += 1;
-                    if f >= 10.0 * d {
-                        pass += 1;
-                    }
+    let means = convergence_means(cfg, r);
+    if means.is_empty() {
+        return "The convergence check was not run.".to_owned();
+    }
+    let converge = means.iter().filter(|m| m.3 < m.2).count();
+    let (mut pass, mut floors) = (0, 0);
+    for &(scene, seq, d, _) in &means {
+        for method in [Method::IsoSw, Method::Csw] {
+            if let Some(f) = r.floor(scene, seq, method, cfg.n, cfg.coefficient_count()) {
+                floors += 1;
+                if f >= 10.0 * d {
+                    pass += 1;
                 }
             }
         }
     }
-    if settings == 0 {
-        return "The convergence check was not run.".to_owned();
-    }
     format!(
-        "The 4D control is closer to the 16D one than the D control is in {converge} of {settings} settings; {pass} of {floors} floors at N = {} are at least 10× the D control's distance to 16D.",
+        "The 4D control is closer to the 16D one than the D control is in {converge} of {} settings; {pass} of {floors} floors at N = {} are at least 10× the D control's distance to 16D.",
+        means.len(),
         cfg.n
     )
 }
