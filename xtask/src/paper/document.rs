@@ -13,6 +13,7 @@ use super::method::{Method, basis_label, scheme_label};
 use super::outcome::PaperOutcome;
 use super::params::{command, cpu_model, utc_now};
 use super::samples::{AREA, Choice, Key, Metric, Results};
+use super::tables::{control_error, control_estimates, convergence_means};
 use super::tables::{headline_table, headline_table_for, spread_cells};
 
 /// The report of a run.
@@ -58,7 +59,7 @@ pub(crate) fn report_text(
     report.push(
         Section::new("Headline: coefficients IsoSW needs for CSW's image error")
             .paragraph(format!(
-                "Mean eq. 16 image error over the measured frames (every {} frame(s) of each {}-frame sequence), area-weighted selection on both grids (N = {}, M = {m}). The IsoSW count is interpolated linearly in log–log between the measured counts of its curve.",
+                "Mean eq. 16 image error over the measured frames (every {} frame(s) of each {}-frame sequence), area-weighted selection on both grids (N = {}, M = {m}). The IsoSW count is interpolated linearly in log–log between the measured counts of its curve. A floor marked (control-limited) is below 10× the control's largest estimated error (see Discretisation floors): the control, not the grid, limits it.",
                 cfg.frame_stride, data.lightings.first().map_or(0, |l| l.frames()), cfg.n
             ))
             .table(&table)
@@ -759,51 +760,6 @@ fn coarse_floor_on_frames(
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// The estimates of a setting's control error: the convergence check's D against 16D, and the triangulation
-/// pairs' c² (which estimate, mean over the frames).
-fn control_estimates(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> Vec<(String, f64)> {
-    let mut out = Vec::new();
-    let convergence =
-        Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, Metric::ControlConvergence);
-    if let Some(v) = r.mean(&convergence, 1) {
-        out.push(("D against 16D at the convergence check's size".to_owned(), v));
-    }
-    for n in [cfg.n, cfg.n_fine] {
-        let m = 6 * (n as usize).pow(2);
-        let grids =
-            Key::new(scene, seq, Method::BruteForce, n, Choice::All, Metric::ControlByGrids);
-        if let Some(v) = r.mean(&grids, m) {
-            out.push((format!("isocube vs cube map at N = {n}"), v));
-        }
-        for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
-            let res = Key::new(scene, seq, method, n, Choice::All, Metric::ControlByResolution);
-            if let Some(v) = r.mean(&res, m) {
-                out.push((format!("{grid} at N = {n} vs {}", 2 * n), v));
-            }
-        }
-    }
-    out
-}
-
-/// The convergence check's means per setting: (scene, lighting, eq. 16 of the D control against 16D, of the 4D
-/// control against 16D), for the settings it measured.
-fn convergence_means(
-    cfg: &PaperConfig,
-    r: &Results,
-) -> Vec<(&'static str, &'static str, f64, f64)> {
-    let mut out = Vec::new();
-    for scene in SCENES {
-        for seq in SEQUENCES {
-            let metric = Metric::ControlConvergence;
-            let key = Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
-            if let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) {
-                out.push((scene, seq, d, d4));
-            }
-        }
-    }
-    out
-}
-
 /// One row per setting: the convergence check's eq. 16 of the D and 4D controls against 16D.
 fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
     let mut t = Table::new(["setting", "D against 16D", "4D against 16D", "ratio"]);
@@ -842,11 +798,6 @@ pub(super) fn convergence_sentence(cfg: &PaperConfig, r: &Results) -> String {
         means.len(),
         cfg.n
     )
-}
-
-/// The largest triangulation estimate of a setting's control error (the conservative one), if any.
-fn control_error(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> Option<f64> {
-    control_estimates(cfg, r, scene, seq).into_iter().map(|e| e.1).reduce(f64::max)
 }
 
 /// One row per setting: its triangulation estimates.

@@ -3,7 +3,7 @@
 
 use report::{Cell, Spread, Table};
 
-use super::config::{PAPER_TABLE, PaperConfig, setting_name};
+use super::config::{PAPER_TABLE, PaperConfig, SCENES, SEQUENCES, setting_name};
 use super::method::Method;
 use super::samples::{AREA, Choice, Key, Metric, Results, count_for_error};
 
@@ -65,13 +65,75 @@ pub(crate) fn headline_table_for(cfg: &PaperConfig, r: &Results, metric: Metric)
             }
             row.push(Cell::int(paper as i64));
         }
+        // A floor below 10× the control's estimated error is the control's, not the grid's: marked.
+        let control = control_error(cfg, r, scene, seq);
         for method in [Method::Csw, Method::IsoSw] {
             let key = Key::new(scene, seq, method, cfg.n, Choice::All, metric);
-            row.push(r.mean(&key, m).map_or(Cell::empty(), |v| Cell::num(v, 3)));
+            row.push(r.mean(&key, m).map_or(Cell::empty(), |v| match control {
+                Some(c) if v < 10.0 * c => {
+                    Cell::numeric(format!("{} (control-limited)", report::format_sig(v, 3)))
+                }
+                _ => Cell::num(v, 3),
+            }));
         }
         table.row(row);
     }
     table
+}
+
+/// The estimates of a setting's control error: the convergence check's D against 16D, and the triangulation
+/// pairs' c² (which estimate, mean over the frames).
+pub(crate) fn control_estimates(
+    cfg: &PaperConfig,
+    r: &Results,
+    scene: &str,
+    seq: &str,
+) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    let convergence =
+        Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, Metric::ControlConvergence);
+    if let Some(v) = r.mean(&convergence, 1) {
+        out.push(("D against 16D at the convergence check's size".to_owned(), v));
+    }
+    for n in [cfg.n, cfg.n_fine] {
+        let m = 6 * (n as usize).pow(2);
+        let grids =
+            Key::new(scene, seq, Method::BruteForce, n, Choice::All, Metric::ControlByGrids);
+        if let Some(v) = r.mean(&grids, m) {
+            out.push((format!("isocube vs cube map at N = {n}"), v));
+        }
+        for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
+            let res = Key::new(scene, seq, method, n, Choice::All, Metric::ControlByResolution);
+            if let Some(v) = r.mean(&res, m) {
+                out.push((format!("{grid} at N = {n} vs {}", 2 * n), v));
+            }
+        }
+    }
+    out
+}
+
+/// The convergence check's means per setting: (scene, lighting, eq. 16 of the D control against 16D, of the 4D
+/// control against 16D), for the settings it measured.
+pub(crate) fn convergence_means(
+    cfg: &PaperConfig,
+    r: &Results,
+) -> Vec<(&'static str, &'static str, f64, f64)> {
+    let mut out = Vec::new();
+    for scene in SCENES {
+        for seq in SEQUENCES {
+            let metric = Metric::ControlConvergence;
+            let key = Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
+            if let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) {
+                out.push((scene, seq, d, d4));
+            }
+        }
+    }
+    out
+}
+
+/// The largest estimate of a setting's control error (the conservative one), if any.
+pub(crate) fn control_error(cfg: &PaperConfig, r: &Results, scene: &str, seq: &str) -> Option<f64> {
+    control_estimates(cfg, r, scene, seq).into_iter().map(|e| e.1).reduce(f64::max)
 }
 
 pub(crate) fn spread_cells(s: Option<Spread>) -> Vec<Cell> {
@@ -139,5 +201,36 @@ mod tests {
         assert_eq!((teapot[9].as_str(), teapot[10].as_str()), ("0.00200", "0.00100"), "{teapot:?}");
         let bunny = row(&table, &setting_name("bunny", "grace"));
         assert_eq!(bunny[7], "< 25", "{bunny:?}");
+    }
+
+    /// A floor below 10× its setting's largest control-error estimate is marked in the headline table.
+    #[test]
+    fn control_limited_floors_are_marked() {
+        use super::super::samples::Sample;
+        let cfg = PaperConfig::new(capture::Scale::Smoke, &crate::repo_root());
+        let m = cfg.coefficient_count();
+        let with = |c2: f64| {
+            let mut samples = Vec::new();
+            for (scene, seq, _, _) in PAPER_TABLE {
+                for method in [Method::Csw, Method::IsoSw] {
+                    let key = Key::new(scene, seq, method, cfg.n, Choice::All, Metric::Image);
+                    samples.push(Sample { key, count: m, frame: 0, value: 0.01 });
+                }
+                let key = Key::new(
+                    scene,
+                    seq,
+                    Method::BruteForce,
+                    cfg.n,
+                    Choice::All,
+                    Metric::ControlByGrids,
+                );
+                samples.push(Sample { key, count: m, frame: 0, value: c2 });
+            }
+            Results { samples, timings: Vec::new() }
+        };
+        assert!(!headline_table(&cfg, &with(0.0005)).to_string().contains("control-limited"));
+        assert!(
+            headline_table(&cfg, &with(0.005)).to_string().contains("0.0100 (control-limited)")
+        );
     }
 }
