@@ -1043,6 +1043,24 @@ mod tests {
         Results { samples, timings: Vec::new() }
     }
 
+    /// Adds, for every setting, a control-error estimate of `metric` (keyed as the run keys it: brute force at
+    /// the main N) of each (count, value).
+    fn push_control_estimates(
+        cfg: &PaperConfig,
+        r: &mut Results,
+        metric: Metric,
+        values: &[(usize, f64)],
+    ) {
+        for scene in SCENES {
+            for seq in SEQUENCES {
+                for &(count, value) in values {
+                    let key = Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
+                    r.samples.push(Sample { key, count, frame: 0, value });
+                }
+            }
+        }
+    }
+
     /// The cells of the markdown rows whose first two cells are `setting` and `method`.
     fn row(table: &Table, setting: &str, method: &str) -> Vec<String> {
         table
@@ -1177,19 +1195,7 @@ mod tests {
         let m = cfg.coefficient_count();
         let with_control = |c2: f64| {
             let mut r = results(&cfg, m, (0.010, 0.011), (0.02, 0.05), 0.1);
-            for scene in SCENES {
-                for seq in SEQUENCES {
-                    let key = Key::new(
-                        scene,
-                        seq,
-                        Method::BruteForce,
-                        cfg.n,
-                        Choice::All,
-                        Metric::ControlByGrids,
-                    );
-                    r.samples.push(Sample { key, count: m, frame: 0, value: c2 });
-                }
-            }
+            push_control_estimates(&cfg, &mut r, Metric::ControlByGrids, &[(m, c2)]);
             r
         };
         let settings = SCENES.len() * SEQUENCES.len();
@@ -1300,21 +1306,7 @@ mod tests {
         let m = cfg.coefficient_count();
         let with = |d: f64, d4: f64| {
             let mut r = results(&cfg, m, (0.010, 0.011), (0.02, 0.05), 0.1);
-            for scene in SCENES {
-                for seq in SEQUENCES {
-                    for (count, value) in [(1, d), (4, d4)] {
-                        let key = Key::new(
-                            scene,
-                            seq,
-                            Method::BruteForce,
-                            cfg.n,
-                            Choice::All,
-                            Metric::ControlConvergence,
-                        );
-                        r.samples.push(Sample { key, count, frame: 0, value });
-                    }
-                }
-            }
+            push_control_estimates(&cfg, &mut r, Metric::ControlConvergence, &[(1, d), (4, d4)]);
             r
         };
         let settings = SCENES.len() * SEQUENCES.len();
