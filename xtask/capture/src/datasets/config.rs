@@ -3,11 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::ensure as check;
+use anyhow::{Context, ensure as check};
 use relight::{Grid, GridKind};
 
 use crate::directions::DENSE_FULL;
 use crate::env::{DEFAULT_CELL_SAMPLES, EnvSpec, Sequence};
+use crate::importance::Importance;
 use crate::mesh::UpAxis;
 use crate::scene::{SceneKind, TEAPOT_TESSELLATION};
 
@@ -56,6 +57,8 @@ pub struct ControlSpec {
     pub scene: SceneKind,
     /// Number of spherical-Fibonacci directions D.
     pub dense: usize,
+    /// Whether and how the lattice's bright cells are split (`None`: the uniform control).
+    pub importance: Option<Importance>,
 }
 
 /// What [`ensure`] makes.
@@ -169,8 +172,8 @@ impl CaptureConfig {
             .collect();
         iais.extend(grids(n_fine).map(|grid| IaiSpec { scene: teapot.clone(), grid }));
         let controls = vec![
-            ControlSpec { scene: teapot, dense: dense_fine },
-            ControlSpec { scene: SceneKind::Bunny, dense },
+            ControlSpec { scene: teapot, dense: dense_fine, importance: Some(Importance::DEFAULT) },
+            ControlSpec { scene: SceneKind::Bunny, dense, importance: Some(Importance::DEFAULT) },
         ];
         Self {
             data_dir: repo_root.join("data"),
@@ -201,7 +204,7 @@ impl CaptureConfig {
             .iter()
             .map(|&k| Ok(IaiSpec { scene: scene.clone(), grid: Grid::new(k, n)? }))
             .collect::<anyhow::Result<_>>()?;
-        self.controls = vec![ControlSpec { scene, dense }];
+        self.controls = vec![ControlSpec { scene, dense, importance: Some(Importance::DEFAULT) }];
         Ok(self)
     }
 
@@ -233,6 +236,9 @@ impl CaptureConfig {
         }
         for c in &self.controls {
             check!(c.dense >= 2, "control of {:?}: D = {} is too small", c.scene, c.dense);
+            if let Some(i) = &c.importance {
+                i.validate().with_context(|| format!("control of {:?}", c.scene))?;
+            }
             check!(!self.lightings.is_empty(), "controls need at least one lighting");
         }
         Ok(())
