@@ -251,6 +251,17 @@ pub(crate) fn report_text(
             .table(&tt)
             .paragraph(lighting_work_sentence(cfg, r)),
     );
+    report.push(
+        Section::new("Bright sources as interpolated directional lights")
+            .paragraph(format!(
+                "Under compact bright lights the grid's own discretisation is most of the error: brute force gives each texel's light to the texel's centre. Here each texel holding at least {}% of a frame's energy is taken out of the lighting and relit as one directional light of its energy at its energy centroid ({}² sub-texel points), with the reference image there interpolated bilinearly between the four nearest texel centres of its face (Masselus et al. 2004). The rest is relit by every term (the floor) or by its top {} area-weighted wavelet terms. Such a frame reads four reference images per bright texel besides its lightmaps, so it is also compared with plain wavelets reading as many images (the main count + 4 per bright texel). Eq. 16 against the control, mean over the frames of each floor (worst frame for the last column).",
+                format_sig(100.0 * super::bright::BRIGHT_SHARE, 2),
+                super::bright::CENTROID_SAMPLES,
+                super::bright::main_count(cfg, cfg.coefficient_count()),
+            ))
+            .table(&super::bright::bright_table(cfg, r))
+            .paragraph(super::bright::bright_sentence(cfg, r)),
+    );
     if o.plots.iter().any(|p| p.ends_with("floor_n64.png")) {
         report.push(
             Section::new(format!("The floor at N = {} and N = {}", cfg.n, cfg.n_fine))

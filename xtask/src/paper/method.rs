@@ -52,6 +52,15 @@ impl Method {
         }
     }
 
+    /// The report's name of the method's grid: `isocube` or `cube map` (brute force: `either grid`).
+    pub(crate) fn grid_name(self) -> &'static str {
+        match self.grid_kind() {
+            Some(GridKind::Isocube) => "isocube",
+            Some(GridKind::Cubemap) => "cube map",
+            None => "either grid",
+        }
+    }
+
     /// The `.lmap` basis of the method's set at grid resolution `n` (SH up to degree `sh_order`); `None` for
     /// brute force, which has no lightmaps.
     pub(crate) fn basis(self, n: u32, sh_order: u32) -> Option<Basis> {

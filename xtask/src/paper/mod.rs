@@ -20,6 +20,7 @@
 //! writes `report.md`, the PNG plots, `results.csv` and `params.json` into [`PaperConfig::out_dir`]. Every number
 //! in the report is computed in the run; the paper's own numbers appear only in columns labelled "paper".
 
+mod bright;
 mod config;
 mod document;
 mod experiments;
@@ -139,10 +140,21 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
                 config, file, &lmap, &sequences, &controls, main, &mut bar,
             )?;
             results.samples.extend(samples);
+            clock.lap(format!("image errors {name}"));
             if !brute_images.is_empty() {
+                let mut bar = bars.stage(&format!("{name} bright sources"), "frames");
+                results.samples.extend(bright::bright_errors(
+                    config,
+                    file,
+                    &lmap,
+                    &sequences,
+                    &controls,
+                    &brute_images,
+                    &mut bar,
+                )?);
+                clock.lap(format!("bright sources {name}"));
                 brute_sets.push((file.method, file.n(), brute_images));
             }
-            clock.lap(format!("image errors {name}"));
             if file.n() == config.n && file.method != Method::Sh {
                 let mut bar = bars.stage(&format!("{name} point"), "frames");
                 let (samples, _) = experiments::image_errors(

@@ -31,6 +31,14 @@ pub(crate) enum Metric {
     /// The same for the run's importance-sampled control over D lattice directions (issue 19) against the
     /// uniform 16·D one; the sample's count is its number of directions (D plus the sub-cells' extra; same key).
     ControlConvergenceImportance,
+    /// Eq. 16 with the frame's bright texels relit as interpolated directional lights (`bright`): at count M
+    /// (choice all) the rest by brute force, at the main count (area-weighted) the rest's top terms.
+    ImageBright,
+    /// Eq. 16 of plain area-weighted wavelets at the main count plus four terms per bright texel (as many images
+    /// as [`Metric::ImageBright`] reads; keyed by the main count).
+    ImageBrightPlain,
+    /// The number of bright texels of a frame (count 0, choice all).
+    BrightTexels,
 }
 
 impl Metric {
@@ -45,6 +53,9 @@ impl Metric {
             Metric::ControlByResolution => "control_error_resolutions",
             Metric::ControlConvergence => "control_convergence",
             Metric::ControlConvergenceImportance => "control_convergence_importance",
+            Metric::ImageBright => "eq16_image_bright_interpolated",
+            Metric::ImageBrightPlain => "eq16_image_plain_matched_reads",
+            Metric::BrightTexels => "bright_texels",
         }
     }
 }
