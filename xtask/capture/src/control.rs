@@ -5,8 +5,6 @@
 //! ```math
 //! I(x, t) = \sum_{d=0}^{D-1} P(x, \omega_d)\, L_t(\omega_d)\, \frac{4\pi}{D},
 //! ```
-//! or, for an importance-sampled control (`importance`), with each direction's own solid angle in place of
-//! 4π/D.
 //! which, per colour channel, is the matrix product (pixels × D) · (D × T).
 //!
 //! **Blocking.** The transport is evaluated for a *block* of B light directions over all covered pixels
@@ -73,108 +71,17 @@ impl EnvSamples {
     }
 
     /// Number of frames T.
+    #[cfg(test)]
     pub(crate) fn frames(&self) -> usize {
         self.frames
     }
 
-    /// Number of directions D.
-    pub(crate) fn directions(&self) -> usize {
-        self.directions
-    }
-
-    /// Direction `d`'s radiance in every frame, `[frame][rgb]`.
-    pub(crate) fn row(&self, d: usize) -> &[f32] {
-        let n = self.frames * CHANNELS;
-        &self.rgb[d * n..(d + 1) * n]
-    }
-
     /// The radiance of direction `d` in frame `t`.
+    #[cfg(test)]
     pub(crate) fn get(&self, d: usize, t: usize) -> Vec3 {
         let k = (d * self.frames + t) * CHANNELS;
         Vec3::from_slice(&self.rgb[k..k + 3])
     }
-}
-
-/// One direction of a control's quadrature: where it points, the solid angle it stands for (its cell), and the
-/// seed of its cell-average pattern.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Cell {
-    /// Unit direction towards the light.
-    pub(crate) dir: Vec3,
-    /// Steradians.
-    pub(crate) solid_angle: f64,
-    /// Seed of the cell's jittered sample pattern (`env::cell_pattern`).
-    pub(crate) seed: u64,
-}
-
-/// The weighted directions of a control: the lattice's cells (each Ω = 4π/D), some split into sub-cells in
-/// place (cell d's sub-directions where direction d was).
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct ControlDirections {
-    cells: Vec<Cell>,
-    /// Ω = 4π/D, the lattice cell's solid angle.
-    base_solid_angle: f64,
-    /// How many lattice cells were split.
-    refined: usize,
-}
-
-impl ControlDirections {
-    /// The uniform control over `dense` (cell d seeded d, as `env::cell_radiance` always did).
-    pub(crate) fn uniform(dense: &[Vec3]) -> ControlDirections {
-        let base_solid_angle = 4.0 * std::f64::consts::PI / dense.len().max(1) as f64;
-        let cells = dense
-            .iter()
-            .enumerate()
-            .map(|(d, &dir)| Cell { dir, solid_angle: base_solid_angle, seed: d as u64 })
-            .collect();
-        ControlDirections { cells, base_solid_angle, refined: 0 }
-    }
-
-    /// Cells in order, `base_solid_angle` = 4π/D of their lattice, `refined` lattice cells split.
-    pub(crate) fn from_cells(cells: Vec<Cell>, base_solid_angle: f64, refined: usize) -> Self {
-        ControlDirections { cells, base_solid_angle, refined }
-    }
-
-    /// The cells in order.
-    pub(crate) fn cells(&self) -> &[Cell] {
-        &self.cells
-    }
-
-    /// The directions in order.
-    pub(crate) fn directions(&self) -> Vec<Vec3> {
-        self.cells.iter().map(|c| c.dir).collect()
-    }
-
-    /// Ω = 4π/D of the underlying lattice.
-    pub(crate) fn base_solid_angle(&self) -> f64 {
-        self.base_solid_angle
-    }
-
-    /// Number of lattice cells split into sub-cells.
-    pub(crate) fn refined(&self) -> usize {
-        self.refined
-    }
-
-    /// Number of directions.
-    pub(crate) fn len(&self) -> usize {
-        self.cells.len()
-    }
-}
-
-/// The per-direction factors the control accumulator applies on top of Ω (a cell's solid angle over Ω): 1 for
-/// lattice cells, 1/S_d for sub-cells.
-pub(crate) fn weight_factors(directions: &ControlDirections) -> Vec<f32> {
-    directions
-        .cells()
-        .iter()
-        .map(|c| {
-            if c.solid_angle == directions.base_solid_angle() {
-                1.0
-            } else {
-                (c.solid_angle / directions.base_solid_angle()) as f32
-            }
-        })
-        .collect()
 }
 
 /// T control images: `frames × covered pixels × 3` f32, laid out `[frame][pixel][channel]`.
@@ -215,29 +122,24 @@ pub(crate) struct ControlStats {
 }
 
 impl Capture {
-    /// The control images `I(x, t)` for the weighted unit directions `directions` (uniform: each standing for
-    /// 4π/D steradians; importance-sampled: each for its cell's solid angle, `importance`) lit by `env` (see
-    /// the module docs).
+    /// The control images `I(x, t)` for the unit directions `dense` (each standing for 4π/D steradians)
+    /// lit by `env` (see the module docs).
     pub(crate) fn render_controls(
         &self,
-        directions: &ControlDirections,
+        dense: &[Vec3],
         env: &EnvSamples,
         progress: &mut dyn Progress,
     ) -> anyhow::Result<(ControlFrames, ControlStats)> {
         ensure!(
-            env.directions == directions.len(),
+            env.directions == dense.len(),
             "{} env directions for {} dense directions",
             env.directions,
-            directions.len()
+            dense.len()
         );
-        ensure!(directions.len() > 0, "no dense directions");
-        let dense = directions.directions();
-        // Ω (the lattice cell) is the GEMM's scale; a sub-cell's 1/S_d multiplies its radiance (exactly 1 for
-        // lattice cells, so a uniform control has the bits it always had).
-        let factors = weight_factors(directions);
+        ensure!(!dense.is_empty(), "no dense directions");
         let frames = env.frames;
         let covered = self.covered_pixels().len();
-        let weight = directions.base_solid_angle() as f32;
+        let weight = (4.0 * std::f64::consts::PI / dense.len() as f64) as f32;
         let lit: Vec<usize> = (0..dense.len()).filter(|&d| dense[d].z > 0.0).collect();
 
         let start = std::time::Instant::now();
@@ -261,8 +163,7 @@ impl Capture {
             for (k, &d) in ds.iter().enumerate() {
                 for t in 0..frames {
                     for c in 0..CHANNELS {
-                        lights[(c * b + k) * frames + t] =
-                            env.rgb[(d * frames + t) * CHANNELS + c] * factors[d];
+                        lights[(c * b + k) * frames + t] = env.rgb[(d * frames + t) * CHANNELS + c];
                     }
                 }
             }

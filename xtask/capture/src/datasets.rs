@@ -27,6 +27,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, bail, ensure as check};
+use glam::Vec3;
 use iai_io::picture::ExrPrecision;
 use iai_io::{Channels, EnvMap, IaiHeader, IaiWriter, Image, Mask, SampleType};
 use relight::{Grid, Progress, SphereGrid};
@@ -44,11 +45,10 @@ pub(crate) use keys::material_json;
 use keys::{control_name, control_params, env_params, iai_name, iai_params, lighting_keys};
 use scenes::Scenes;
 
-use crate::control::{ControlDirections, EnvSamples};
+use crate::control::EnvSamples;
 use crate::directions::{fibonacci_sphere, grid_label, texel_directions};
 use crate::env::{self, Sequence};
 use crate::hash::dataset_key;
-use crate::importance::{self, Importance};
 use crate::progress::Bars;
 use crate::scene::{Material, Scene};
 use crate::transport::Capture;
@@ -186,11 +186,7 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
 
     // Controls.
     let mut controls = Vec::new();
-    // Each lattice's base cell averages, and each (lattice, importance) pair's directions and radiance, are
-    // computed once and shared by the scenes.
     let mut env_samples: BTreeMap<usize, EnvSamples> = BTreeMap::new();
-    let mut control_sets: BTreeMap<(usize, String), (ControlDirections, EnvSamples)> =
-        BTreeMap::new();
     for spec in &config.controls {
         let si = scenes.get(&spec.scene, &config.data_dir)?;
         let scene = &scenes.loaded[si].1;
@@ -203,9 +199,9 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
         if !cached {
             let build = Build::start(out, name, params, key)?;
             let dense = fibonacci_sphere(spec.dense);
-            let mut env_stages = Vec::new();
-            let set_key = (spec.dense, format!("{:?}", spec.importance));
-            if !control_sets.contains_key(&set_key) {
+            let mut env_stage = None;
+            if let std::collections::btree_map::Entry::Vacant(entry) = env_samples.entry(spec.dense)
+            {
                 // Maps not loaded in this run (a cached env folder) are read from their files: the
                 // shipped ones, and the synthetic ones as written (f32 EXR, lossless).
                 for (map, l) in maps.iter_mut().zip(&lightings) {
@@ -213,59 +209,31 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
                         *map = Some(env::read_map(&l.map_path)?);
                     }
                 }
+                let start = Instant::now();
                 let pairs: Vec<(&EnvMap, &Sequence)> = maps
                     .iter()
                     .zip(&config.lightings)
                     .map(|(m, l)| (m.as_ref().expect("loaded above"), l))
                     .collect();
-                if let std::collections::btree_map::Entry::Vacant(entry) =
-                    env_samples.entry(spec.dense)
-                {
-                    let start = Instant::now();
-                    let samples = env::cell_radiance(
-                        &dense,
-                        &pairs,
-                        config.cell_samples,
-                        &mut bars.stage("env cell averages", "dirs"),
-                    )?;
-                    env_stages.push((
-                        format!("env cell averages (D = {})", spec.dense),
-                        start.elapsed().as_secs_f64(),
-                    ));
-                    entry.insert(samples);
-                }
-                let start = Instant::now();
-                let set = importance::control_samples(
+                let samples = env::cell_radiance(
                     &dense,
-                    &env_samples[&spec.dense],
-                    spec.importance.as_ref(),
                     &pairs,
                     config.cell_samples,
-                    &mut bars.stage("importance sub-cell averages", "dirs"),
+                    &mut bars.stage("env cell averages", "dirs"),
                 )?;
-                if spec.importance.is_some() {
-                    env_stages.push((
-                        format!(
-                            "importance sampling ({} of {} cells split, {} directions)",
-                            set.0.refined(),
-                            spec.dense,
-                            set.0.len()
-                        ),
-                        start.elapsed().as_secs_f64(),
-                    ));
-                }
-                control_sets.insert(set_key.clone(), set);
+                env_stage = Some(start.elapsed().as_secs_f64());
+                entry.insert(samples);
             }
-            let (directions, samples) = &control_sets[&set_key];
+            let samples = &env_samples[&spec.dense];
             let scene_label = scenes.loaded[si].1.name.clone();
             let capture = scenes.capture(si, config.resolution)?;
             stages.extend(render_control_set(
                 capture,
                 &scene_label,
-                directions,
+                &dense,
                 samples,
                 &config.lightings,
-                &env_stages,
+                env_stage,
                 build,
                 &repo_root,
                 bars,
@@ -277,16 +245,9 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
             .iter()
             .map(|l| (0..l.frames).map(|t| dir.join(frame_file(&l.name, t))).collect())
             .collect();
-        // Older manifests (uniform controls) have no "directions": D.
-        let directions = files::read_manifest(&dir)
-            .ok()
-            .and_then(|m| m["details"]["directions"].as_u64())
-            .map_or(spec.dense, |d| d as usize);
         controls.push(ControlDataset {
             scene: scene_name,
             dense: spec.dense,
-            importance: spec.importance,
-            directions,
             dir,
             mask,
             frames,
@@ -409,24 +370,24 @@ fn capture_iai(
 fn render_control_set(
     capture: &Capture,
     scene_name: &str,
-    directions: &ControlDirections,
+    dense: &[Vec3],
     samples: &EnvSamples,
     lightings: &[Sequence],
-    env_stages: &[(String, f64)],
+    env_seconds: Option<f64>,
     mut build: Build,
     repo_root: &Path,
     bars: Bars,
 ) -> anyhow::Result<Vec<StageReport>> {
-    for (stage, seconds) in env_stages {
-        build.stage(stage, *seconds, 0);
+    if let Some(s) = env_seconds {
+        build.stage(&format!("env cell averages (D = {})", dense.len()), s, 0);
     }
     let (frames, stats) = capture.render_controls(
-        directions,
+        dense,
         samples,
         &mut bars.stage(&format!("{scene_name} control"), "dirs"),
     )?;
     build.stage(
-        &format!("{scene_name} control transport ({} directions)", directions.len()),
+        &format!("{scene_name} control transport (D = {})", dense.len()),
         stats.transport.seconds,
         stats.transport.rays,
     );
@@ -465,8 +426,6 @@ fn render_control_set(
     let details = json!({
         "covered_pixels": mask.covered_count(),
         "lit_dense_directions": stats.transport.directions,
-        "directions": directions.len(),
-        "refined_cells": directions.refined(),
         "frames": total,
         "gemm_gflop": stats.gemm_flops / 1e9,
         "gemm_gflop_per_second": if stats.gemm_seconds > 0.0 { stats.gemm_flops / stats.gemm_seconds / 1e9 } else { 0.0 },
@@ -505,15 +464,11 @@ fn write_index(d: &Datasets) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests;
 
-/// One control of the convergence check: its frames (each covered pixels × 3) and its number of directions.
-pub type ConvergenceControl = (Vec<Vec<f32>>, usize);
-
-/// The control-convergence check's images (issues 14 and 19): `scene` at `resolution`² pixels, lit by
-/// `lightings` (each a sequence whose frames are the ones to check), rendered once per control of `controls`
-/// (lattice size D and importance sampling, as [`ControlSpec`] has them) over the spherical-Fibonacci lattice
-/// of that many directions, each cell-averaged as the run's controls are. Small images, so nothing is cached.
-/// Returns the scene's name and, per control, the frames of every lighting in order (covered pixels × 3,
-/// covered-pixel order) with the control's number of directions.
+/// The control-convergence check's images (issue 14): `scene` at `resolution`² pixels, lit by `lightings`
+/// (each a sequence whose frames are the ones to check), rendered once per direction count of `dense_counts`
+/// over the spherical-Fibonacci lattice of that many directions, each cell-averaged as the run's controls are.
+/// Small images, so nothing is cached. Returns the scene's name and, per direction count, the frames of every
+/// lighting in order (covered pixels × 3, covered-pixel order).
 ///
 /// # Errors
 /// If the scene or a map cannot be loaded, or a control fails.
@@ -521,10 +476,10 @@ pub fn convergence_controls(
     config: &CaptureConfig,
     scene: &crate::scene::SceneKind,
     resolution: u32,
-    controls: &[(usize, Option<Importance>)],
+    dense_counts: &[usize],
     lightings: &[Sequence],
     bars: Bars,
-) -> anyhow::Result<(String, Vec<ConvergenceControl>)> {
+) -> anyhow::Result<(String, Vec<Vec<Vec<f32>>>)> {
     let mut scenes = Scenes { loaded: Vec::new() };
     let si = scenes.get(scene, &config.data_dir)?;
     let label = scenes.loaded[si].1.name.clone();
@@ -533,62 +488,22 @@ pub fn convergence_controls(
         .map(|l| Ok(l.env.load(&config.data_dir)?.map))
         .collect::<anyhow::Result<Vec<EnvMap>>>()?;
     let pairs: Vec<(&EnvMap, &Sequence)> = maps.iter().zip(lightings).collect();
-    // An importance-sampled control is refined as the run's is: by the shares over every frame of every lighting
-    // of `config`, then lit by `lightings`' frames.
-    let all_maps = if controls.iter().any(|c| c.1.is_some()) {
-        config
-            .lightings
-            .iter()
-            .map(|l| Ok(l.env.load(&config.data_dir)?.map))
-            .collect::<anyhow::Result<Vec<EnvMap>>>()?
-    } else {
-        Vec::new()
-    };
-    let all_pairs: Vec<(&EnvMap, &Sequence)> = all_maps.iter().zip(&config.lightings).collect();
     let capture = scenes.capture(si, resolution)?;
-    let mut out = Vec::with_capacity(controls.len());
-    let mut base: BTreeMap<usize, EnvSamples> = BTreeMap::new();
-    for (d, importance) in controls {
-        let dense = fibonacci_sphere(*d);
-        if !base.contains_key(d) {
-            let samples = env::cell_radiance(
-                &dense,
-                &pairs,
-                config.cell_samples,
-                &mut bars.stage(&format!("{label} convergence cells (D = {d})"), "dirs"),
-            )?;
-            base.insert(*d, samples);
-        }
-        let (directions, samples) = match importance {
-            None => (ControlDirections::uniform(&dense), base[d].clone()),
-            Some(importance) => {
-                importance.validate()?;
-                let shares = env::cell_radiance(
-                    &dense,
-                    &all_pairs,
-                    config.cell_samples,
-                    &mut bars.stage(&format!("{label} run's shares (D = {d})"), "dirs"),
-                )?;
-                let splits = importance::split_counts(&dense, &shares, importance);
-                importance::refined_samples(
-                    &dense,
-                    &splits,
-                    &base[d],
-                    &pairs,
-                    config.cell_samples,
-                    &mut bars.stage(&format!("{label} convergence sub-cells (D = {d})"), "dirs"),
-                )?
-            }
-        };
+    let mut out = Vec::with_capacity(dense_counts.len());
+    for &d in dense_counts {
+        let dense = fibonacci_sphere(d);
+        let samples = env::cell_radiance(
+            &dense,
+            &pairs,
+            config.cell_samples,
+            &mut bars.stage(&format!("{label} convergence cells (D = {d})"), "dirs"),
+        )?;
         let (frames, _) = capture.render_controls(
-            &directions,
+            &dense,
             &samples,
             &mut bars.stage(&format!("{label} convergence control (D = {d})"), "dirs"),
         )?;
-        out.push((
-            (0..frames.frames()).map(|t| frames.frame(t).to_vec()).collect(),
-            directions.len(),
-        ));
+        out.push((0..frames.frames()).map(|t| frames.frame(t).to_vec()).collect());
     }
     Ok((label, out))
 }

@@ -46,7 +46,7 @@ use iai_io::{EnvLayout, EnvMap, EnvMapOptions, Orientation, PictureOptions, Samp
 use rayon::prelude::*;
 use relight::Progress;
 
-use super::control::{Cell, ControlDirections, EnvSamples};
+use super::control::EnvSamples;
 use super::hash::file_sha256;
 
 /// Angular radius of the synthetic discs in degrees (10° across).
@@ -264,7 +264,7 @@ impl Sequence {
 /// the cap of solid angle `cell_solid_angle` around it (see the module docs).
 pub(crate) fn cell_pattern(
     dir: DVec3,
-    index: u64,
+    index: usize,
     cell_solid_angle: f64,
     samples: usize,
 ) -> Vec<DVec3> {
@@ -272,7 +272,7 @@ pub(crate) fn cell_pattern(
     let (t, b) = dir.any_orthonormal_pair();
     // The cap of solid angle Ω has 1 − cos α = Ω/2π.
     let one_minus_cos = (cell_solid_angle / std::f64::consts::TAU).min(2.0);
-    let mut rng = SplitMix64(index);
+    let mut rng = SplitMix64(index as u64);
     let offset = rng.next_f64() * std::f64::consts::TAU;
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     (0..samples)
@@ -280,33 +280,6 @@ pub(crate) fn cell_pattern(
             // Stratified in area: ring j holds the fraction [j, j + 1)/S of the cap.
             let u = (j as f64 + rng.next_f64()) / samples as f64;
             let cos = 1.0 - u * one_minus_cos;
-            let sin = (1.0 - cos * cos).max(0.0).sqrt();
-            let psi = offset + j as f64 * golden;
-            (dir * cos + (t * psi.cos() + b * psi.sin()) * sin).normalize()
-        })
-        .collect()
-}
-
-/// `count` unit directions spread evenly over the cap of solid angle `cap_solid_angle` around the unit `dir`,
-/// without jitter: a sunflower (Vogel) spiral, point j at the middle of the j-th of `count` equal-area rings
-/// (1 − cos θ_j = (j + ½)/count · (1 − cos α)), azimuths a golden angle apart from an offset drawn from `seed`.
-/// Each stands for `cap_solid_angle / count` steradians of the cap (the importance-sampled controls'
-/// sub-directions, `importance::refine`).
-pub(crate) fn spiral_in_cap(
-    dir: DVec3,
-    seed: u64,
-    cap_solid_angle: f64,
-    count: usize,
-) -> Vec<DVec3> {
-    let dir = dir.normalize();
-    let (t, b) = dir.any_orthonormal_pair();
-    let one_minus_cos = (cap_solid_angle / std::f64::consts::TAU).min(2.0);
-    // A different stream from the cell pattern's of the same seed.
-    let offset = SplitMix64(seed ^ 0x5EED_5EED_5EED_5EED).next_f64() * std::f64::consts::TAU;
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..count)
-        .map(|j| {
-            let cos = 1.0 - (j as f64 + 0.5) / count as f64 * one_minus_cos;
             let sin = (1.0 - cos * cos).max(0.0).sqrt();
             let psi = offset + j as f64 * golden;
             (dir * cos + (t * psi.cos() + b * psi.sin()) * sin).normalize()
@@ -344,58 +317,44 @@ pub(crate) fn cell_radiance(
     cell_samples: usize,
     progress: &mut dyn Progress,
 ) -> anyhow::Result<EnvSamples> {
-    cell_radiance_of(ControlDirections::uniform(dense).cells(), lightings, cell_samples, progress)
-}
-
-/// [`cell_radiance`] of any cells: each direction's radiance averaged over the cap of its own solid angle,
-/// with the pattern of its own seed (the uniform lattice's cells are `ControlDirections::uniform`, so both
-/// give the same bits for them).
-///
-/// # Errors
-/// If there are no frames.
-pub(crate) fn cell_radiance_of(
-    cells: &[Cell],
-    lightings: &[(&EnvMap, &Sequence)],
-    cell_samples: usize,
-    progress: &mut dyn Progress,
-) -> anyhow::Result<EnvSamples> {
     let frames: usize = lightings.iter().map(|(_, seq)| seq.frames).sum();
     anyhow::ensure!(frames > 0, "no frames to sample");
+    let cell = 4.0 * std::f64::consts::PI / dense.len().max(1) as f64;
     let samples = cell_samples.max(1);
     let tables: Vec<Option<LatLongTable<'_>>> =
         lightings.iter().map(|(map, _)| LatLongTable::new(map)).collect();
-    let mut rgb = vec![0.0f32; cells.len() * frames * 3];
-    progress.start(cells.len() as u64);
+    let mut rgb = vec![0.0f32; dense.len() * frames * 3];
+    progress.start(dense.len() as u64);
     // Directions in batches (each in parallel) so that progress is reported as it goes; every direction is
     // computed alone, so the batching does not change a bit.
     const BATCH: usize = 1024;
     for (b, batch) in rgb.chunks_mut(BATCH * frames * 3).enumerate() {
         batch.par_chunks_mut(frames * 3).enumerate().with_min_len(16).for_each(|(i, out)| {
-            let cell = &cells[b * BATCH + i];
-            let dir = cell.dir.as_dvec3();
+            let d = b * BATCH + i;
+            let dir = dense[d].as_dvec3();
             if dir.z <= 0.0 {
                 return;
             }
-            cell_average(dir, cell.seed, cell.solid_angle, samples, lightings, &tables, out);
+            cell_average(dir, d, cell, samples, lightings, &tables, out);
         });
         progress.advance((batch.len() / (frames * 3)) as u64);
     }
     progress.finish();
-    EnvSamples::new(cells.len(), frames, rgb)
+    EnvSamples::new(dense.len(), frames, rgb)
 }
 
 /// The cell average of dense direction `d` (unit `dir`) for every frame of every lighting, into `out`
 /// (`frames × 3`, lighting 0's frames first).
 fn cell_average(
     dir: DVec3,
-    seed: u64,
+    d: usize,
     cell: f64,
     samples: usize,
     lightings: &[(&EnvMap, &Sequence)],
     tables: &[Option<LatLongTable<'_>>],
     out: &mut [f32],
 ) {
-    let pattern = cell_pattern(dir, seed, cell, samples);
+    let pattern = cell_pattern(dir, d, cell, samples);
     let mut positions = Vec::with_capacity(samples);
     let mut t0 = 0;
     for ((map, seq), table) in lightings.iter().zip(tables) {

@@ -16,11 +16,9 @@
 //! - `visibility`: the exact per-direction shadow pass and the per-ray BVH oracle, both on the predicate of
 //!   `watertight`.
 //! - `directions`: the light directions, texel centres of a `relight::Grid` and the spherical Fibonacci lattice
-//!   of the dense controls; `control`: the control accumulator `I(x, t) = Σ_d P(x, ω_d) L_t(ω_d) Ω_d` over
-//!   weighted directions (Ω_d = 4π/D on the uniform lattice).
+//!   of the dense controls; `control`: the control accumulator `I(x, t) = Σ_d P(x, ω_d) L_t(ω_d) 4π/D`.
 //! - `env`: environment maps (shipped and synthetic), rotating [`Sequence`]s, and the cell-averaged radiance of
-//!   the dense directions that the controls integrate; `importance`: the importance-sampled controls, whose
-//!   bright lattice cells (by energy share over every frame) are split into sub-cells of exact solid angle.
+//!   the dense directions that the controls integrate.
 //! - `datasets`: `cargo xtask capture` as a library: [`ensure`] makes or reuses every dataset of a
 //!   [`CaptureConfig`] (content-addressed folders with manifests, keys from `hash`) and returns their paths as
 //!   [`Datasets`].
@@ -49,7 +47,6 @@ mod datasets;
 mod directions;
 mod env;
 mod hash;
-mod importance;
 mod mesh;
 mod progress;
 mod scene;
@@ -63,14 +60,12 @@ mod test_support;
 
 pub use bench::{BenchOptions, run as bench};
 pub use datasets::{
-    CaptureConfig, ControlDataset, ControlSpec, ConvergenceControl, Datasets, IaiDataset, IaiSpec,
-    LightingData, PLACEMENT_SEQUENCES, Scale, StageReport, convergence_controls, ensure,
-    git_revision,
+    CaptureConfig, ControlDataset, ControlSpec, Datasets, IaiDataset, IaiSpec, LightingData,
+    PLACEMENT_SEQUENCES, Scale, StageReport, convergence_controls, ensure, git_revision,
 };
 pub use directions::{DENSE_FULL, DENSE_QUICK, grid_label};
 pub use env::{EnvSpec, MapStats, Sequence, map_stats, read_map};
 pub use hash::dataset_key;
-pub use importance::Importance;
 pub use mesh::UpAxis;
 pub use progress::{Bar, Bars};
 pub use scene::SceneKind;

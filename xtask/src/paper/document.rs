@@ -174,15 +174,9 @@ pub(crate) fn report_text(
             .table(&triangulation_table(cfg, r))
             .subheading("Does the control converge?")
             .paragraph(format!(
-                "Each scene's control rendered again at {0}×{0} pixels, lit by {1} frames of each sequence spread over it: uniform over spherical Fibonacci lattices of D, 4D and 16D directions (cell-averaged as the run's controls are), and importance-sampled as the run's control is, over the D lattice with its bright cells split into sub-cells of exact solid angle (the cells chosen by their energy share over every frame of every lighting of the run; at most {2}× the lit directions). Eq. 16 of each against the uniform 16D control, mean over those frames. The run's control's column (the importance-sampled one where the run has it) is one of the estimates the floor rule above uses.",
+                "Each scene's control rendered again at {0}×{0} pixels with its D directions, 4D and 16D (spherical Fibonacci lattices, cell-averaged as the run's controls are), lit by {1} frames of each sequence spread over it: eq. 16 of the D and 4D controls against the 16D one, mean over those frames. The first column is one of the estimates the floor rule above uses.",
                 super::experiments::CONVERGENCE_RESOLUTION.min(cfg.capture.resolution),
-                super::experiments::CONVERGENCE_FRAMES,
-                cfg.capture
-                    .controls
-                    .iter()
-                    .filter_map(|c| c.importance.map(|i| format_sig(1.0 + i.budget, 2)))
-                    .next()
-                    .unwrap_or_else(|| "1".to_owned())
+                super::experiments::CONVERGENCE_FRAMES
             ))
             .table(&convergence_table(cfg, r))
             .paragraph(convergence_sentence(cfg, r)),
@@ -328,10 +322,7 @@ pub(crate) fn report_text(
         .collect();
     let mut items = vec![
         format!("images {0}×{0} px; IAIs on the isocube and the cube map at N = {1} (M = {m}) for TEAPOT and BUNNY, and at N = {2} (M = {m_fine}) for TEAPOT", cfg.capture.resolution, cfg.n, cfg.n_fine),
-        format!("controls: {}", data.controls.iter().map(|c| match c.importance {
-            Some(i) => format!("{} from {} cell-averaged directions: the {}-direction lattice with its bright cells split (importance-sampled; extra directions at most {}× the lit ones, cells ≥ {}× the mean share, ≤ {} sub-cells each)", c.scene, c.directions, c.dense, format_sig(i.budget, 2), format_sig(i.threshold, 2), i.max_split),
-            None => format!("{} from {} cell-averaged directions", c.scene, c.dense),
-        }).collect::<Vec<_>>().join(", ")),
+        format!("controls: {}", data.controls.iter().map(|c| format!("{} from {} cell-averaged directions", c.scene, c.dense)).collect::<Vec<_>>().join(", ")),
         format!("lightmaps: Haar (IsoHaar, CubeHaar) and SH up to degree {} ({} coefficients, isocube N = {} quadrature); {}", cfg.sh_order, (cfg.sh_order + 1).pow(2), cfg.n, build_options_text(&o.lmaps)),
         format!("environment sampling on the grid: `Sampling::{:?}` (the paper samples texel centres, `Sampling::Point`)", cfg.sampling),
         format!("counts: {:?}; SH counts {:?}", cfg.counts, cfg.sh_counts()),
@@ -780,96 +771,44 @@ fn coarse_floor_on_frames(
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// One row per setting: the convergence check's eq. 16 of the uniform D and 4D controls and of the
-/// importance-sampled one against the uniform 16D.
+/// One row per setting: the convergence check's eq. 16 of the D and 4D controls against 16D.
 fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
-    let mut t = Table::new([
-        "setting",
-        "uniform D against 16D",
-        "uniform 4D against 16D",
-        "importance-sampled against 16D",
-        "its directions / D",
-        "uniform D / importance-sampled",
-    ]);
-    for c in convergence_means(cfg, r) {
-        let (imp, ratio, gain) = match c.importance {
-            Some((dirs, v)) => (
-                Cell::num(v, 2),
-                Cell::num(dirs as f64 / c.d as f64, 3),
-                Cell::num(c.uniform / v, 2),
-            ),
-            None => (Cell::text("—"), Cell::text("—"), Cell::text("—")),
-        };
+    let mut t = Table::new(["setting", "D against 16D", "4D against 16D", "ratio"]);
+    for (scene, seq, d, d4) in convergence_means(cfg, r) {
         t.row([
-            Cell::text(setting_name(c.scene, c.seq)),
-            Cell::num(c.uniform, 2),
-            Cell::num(c.uniform_4d, 2),
-            imp,
-            ratio,
-            gain,
+            Cell::text(setting_name(scene, seq)),
+            Cell::num(d, 2),
+            Cell::num(d4, 2),
+            Cell::num(d / d4, 2),
         ]);
     }
     t
 }
 
-/// Whether the controls converge (4D closer to 16D than D is), how much closer the importance-sampled control
-/// is than the uniform D one and at what cost, and how the run's control's distance to 16D compares with the
-/// floors at the main N, from the run.
+/// Whether the controls converge (4D closer to 16D than D is) and how the D control's distance to 16D compares
+/// with the floors at the main N, from the run.
 pub(super) fn convergence_sentence(cfg: &PaperConfig, r: &Results) -> String {
     let means = convergence_means(cfg, r);
     if means.is_empty() {
         return "The convergence check was not run.".to_owned();
     }
-    let converge = means.iter().filter(|m| m.uniform_4d < m.uniform).count();
+    let converge = means.iter().filter(|m| m.3 < m.2).count();
     let (mut pass, mut floors) = (0, 0);
-    for c in &means {
-        let own = c.importance.map_or(c.uniform, |i| i.1);
+    for &(scene, seq, d, _) in &means {
         for method in [Method::IsoSw, Method::Csw] {
-            if let Some(f) = r.floor(c.scene, c.seq, method, cfg.n, cfg.coefficient_count()) {
+            if let Some(f) = r.floor(scene, seq, method, cfg.n, cfg.coefficient_count()) {
                 floors += 1;
-                if f >= 10.0 * own {
+                if f >= 10.0 * d {
                     pass += 1;
                 }
             }
         }
     }
-    let mut text = format!(
-        "The uniform 4D control is closer to the 16D one than the uniform D control is in {converge} of {} settings.",
-        means.len()
-    );
-    let imp: Vec<(f64, f64, f64)> = means
-        .iter()
-        .filter_map(|c| {
-            c.importance
-                .map(|(dirs, v)| (c.uniform / v, dirs as f64 / c.d as f64, c.uniform_4d / v))
-        })
-        .collect();
-    if !imp.is_empty() {
-        let closer = imp.iter().filter(|x| x.0 > 1.0).count();
-        let beats_4d = imp.iter().filter(|x| x.2 > 1.0).count();
-        let (lo, hi) =
-            imp.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), x| (lo.min(x.0), hi.max(x.0)));
-        let (clo, chi) =
-            imp.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), x| (lo.min(x.1), hi.max(x.1)));
-        write!(
-            text,
-            " The importance-sampled control is closer to it than the uniform D control in {closer} of {} settings (the uniform D's distance over its: {}–{}×), with {}–{}× D's directions, and closer than the uniform 4D control in {beats_4d} of {}.",
-            imp.len(),
-            format_sig(lo, 2),
-            format_sig(hi, 2),
-            format_sig(clo, 3),
-            format_sig(chi, 3),
-            imp.len()
-        )
-        .expect("writing to a String");
-    }
-    write!(
-        text,
-        " {pass} of {floors} floors at N = {} are at least 10× the run's control's distance to 16D.",
+    format!(
+        "The 4D control is closer to the 16D one than the D control is in {converge} of {} settings; {pass} of {floors} floors at N = {} are at least 10× the D control's distance to 16D.",
+        means.len(),
         cfg.n
     )
-    .expect("writing to a String");
-    text
 }
 
 /// One row per setting: its triangulation estimates.
@@ -1376,46 +1315,26 @@ mod tests {
     fn the_convergence_sentence_follows_the_data() {
         let cfg = PaperConfig::new(capture::Scale::Smoke, &crate::repo_root());
         let m = cfg.coefficient_count();
-        let d = 2048;
-        let with = |u: f64, u4: f64, imp: Option<f64>| {
+        let with = |d: f64, d4: f64| {
             let mut r = results(&cfg, m, (0.010, 0.011), (0.02, 0.05), 0.1);
-            push_control_estimates(
-                &cfg,
-                &mut r,
-                Metric::ControlConvergence,
-                &[(d, u), (4 * d, u4)],
-            );
-            if let Some(v) = imp {
-                let metric = Metric::ControlConvergenceImportance;
-                push_control_estimates(&cfg, &mut r, metric, &[(3 * d / 2, v)]);
-            }
+            push_control_estimates(&cfg, &mut r, Metric::ControlConvergence, &[(1, d), (4, d4)]);
             r
         };
         let settings = SCENES.len() * SEQUENCES.len();
-        let good = convergence_sentence(&cfg, &with(0.0005, 0.0001, None));
+        let good = convergence_sentence(&cfg, &with(0.0005, 0.0001));
         assert!(good.contains(&format!("in {settings} of {settings} settings")), "{good}");
         assert!(good.contains(&format!("{0} of {0} floors", 2 * settings)), "{good}");
-        let bad = convergence_sentence(&cfg, &with(0.002, 0.003, None));
+        let bad = convergence_sentence(&cfg, &with(0.002, 0.003));
         assert!(bad.contains(&format!("in 0 of {settings} settings")), "{bad}");
         assert!(bad.contains(&format!("0 of {} floors", 2 * settings)), "{bad}");
-        // The uniform D estimate joins the floor rule's estimates when the run's control is uniform ...
+        // The D estimate joins the floor rule's estimates.
         assert!(
-            floor_rule_sentence(&cfg, &with(0.002, 0.003, None))
+            floor_rule_sentence(&cfg, &with(0.002, 0.003))
                 .contains("the control, not the grid, limits")
         );
-        // ... and the importance-sampled one replaces it when the run's control is importance-sampled.
-        let rescued = with(0.002, 0.003, Some(0.0001));
-        assert!(!floor_rule_sentence(&cfg, &rescued).contains("the control, not the grid, limits"));
-        let text = convergence_sentence(&cfg, &rescued);
-        assert!(text.contains(&format!("in {settings} of {settings} settings (the uniform D's distance over its: 20–20×), with 1.50–1.50× D's directions, and closer than the uniform 4D control in {settings} of {settings}")), "{text}");
-        assert!(text.contains(&format!("{0} of {0} floors", 2 * settings)), "{text}");
-        let worse = convergence_sentence(&cfg, &with(0.0005, 0.0001, Some(0.002)));
-        assert!(worse.contains(&format!("in 0 of {settings} settings (")), "{worse}");
-        assert!(worse.contains(&format!("0 of {} floors", 2 * settings)), "{worse}");
         assert!(convergence_sentence(&cfg, &Results::default()).contains("not run"));
-        let table = convergence_table(&cfg, &with(0.0005, 0.0001, Some(0.00005))).to_string();
-        assert!(table.contains(&format_sig(0.0005 / 0.00005, 2)), "{table}");
-        assert!(table.contains("1.50"), "{table}");
+        let table = convergence_table(&cfg, &with(0.0005, 0.0001)).to_string();
+        assert!(table.contains(&format_sig(0.0005 / 0.0001, 2)), "{table}");
     }
 
     #[test]

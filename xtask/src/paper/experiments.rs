@@ -312,11 +312,9 @@ pub(crate) const CONVERGENCE_RESOLUTION: u32 = 32;
 /// Frames of each lighting sequence in the control-convergence check (spread evenly over the sequence).
 pub(crate) const CONVERGENCE_FRAMES: usize = 4;
 
-/// The control-convergence check (issues 14 and 19): each scene's control at D directions (uniform), as the
-/// run has it (importance-sampled over the D lattice, when the run's control is), 4D and 16D (uniform), at
-/// [`CONVERGENCE_RESOLUTION`]² pixels, lit by [`CONVERGENCE_FRAMES`] frames of each lighting sequence; eq. 16
-/// of each against the 16D one: [`Metric::ControlConvergence`] (the uniform D and 4D) and
-/// [`Metric::ControlConvergenceImportance`]; each sample's count is its control's number of directions.
+/// The control-convergence check (issue 14): each scene's control at D directions (the run's), 4D and 16D, at
+/// [`CONVERGENCE_RESOLUTION`]² pixels, lit by [`CONVERGENCE_FRAMES`] frames of each lighting sequence; eq. 16 of
+/// the D and 4D controls against the 16D one ([`Metric::ControlConvergence`], count 1 and 4).
 ///
 /// # Errors
 /// Capture errors.
@@ -344,31 +342,28 @@ pub(crate) fn control_convergence(
     let sequences: Vec<capture::Sequence> = seqs.iter().map(|s| s.1.clone()).collect();
     let mut out = Vec::new();
     for spec in &cfg.capture.controls {
-        let mut controls =
-            vec![(spec.dense, None), (4 * spec.dense, None), (16 * spec.dense, None)];
-        if spec.importance.is_some() {
-            controls.push((spec.dense, spec.importance));
-        }
+        let counts = [spec.dense, 4 * spec.dense, 16 * spec.dense];
         let (scene, images) = capture::convergence_controls(
             &cfg.capture,
             &spec.scene,
             resolution,
-            &controls,
+            &counts,
             &sequences,
             bars,
         )?;
-        let reference = &images[2].0;
-        let mut compared = vec![(Metric::ControlConvergence, images[0].1, &images[0].0)];
-        compared.push((Metric::ControlConvergence, images[1].1, &images[1].0));
-        if let Some((set, directions)) = images.get(3) {
-            compared.push((Metric::ControlConvergenceImportance, *directions, set));
-        }
-        for (metric, k, set) in compared {
+        let reference = &images[2];
+        for (k, set) in [(1, &images[0]), (4, &images[1])] {
             let mut index = 0;
             for (stride, seq) in &seqs {
                 for j in 0..seq.frames {
-                    let key =
-                        Key::new(&scene, &seq.name, Method::BruteForce, cfg.n, Choice::All, metric);
+                    let key = Key::new(
+                        &scene,
+                        &seq.name,
+                        Method::BruteForce,
+                        cfg.n,
+                        Choice::All,
+                        Metric::ControlConvergence,
+                    );
                     let value = image_error(&set[index], &reference[index])?;
                     out.push(Sample { key, count: k, frame: j * stride, value });
                     index += 1;

@@ -24,13 +24,9 @@ pub(crate) enum Metric {
     ControlByGrids,
     /// The same from one grid's brute-force images at N and 2N (key: that grid's method and N, [`Choice::All`]).
     ControlByResolution,
-    /// The control-convergence check: eq. 16 of a small-image uniform control at D or 4·D directions against
-    /// one at 16·D; the sample's count is the control's number of directions (key: [`Method::BruteForce`], the
-    /// main N, [`Choice::All`]).
+    /// The control-convergence check: eq. 16 of a small-image control at k·D directions against one at 16·D,
+    /// k the sample's count (1 or 4; key: [`Method::BruteForce`], the main N, [`Choice::All`]).
     ControlConvergence,
-    /// The same for the run's importance-sampled control over D lattice directions (issue 19) against the
-    /// uniform 16·D one; the sample's count is its number of directions (D plus the sub-cells' extra; same key).
-    ControlConvergenceImportance,
     /// Eq. 16 with the frame's bright texels relit as interpolated directional lights (`bright`): at count M
     /// (choice all) the rest by brute force, at the main count (area-weighted) the rest's top terms.
     ImageBright,
@@ -52,7 +48,6 @@ impl Metric {
             Metric::ControlByGrids => "control_error_grids",
             Metric::ControlByResolution => "control_error_resolutions",
             Metric::ControlConvergence => "control_convergence",
-            Metric::ControlConvergenceImportance => "control_convergence_importance",
             Metric::ImageBright => "eq16_image_bright_interpolated",
             Metric::ImageBrightPlain => "eq16_image_plain_matched_reads",
             Metric::BrightTexels => "bright_texels",

@@ -81,8 +81,7 @@ pub(crate) fn headline_table_for(cfg: &PaperConfig, r: &Results, metric: Metric)
     table
 }
 
-/// The estimates of a setting's control error: the convergence check's distance of the run's control (the
-/// importance-sampled one where the run has it, else the uniform D) to the uniform 16D, and the triangulation
+/// The estimates of a setting's control error: the convergence check's D against 16D, and the triangulation
 /// pairs' c² (which estimate, mean over the frames).
 pub(crate) fn control_estimates(
     cfg: &PaperConfig,
@@ -91,17 +90,10 @@ pub(crate) fn control_estimates(
     seq: &str,
 ) -> Vec<(String, f64)> {
     let mut out = Vec::new();
-    if let Some(c) =
-        convergence_means(cfg, r).into_iter().find(|c| c.scene == scene && c.seq == seq)
-    {
-        out.push(match c.importance {
-            Some((_, v)) => (
-                "importance-sampled control against uniform 16D at the convergence check's size"
-                    .to_owned(),
-                v,
-            ),
-            None => ("D against 16D at the convergence check's size".to_owned(), c.uniform),
-        });
+    let convergence =
+        Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, Metric::ControlConvergence);
+    if let Some(v) = r.mean(&convergence, 1) {
+        out.push(("D against 16D at the convergence check's size".to_owned(), v));
     }
     for n in [cfg.n, cfg.n_fine] {
         let m = 6 * (n as usize).pow(2);
@@ -120,41 +112,20 @@ pub(crate) fn control_estimates(
     out
 }
 
-/// One setting's means of the convergence check (eq. 16 against the uniform 16D control, mean over the frames).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Convergence {
-    pub(crate) scene: &'static str,
-    pub(crate) seq: &'static str,
-    /// The lattice size D.
-    pub(crate) d: usize,
-    /// The uniform D control.
-    pub(crate) uniform: f64,
-    /// The uniform 4D control.
-    pub(crate) uniform_4d: f64,
-    /// The importance-sampled control over the D lattice, if the run has one: (its directions, its mean).
-    pub(crate) importance: Option<(usize, f64)>,
-}
-
-/// The convergence check's means per setting, for the settings it measured.
-pub(crate) fn convergence_means(cfg: &PaperConfig, r: &Results) -> Vec<Convergence> {
+/// The convergence check's means per setting: (scene, lighting, eq. 16 of the D control against 16D, of the 4D
+/// control against 16D), for the settings it measured.
+pub(crate) fn convergence_means(
+    cfg: &PaperConfig,
+    r: &Results,
+) -> Vec<(&'static str, &'static str, f64, f64)> {
     let mut out = Vec::new();
     for scene in SCENES {
         for seq in SEQUENCES {
-            let key = |metric| Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
-            let uniform = r.curve(&key(Metric::ControlConvergence));
-            let &[(d, v), (_, v4)] = uniform.as_slice() else { continue };
-            let importance = r
-                .curve(&key(Metric::ControlConvergenceImportance))
-                .first()
-                .map(|&(count, v)| (count as usize, v));
-            out.push(Convergence {
-                scene,
-                seq,
-                d: d as usize,
-                uniform: v,
-                uniform_4d: v4,
-                importance,
-            });
+            let metric = Metric::ControlConvergence;
+            let key = Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
+            if let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) {
+                out.push((scene, seq, d, d4));
+            }
         }
     }
     out

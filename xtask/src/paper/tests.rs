@@ -87,16 +87,10 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
                     );
                 }
                 // The paper's scheme: the error falls from the first count to the last and to every coefficient.
-                // Where the N = 4 grid's own discretisation is nearly all of the error (the floor ≥ 90 % of the
-                // first count's), a truncation's error can land up to a few percent on either side of it.
                 let area = r.curve(&key(AREA));
                 let (first, last) = (area[0].1, area[area.len() - 1].1);
-                let slack = if full >= 0.9 * first { 1.02 } else { 1.0 };
-                assert!(last <= slack * first, "{scene} {lighting} {method:?}: {area:?}");
-                assert!(
-                    full <= slack * first,
-                    "{scene} {lighting} {method:?}: floor {full} above {first}"
-                );
+                assert!(last <= first, "{scene} {lighting} {method:?}: {area:?}");
+                assert!(full <= first, "{scene} {lighting} {method:?}: floor {full} above {first}");
             }
             let sh = r.curve(&Key::image(scene, lighting, Method::Sh, config.n, Choice::Degree));
             assert!(

@@ -3,12 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, ensure as check};
+use anyhow::ensure as check;
 use relight::{Grid, GridKind};
 
 use crate::directions::DENSE_FULL;
 use crate::env::{DEFAULT_CELL_SAMPLES, EnvSpec, Sequence};
-use crate::importance::Importance;
 use crate::mesh::UpAxis;
 use crate::scene::{SceneKind, TEAPOT_TESSELLATION};
 
@@ -57,8 +56,6 @@ pub struct ControlSpec {
     pub scene: SceneKind,
     /// Number of spherical-Fibonacci directions D.
     pub dense: usize,
-    /// Whether and how the lattice's bright cells are split (`None`: the uniform control).
-    pub importance: Option<Importance>,
 }
 
 /// What [`ensure`] makes.
@@ -172,8 +169,8 @@ impl CaptureConfig {
             .collect();
         iais.extend(grids(n_fine).map(|grid| IaiSpec { scene: teapot.clone(), grid }));
         let controls = vec![
-            ControlSpec { scene: teapot, dense: dense_fine, importance: Some(Importance::DEFAULT) },
-            ControlSpec { scene: SceneKind::Bunny, dense, importance: Some(Importance::DEFAULT) },
+            ControlSpec { scene: teapot, dense: dense_fine },
+            ControlSpec { scene: SceneKind::Bunny, dense },
         ];
         Self {
             data_dir: repo_root.join("data"),
@@ -204,7 +201,7 @@ impl CaptureConfig {
             .iter()
             .map(|&k| Ok(IaiSpec { scene: scene.clone(), grid: Grid::new(k, n)? }))
             .collect::<anyhow::Result<_>>()?;
-        self.controls = vec![ControlSpec { scene, dense, importance: Some(Importance::DEFAULT) }];
+        self.controls = vec![ControlSpec { scene, dense }];
         Ok(self)
     }
 
@@ -236,9 +233,6 @@ impl CaptureConfig {
         }
         for c in &self.controls {
             check!(c.dense >= 2, "control of {:?}: D = {} is too small", c.scene, c.dense);
-            if let Some(i) = &c.importance {
-                i.validate().with_context(|| format!("control of {:?}", c.scene))?;
-            }
             check!(!self.lightings.is_empty(), "controls need at least one lighting");
         }
         Ok(())

@@ -108,12 +108,8 @@ impl LightingData {
 pub struct ControlDataset {
     /// The scene's name.
     pub scene: String,
-    /// Number of lattice directions D.
+    /// Number of dense directions D.
     pub dense: usize,
-    /// How the lattice's bright cells were split (`None`: uniform).
-    pub importance: Option<crate::importance::Importance>,
-    /// The control's directions (D plus the importance sampling's extra), from the manifest.
-    pub directions: usize,
     /// The dataset folder.
     pub dir: PathBuf,
     /// The coverage mask (the same as the scene's `.iai` masks at this resolution).

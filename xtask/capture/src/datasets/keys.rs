@@ -100,7 +100,7 @@ pub(crate) fn control_params(
     light_keys: &[Value],
     version: u32,
 ) -> anyhow::Result<Value> {
-    let mut params = json!({
+    Ok(json!({
         "kind": "control",
         "capture_version": version,
         "scene": scene_key(&spec.scene, scene, &config.data_dir)?,
@@ -111,12 +111,7 @@ pub(crate) fn control_params(
         "cell_samples": config.cell_samples,
         "lightings": light_keys,
         "background": 0,
-    });
-    // Only importance-sampled controls carry the key, so a uniform control's key is what it always was.
-    if let Some(importance) = &spec.importance {
-        params["importance"] = importance.key();
-    }
-    Ok(params)
+    }))
 }
 
 pub(crate) fn control_name(
@@ -125,12 +120,5 @@ pub(crate) fn control_name(
     scene: &Scene,
     key: &str,
 ) -> String {
-    let lattice = if spec.importance.is_some() { "is" } else { "" };
-    format!(
-        "control-{}-d{}{lattice}-{}px-{}",
-        scene.name,
-        spec.dense,
-        config.resolution,
-        &key[..16]
-    )
+    format!("control-{}-d{}-{}px-{}", scene.name, spec.dense, config.resolution, &key[..16])
 }

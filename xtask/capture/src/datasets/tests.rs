@@ -28,7 +28,7 @@ fn tiny(out: &Path) -> CaptureConfig {
         out_dir: out.to_path_buf(),
         resolution: 12,
         iais: GridKind::ALL.map(|k| IaiSpec { scene: TINY_TEAPOT, grid: grid(k, 4) }).to_vec(),
-        controls: vec![ControlSpec { scene: TINY_TEAPOT, dense: 1000, importance: None }],
+        controls: vec![ControlSpec { scene: TINY_TEAPOT, dense: 1000 }],
         lightings: vec![
             Sequence { name: "turn".into(), env: EnvSpec::FaceDisc, frames: 3, step_deg: 40.0 },
             Sequence::still(EnvSpec::Constant { rgb: [1.0, 1.0, 1.0] }),
@@ -45,11 +45,7 @@ fn constant_bunny(out: &Path) -> CaptureConfig {
         iais: GridKind::ALL
             .map(|k| IaiSpec { scene: SceneKind::Bunny, grid: grid(k, 32) })
             .to_vec(),
-        controls: vec![ControlSpec {
-            scene: SceneKind::Bunny,
-            dense: DENSE_QUICK,
-            importance: None,
-        }],
+        controls: vec![ControlSpec { scene: SceneKind::Bunny, dense: DENSE_QUICK }],
         lightings: vec![Sequence::still(EnvSpec::Constant { rgb: [1.0, 1.0, 1.0] })],
         ..tiny(out)
     }
@@ -177,9 +173,7 @@ fn rotated_sequence_frames_equal_the_rotated_maps_control() {
         cell_radiance(&dense, &[(&map, &still)], config.cell_samples, &mut NoProgress).unwrap();
     let scene = Scene::load(&TINY_TEAPOT, &config.data_dir).unwrap();
     let capture = Capture::new(&scene, 12, 12).unwrap();
-    let (direct, _) = capture
-        .render_controls(&ControlDirections::uniform(&dense), &env, &mut NoProgress)
-        .unwrap();
+    let (direct, _) = capture.render_controls(&dense, &env, &mut NoProgress).unwrap();
     let control = datasets.control("teapot").unwrap();
     let stored = control.load_frame("turn", t).unwrap();
     let scale = direct.frame(0).iter().fold(0.0f32, |m, &v| m.max(v));
