@@ -33,15 +33,29 @@ pub struct ReadOptions {
     pub limits: Limits,
     /// Verify every payload checksum (and every sparse index) when opening. Default: `true`.
     pub verify_payload: bool,
+    /// The largest buffer, in bytes, a streaming reader (`IaiReader::open_streaming`) reads payload into per call
+    /// (per thread reading): its verification pass, image reads and tile staging are done in pieces of at most
+    /// this size, so its memory is bounded by it and by the caller's own output buffers, whatever the file's size.
+    /// Values below 64 count as 64. Readers in memory or by memory map ignore it. Default: 1 MiB
+    /// ([`ReadOptions::DEFAULT_BUFFER_BYTES`]).
+    pub buffer_bytes: usize,
 }
 
 impl Default for ReadOptions {
     fn default() -> ReadOptions {
-        ReadOptions { limits: Limits::default(), verify_payload: true }
+        ReadOptions {
+            limits: Limits::default(),
+            verify_payload: true,
+            buffer_bytes: ReadOptions::DEFAULT_BUFFER_BYTES,
+        }
     }
 }
 
 impl ReadOptions {
+    /// The default [`buffer_bytes`](ReadOptions::buffer_bytes): 1 MiB, a few reference images of a 256×256 RGB f16
+    /// `.iai` per verification read, and a tile's runs of 16 images at a time.
+    pub const DEFAULT_BUFFER_BYTES: usize = 1 << 20;
+
     /// Structure only: payload checksums are left to explicit `verify*` calls (the memory-map default).
     pub fn structure_only() -> ReadOptions {
         ReadOptions { verify_payload: false, ..ReadOptions::default() }

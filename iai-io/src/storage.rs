@@ -1,4 +1,5 @@
-//! The bytes a reader works on: an owned, 64-byte-aligned buffer or a memory map.
+//! The bytes a reader works on: an owned, 64-byte-aligned buffer or a memory map; and positioned reads of an open
+//! file, for the readers that stream.
 
 use std::fs::File;
 use std::io::Read;
@@ -81,5 +82,41 @@ impl Deref for Storage {
             Storage::Owned(b) => b.as_slice(),
             Storage::Mapped(m) => m,
         }
+    }
+}
+
+/// Reads exactly `buf.len()` bytes of `file` at byte `offset`, without moving a shared cursor, so threads may read
+/// one `File` at once (`pread` on Unix, `seek_read` on Windows).
+///
+/// # Errors
+/// The I/O error; `UnexpectedEof` if the file ends first.
+pub(crate) fn read_exact_at(file: &File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::FileExt::read_exact_at(file, buf, offset)
+    }
+    #[cfg(windows)]
+    {
+        let (mut buf, mut offset) = (buf, offset);
+        while !buf.is_empty() {
+            match std::os::windows::fs::FileExt::seek_read(file, buf, offset) {
+                Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+                Ok(n) => {
+                    buf = &mut buf[n..];
+                    offset += n as u64;
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
+    }
+    #[cfg(not(any(unix, windows)))]
+    {
+        let _ = (file, buf, offset);
+        Err(std::io::Error::new(
+            std::io::ErrorKind::Unsupported,
+            "positioned reads need Unix or Windows",
+        ))
     }
 }

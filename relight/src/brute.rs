@@ -37,8 +37,10 @@ pub fn quadrature_weights(grid: &Grid, radiance: &[[f64; 3]]) -> Result<Vec<[f64
 /// into `out`: covered pixels × 3 (RGB) in covered-pixel order, accumulated in f64 in direction order and
 /// rounded once to f32. A grey IAI lights every colour channel from its one channel.
 ///
-/// Streams every reference image once per chunk of 2048 covered pixels, chunks in parallel (rayon); the
-/// result does not depend on the thread count.
+/// Streams every reference image once per chunk of 2048 covered pixels, chunks in parallel (rayon): one read of
+/// a run of 2048 · channels samples per image and chunk ([`IaiReader::read_pixels_into`], a positioned read for a
+/// streaming reader), so memory is the output, an f64 accumulator and one run per thread, whatever M. The result
+/// does not depend on the thread count or on how the reader reads.
 ///
 /// # Errors
 /// [`Error::Argument`] for wrong lengths; [`Error::NonFinite`] naming the reference image, pixel and channel of
@@ -68,7 +70,7 @@ pub fn brute_force_into(iai: &IaiReader, weights: &[[f64; 3]], out: &mut [f32]) 
             let mut acc = vec![0.0f64; len * 3];
             let mut buf = vec![0.0f32; len * ch];
             for (i, w) in weights.iter().enumerate() {
-                iai.image(i).copy_to_f32(start * ch..(start + len) * ch, &mut buf);
+                iai.read_pixels_into(i, start..start + len, &mut buf)?;
                 if ch == 1 {
                     for (a, &v) in acc.chunks_exact_mut(3).zip(&buf) {
                         let v = v as f64;
@@ -110,7 +112,9 @@ pub(crate) fn locate_non_finite(iai: &IaiReader, start: usize, len: usize) -> Op
     let ch = iai.channels();
     let mut buf = vec![0.0f32; len * ch];
     for i in 0..iai.direction_count() {
-        iai.image(i).copy_to_f32(start * ch..(start + len) * ch, &mut buf);
+        if let Err(e) = iai.read_pixels_into(i, start..start + len, &mut buf) {
+            return Some(e.into());
+        }
         if let Some(j) = buf.iter().position(|v| !v.is_finite()) {
             return Some(Error::non_finite(
                 format!(

@@ -2,8 +2,9 @@
 //! sequences, inspect files, and compute the brute-force reference. A thin layer over the `relight` and `iai-io`
 //! libraries; `relight --help` and `relight <command> --help` describe every option.
 //!
-//! The only `unsafe` code is the memory map of `.lmap`/`.iai` files (`cli::common::open_lmap`, `cli::common::open_iai`), which
-//! iai-io offers as an `unsafe fn` because no library can stop another program from changing a mapped file.
+//! The only `unsafe` code is the memory map of `.lmap` files (`cli::common::open_lmap`), which iai-io offers as an
+//! `unsafe fn` because no library can stop another program from changing a mapped file; `.iai` files are read by
+//! positioned reads (`cli::common::open_iai`), with bounded buffers.
 #![deny(unsafe_code)]
 // A command line prints its results.
 #![allow(clippy::print_stdout)]

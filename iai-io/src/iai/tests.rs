@@ -10,6 +10,7 @@ use half::f16;
 
 use super::*;
 use crate::error::Error;
+use crate::limits::ReadOptions;
 use crate::testutil::{assert_close, rng, scratch, uniform};
 use crate::types::{Channels, Mask, SampleType};
 use crate::wire;
@@ -40,21 +41,46 @@ pub(super) fn fixture(seed: u64, sample_type: SampleType) -> (IaiHeader, Vec<Vec
     (header, images)
 }
 
-/// Reads the same file through memory, bytes and mmap, checking each against the expected images.
+/// Streaming readers with buffers from the smallest to one larger than the file.
+pub(super) fn streaming_readers(path: &Path) -> Vec<IaiReader> {
+    [64, 100, 1000, 1 << 20]
+        .into_iter()
+        .map(|buffer_bytes| {
+            IaiReader::open_streaming(path, &ReadOptions { buffer_bytes, ..ReadOptions::default() })
+                .unwrap()
+        })
+        .collect()
+}
+
+/// Reads the same file through memory, bytes, mmap and streaming, checking each against the expected images.
 #[track_caller]
 fn check(path: &Path, header: &IaiHeader, images: &[Vec<f32>], eps: f32) {
     let bytes = std::fs::read(path).unwrap();
     // SAFETY: the test owns the file and does not modify it while mapped.
     #[allow(unsafe_code)]
     let mapped = unsafe { IaiReader::open_mmap(path) }.unwrap();
-    for reader in [IaiReader::open(path).unwrap(), IaiReader::from_bytes(&bytes).unwrap(), mapped] {
+    let mut readers =
+        vec![IaiReader::open(path).unwrap(), IaiReader::from_bytes(&bytes).unwrap(), mapped];
+    readers.extend(streaming_readers(path));
+    for reader in readers {
         assert_eq!(reader.header(), header);
+        assert!(reader.is_verified() || !reader.is_streaming());
         reader.verify().unwrap();
         let mut out = vec![0.0; header.samples_per_image()];
         for (i, im) in images.iter().enumerate() {
             reader.read_image_into(i, &mut out).unwrap();
             assert_close(&out, im, eps);
+            let c = header.channels.count();
+            let p = header.covered_pixels();
+            let mut part = vec![0.0; (p - 1) * c];
+            reader.read_pixels_into(i, 1..p, &mut part).unwrap();
+            assert_close(&part, &im[c..], eps);
         }
+        let mut wrong = vec![0.0; 2];
+        assert!(matches!(
+            reader.read_pixels_into(0, 0..1, &mut wrong),
+            Err(Error::Argument { .. })
+        ));
     }
 }
 
@@ -82,8 +108,12 @@ fn tile_matches_naive_transpose() {
         let images: Vec<Vec<f32>> =
             (0..m).map(|_| uniform(&mut r, header.samples_per_image(), -1.0, 1.0)).collect();
         write(&path, &header, &images);
-        let iai = IaiReader::open(&path).unwrap();
-        for range in [0..63, 0..1, 5..17, 62..63, 10..10] {
+        let mut readers = vec![IaiReader::open(&path).unwrap()];
+        readers.extend(streaming_readers(&path));
+        for (iai, range) in readers
+            .iter()
+            .flat_map(|iai| [0..63, 0..1, 5..17, 62..63, 10..10].into_iter().map(move |r| (iai, r)))
+        {
             let mut out = vec![f32::NAN; range.len() * 3 * m];
             iai.read_tile_into(range.clone(), &mut out).unwrap();
             for (p, px) in range.clone().enumerate() {
@@ -103,8 +133,10 @@ fn tile_matches_naive_transpose() {
             }
         }
         let mut out = vec![0.0; 3 * m];
-        assert!(matches!(iai.read_tile_into(62..64, &mut out), Err(Error::Argument { .. })));
-        assert!(matches!(iai.read_tile_into(0..2, &mut out), Err(Error::Argument { .. })));
+        for iai in &readers {
+            assert!(matches!(iai.read_tile_into(62..64, &mut out), Err(Error::Argument { .. })));
+            assert!(matches!(iai.read_tile_into(0..2, &mut out), Err(Error::Argument { .. })));
+        }
     }
 }
 

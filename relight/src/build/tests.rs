@@ -396,3 +396,67 @@ fn nan_in_an_iai_is_reported_and_nothing_is_written() {
     ));
     assert!(!path.exists());
 }
+
+/// The out-of-core path: an `.iai` streamed by positioned reads with a reader buffer far below the file's size
+/// (64 bytes and 1000 bytes against 94 KB in f16, 188 KB in f32) builds `.lmap`s byte-identical to the in-memory build, for a Haar basis on
+/// the file's grid, one resampled onto another grid, and SH; brute force gives the same bits too.
+#[test]
+fn streaming_with_a_small_buffer_builds_byte_identical_lightmaps() {
+    let (dir, iai_path) = scratch("s.iai");
+    for sample_type in [iai_io::SampleType::F16, iai_io::SampleType::F32] {
+        let scene = Scene {
+            width: 17,
+            height: 12,
+            sample_type,
+            ..Scene::new(DirectionSource::Isocube { n: 4 })
+        };
+        write_iai(&iai_path, &scene, 40);
+        let file_len = std::fs::metadata(&iai_path).unwrap().len();
+        let memory = IaiReader::open(&iai_path).unwrap();
+        let env = hdr_env(64, [0.3, -0.4, 0.8], 0.1);
+        let brute = brute_force_env(&memory, &env, 0.4, Sampling::Area).unwrap();
+        for buffer_bytes in [64, 1000] {
+            assert!((buffer_bytes as u64) * 50 < file_len, "{file_len} bytes");
+            let options = ReadOptions { buffer_bytes, ..ReadOptions::structure_only() };
+            let streaming = IaiReader::open_streaming(&iai_path, &options).unwrap();
+            assert!(streaming.is_streaming() && !streaming.is_verified());
+            for basis in [None, Some(Basis::CubeHaar { n: 4 }), Some(Basis::Sh { order: 3 })] {
+                let options = BuildOptions { basis, block_pixels: 50, ..BuildOptions::default() };
+                let want = dir.path().join("memory.lmap");
+                let got = dir.path().join("streaming.lmap");
+                build_lightmaps(&memory, &want, &options, &mut NoProgress).unwrap();
+                build_lightmaps(&streaming, &got, &options, &mut NoProgress).unwrap();
+                assert!(
+                    std::fs::read(&want).unwrap() == std::fs::read(&got).unwrap(),
+                    "{sample_type:?}, buffer {buffer_bytes}, basis {basis:?}: the .lmap differs"
+                );
+            }
+            assert!(streaming.is_verified(), "the build verified the payload as it streamed");
+            let streamed = brute_force_env(&streaming, &env, 0.4, Sampling::Area).unwrap();
+            assert!(
+                brute.iter().zip(&streamed).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{sample_type:?}, buffer {buffer_bytes}: brute force differs"
+            );
+        }
+    }
+}
+
+/// A damaged `.iai` read by streaming is an error before anything is written, as from memory.
+#[test]
+fn streaming_a_damaged_iai_is_an_error_and_nothing_is_written() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 2 }), 41);
+    let mut bytes = std::fs::read(&iai_path).unwrap();
+    poke_sample(&mut bytes, 13, f32::NAN);
+    std::fs::write(&iai_path, &bytes).unwrap();
+    let options = ReadOptions { buffer_bytes: 64, ..ReadOptions::structure_only() };
+    let iai = IaiReader::open_streaming(&iai_path, &options).unwrap();
+    let path = dir.path().join("bad.lmap");
+    match build_lightmaps(&iai, &path, &BuildOptions::default(), &mut NoProgress).unwrap_err() {
+        Error::File(e) => assert!(e.to_string().contains("reference image 13"), "{e}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(!path.exists());
+    let weights = vec![[1.0; 3]; iai.direction_count()];
+    assert!(matches!(brute_force(&iai, &weights), Err(Error::File(_))));
+}

@@ -9,7 +9,7 @@ use iai_io::{Camera, Orientation};
 use relight::{Background, BruteGrid, BuildOptions, FrameLayout, Grid, Sampling};
 
 use super::common::{
-    BackgroundArg, EnvArgs, GridArgs, OutputPicture, Progress, open_iai, open_lmap,
+    BackgroundArg, EnvArgs, GridArgs, OutputPicture, Progress, ReadArgs, open_iai, open_lmap,
     parse_background, parse_sampling_arg,
 };
 
@@ -52,6 +52,8 @@ pub(crate) struct BruteArgs {
     /// verified by default, one extra pass over the file, so that a damaged capture is an error, not an output.
     #[arg(long)]
     no_verify: bool,
+    #[command(flatten)]
+    read: ReadArgs,
 }
 
 pub(crate) fn run(a: &BruteArgs, progress: Progress) -> anyhow::Result<()> {
@@ -59,7 +61,7 @@ pub(crate) fn run(a: &BruteArgs, progress: Progress) -> anyhow::Result<()> {
     if !a.rotate.is_finite() {
         bail!("--rotate {} is not a finite number of degrees", a.rotate);
     }
-    let iai = open_iai(&a.iai)?;
+    let iai = open_iai(&a.iai, a.read.read_buffer)?;
     if a.no_verify {
         iai.assume_verified();
     }

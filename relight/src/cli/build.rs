@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use iai_io::{Codec, LmapWriteOptions, QuantScale, Quantization, Sparsity};
 use relight::{BuildOptions, DEFAULT_BLOCK_PIXELS, Grid, Weighting};
 
-use super::common::{GridArgs, Progress, check_folder, open_iai};
+use super::common::{GridArgs, Progress, ReadArgs, check_folder, open_iai};
 
 /// Build the lightmaps of an `.iai` once; `relight render` and `relight sequence` then relight from them.
 ///
@@ -43,6 +43,8 @@ pub(crate) struct BuildArgs {
     /// verified by default, one extra pass over the file, so that a damaged capture is an error, not an output.
     #[arg(long)]
     no_verify: bool,
+    #[command(flatten)]
+    read: ReadArgs,
 }
 
 /// The `--precision` values.
@@ -62,7 +64,7 @@ pub(crate) enum WeightingArg {
 
 pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
     check_folder(&a.output)?;
-    let iai = open_iai(&a.iai)?;
+    let iai = open_iai(&a.iai, a.read.read_buffer)?;
     if a.no_verify {
         iai.assume_verified();
     }

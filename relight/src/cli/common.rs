@@ -1,12 +1,14 @@
-//! What the subcommands share: progress bars, opening `.lmap`/`.iai` files by memory map, the environment map
-//! and background options, the sampling option, and output pictures.
+//! What the subcommands share: progress bars, opening `.lmap` files by memory map and `.iai` files for streaming,
+//! the environment map and background options, the sampling option, and output pictures.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use iai_io::picture::{ExrPrecision, PngOptions};
-use iai_io::{Basis, EnvLayout, EnvMap, Image, LmapReader, PictureOptions, SamplePolicy};
+use iai_io::{
+    Basis, EnvLayout, EnvMap, Image, LmapReader, PictureOptions, ReadOptions, SamplePolicy,
+};
 use relight::{Grid, ResampleOptions, Sampling, SphereGrid};
 
 /// Whether long work draws progress bars on stderr.
@@ -46,12 +48,39 @@ pub(crate) fn open_lmap(path: &Path) -> anyhow::Result<LmapReader> {
     unsafe { LmapReader::open_mmap(path) }.with_context(|| format!("opening {}", path.display()))
 }
 
-/// Opens an `.iai` by memory map (structure validated; image checksums on request).
-#[allow(unsafe_code)]
-pub(crate) fn open_iai(path: &Path) -> anyhow::Result<iai_io::IaiReader> {
-    // SAFETY: as for `open_lmap`: files are replaced by rename, never modified in place while mapped.
-    unsafe { iai_io::IaiReader::open_mmap(path) }
+/// Opens an `.iai` for streaming by positioned reads into buffers of at most `buffer_bytes` (structure validated;
+/// image checksums on request, `verify_once` before any whole-payload use). Nothing is mapped, so the process's
+/// memory stays bounded by those buffers and the caller's tiles, whatever the file's size.
+pub(crate) fn open_iai(path: &Path, buffer_bytes: usize) -> anyhow::Result<iai_io::IaiReader> {
+    let options = ReadOptions { buffer_bytes, ..ReadOptions::structure_only() };
+    iai_io::IaiReader::open_streaming(path, &options)
         .with_context(|| format!("opening {}", path.display()))
+}
+
+/// How `relight build` and `relight brute` read the `.iai`.
+#[derive(Clone, Debug, Args)]
+pub(crate) struct ReadArgs {
+    /// The largest buffer, per thread, the .iai is read into (positioned reads; K, M, G: powers of 1024). Memory
+    /// is bounded by it and the tiles, not by the file's size; the outputs are the same for any value.
+    #[arg(long, default_value = "1M", value_parser = parse_bytes, value_name = "BYTES")]
+    pub(crate) read_buffer: usize,
+}
+
+/// Parses a byte count with an optional K, M or G suffix (powers of 1024).
+pub(crate) fn parse_bytes(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    let (digits, shift) = match t.char_indices().last() {
+        Some((i, 'K' | 'k')) => (&t[..i], 10),
+        Some((i, 'M' | 'm')) => (&t[..i], 20),
+        Some((i, 'G' | 'g')) => (&t[..i], 30),
+        _ => (t, 0),
+    };
+    digits
+        .parse::<usize>()
+        .ok()
+        .and_then(|n| n.checked_mul(1 << shift))
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("{s:?} is not a positive byte count such as 65536, 64K, 1M or 2G"))
 }
 
 /// The layout of an environment map file.

@@ -46,7 +46,7 @@ pub(crate) fn describe(path: &Path, verify: bool) -> anyhow::Result<String> {
 }
 
 fn describe_iai(path: &Path, size: u64, verify: bool) -> anyhow::Result<String> {
-    let iai = open_iai(path)?;
+    let iai = open_iai(path, iai_io::ReadOptions::DEFAULT_BUFFER_BYTES)?;
     if verify {
         iai.verify().with_context(|| format!("verifying {}", path.display()))?;
     }

@@ -261,7 +261,7 @@ fn compare_brute(
     env: &relight::Environment<'_>,
     a: &RenderArgs,
 ) -> anyhow::Result<f64> {
-    let iai = open_iai(path)?;
+    let iai = open_iai(path, iai_io::ReadOptions::DEFAULT_BUFFER_BYTES)?;
     let on = BruteGrid::like_lmap(&iai, lmap.header())
         .with_context(|| format!("comparing {} with {}", lmap.path().display(), path.display()))?;
     let reference = relight::brute_force_env_on(&iai, env_map, rotation, a.frame.sampling, &on)

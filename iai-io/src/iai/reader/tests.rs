@@ -1,6 +1,8 @@
 //! Tests of the `.iai` reader: truncation and damage of every part are errors naming what is wrong, never
 //! panics.
 
+use std::path::Path;
+
 use rand::RngExt;
 
 use super::super::tests::{patch, small_file};
@@ -160,6 +162,8 @@ fn non_finite_samples_under_valid_checksums_fail_verification() {
         );
         assert!(text.contains("covered pixel 2 channel 1"), "{text}");
         assert!(matches!(IaiReader::from_bytes(&bytes), Err(Error::Invalid { .. })));
+        let (_dir, path) = crate::testutil::scratch("n.iai");
+        assert_eq!(streaming_result(&path, &bytes), Err(text.clone()));
         unverified.assume_verified();
         unverified.verify_once().unwrap();
         // `verify` itself still checks.
@@ -216,4 +220,58 @@ fn duplicate_and_unsorted_metadata_keys_are_rejected() {
         let err = wire::decode_metadata(Path::new("m"), &bad).unwrap_err();
         assert!(err.to_string().contains("canonical encoding"), "{err}");
     }
+}
+
+/// The error of opening `bytes` through a streaming reader with a small buffer, with the file's path written as
+/// `from_bytes` writes it.
+fn streaming_result(path: &Path, bytes: &[u8]) -> std::result::Result<(), String> {
+    std::fs::write(path, bytes).unwrap();
+    let options = ReadOptions { buffer_bytes: 128, ..ReadOptions::default() };
+    IaiReader::open_streaming(path, &options)
+        .map(|_| ())
+        .map_err(|e| e.to_string().replace(&path.display().to_string(), "<memory>"))
+}
+
+/// A streaming reader, which reads only the header on open and the payload in pieces, finds what `from_bytes`
+/// finds, with the same error, for every truncation and for random damage: corrupted input is never laundered.
+#[test]
+fn streaming_finds_the_same_errors_as_from_bytes() {
+    let (_dir, path) = crate::testutil::scratch("s.iai");
+    let good = small_file();
+    let same = |bytes: &[u8], what: &str| {
+        let want = IaiReader::from_bytes(bytes).map(|_| ()).map_err(|e| e.to_string());
+        assert_eq!(streaming_result(&path, bytes), want, "{what}");
+    };
+    same(&good, "the good file");
+    for len in (0..good.len()).step_by(7).chain([good.len() - 1]) {
+        same(&good[..len], &format!("length {len}"));
+    }
+    let mut r = rng(8);
+    for case in 0..300 {
+        let mut b = good.clone();
+        for _ in 0..r.random_range(1..4) {
+            let i = r.random_range(0..b.len());
+            b[i] = r.random();
+        }
+        same(&b, &format!("damage case {case}"));
+    }
+}
+
+/// A file truncated after a streaming reader opened it: reads and verification are errors naming the image.
+#[test]
+fn streaming_reads_of_a_file_truncated_after_opening_are_errors() {
+    let (_dir, path) = crate::testutil::scratch("t.iai");
+    let good = small_file();
+    std::fs::write(&path, &good).unwrap();
+    let reader = IaiReader::open_streaming(&path, &ReadOptions::structure_only()).unwrap();
+    let last = reader.direction_count() - 1;
+    std::fs::write(&path, &good[..good.len() - reader.stride]).unwrap();
+    let err = reader.verify().unwrap_err();
+    assert!(
+        matches!(err, Error::Truncated { part: Part::Image { index }, .. } if index == last),
+        "{err}"
+    );
+    let mut out = vec![0.0; reader.samples];
+    assert!(matches!(reader.read_image_into(last, &mut out), Err(Error::Truncated { .. })));
+    reader.read_image_into(0, &mut out).unwrap();
 }
