@@ -1,7 +1,8 @@
 //! The `.iai` format: an illumination adjustable image, one reference image per light direction.
 //!
-//! Write with [`IaiWriter`] one reference image at a time; read with [`IaiReader`] (in memory, from bytes, or by
-//! memory map), by whole image or by tile of covered pixels across all directions. The byte layout is in
+//! Write with [`IaiWriter`] one reference image at a time; read with [`IaiReader`] (in memory, from bytes, by
+//! memory map, or streamed by positioned reads with bounded buffers), by whole image, pixel range or tile of
+//! covered pixels across all directions. The byte layout is in
 //! `FORMAT.md`.
 //!
 //! The module is in three parts: `header` (the header and the section layout), `writer` and `reader`; the

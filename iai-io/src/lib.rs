@@ -5,7 +5,8 @@
 //! computation.
 //!
 //! - [`IaiWriter`] / [`IaiReader`]: an IAI, M reference images of one scene under M directional lights, written as a
-//!   stream and read by memory map, by image or by tile of pixels across all directions.
+//!   stream and read in memory, by memory map or streamed by positioned reads with bounded buffers
+//!   ([`IaiReader::open_streaming`]), by image, pixel range or tile of pixels across all directions.
 //! - [`LmapWriter`] / [`LmapReader`]: M lightmaps in pixel blocks, with an index so a renderer touches only the
 //!   blocks of the lightmaps it selects, through zero-copy [`BlockView`]s.
 //! - [`Camera`]: the `camera` metadata key (a pinhole camera as JSON), validated on reading, and the ray each

@@ -1,16 +1,20 @@
 //! Lightmap construction at the scale: a synthetic 256×256 RGB IAI on the isocube at N = 32 (M = 6144,
-//! f16 samples, 2.4 GB), built into f16 lightmaps; prints the time and the process's peak resident memory.
+//! f16 samples, 2.4 GB; N = 64: M = 24,576, 9.7 GB), built into f16 lightmaps; prints the time and the process's
+//! peak resident memory.
 //!
-//! `cargo run --release -p relight --example build_scale [SIZE] [N] [DIR]` (defaults 256, 32, a temporary
-//! directory). The IAI is read whole into memory (`IaiReader::open`), so the peak includes it; the tile buffers
-//! are `BuildReport::tile_bytes` × `tiles_in_flight`.
+//! `cargo run --release -p relight --example build_scale [SIZE] [N] [DIR] [--write-only]` (defaults 256, 32, a
+//! temporary directory; `--write-only` keeps `DIR/scale.iai` and stops, for measuring `relight build` on it).
+//! The IAI is written one image at a time and read by positioned reads (`IaiReader::open_streaming`), so the
+//! peak is the tile buffers (`BuildReport::tile_bytes` × `tiles_in_flight`), the writer's tables and the
+//! reader's buffers, not the file.
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;
 
 use glam::DVec3;
 use iai_io::{
-    Channels, Codec, IaiHeader, IaiReader, IaiWriter, LmapWriteOptions, SampleType, Sparsity,
+    Channels, Codec, IaiHeader, IaiReader, IaiWriter, LmapWriteOptions, ReadOptions, SampleType,
+    Sparsity,
 };
 use rand::{RngExt, SeedableRng};
 use relight::{BuildOptions, CountingProgress, Grid, SphereGrid, build_lightmaps};
@@ -26,7 +30,8 @@ fn peak_rss_mb() -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
+    let write_only = std::env::args().any(|a| a == "--write-only");
+    let mut args = std::env::args().skip(1).filter(|a| a != "--write-only");
     let size: u32 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(256);
     let n: u32 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(32);
     let tmp = tempfile::tempdir()?;
@@ -79,7 +84,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         written.as_secs_f64()
     );
 
-    let iai = IaiReader::open(&iai_path)?;
+    if write_only {
+        return Ok(());
+    }
+    let iai = IaiReader::open_streaming(&iai_path, &ReadOptions::structure_only())?;
     let rss_loaded = peak_rss_mb();
     let options = BuildOptions {
         write: LmapWriteOptions {
@@ -104,7 +112,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         report.tiles_in_flight
     );
     println!(
-        "peak RSS {:.0} MB (after reading the IAI into memory: {rss_loaded:.0} MB); {:.0} covered pixels/s",
+        "peak RSS {:.0} MB (after opening the IAI: {rss_loaded:.0} MB); {:.0} covered pixels/s",
         peak_rss_mb(),
         p as f64 / built.as_secs_f64()
     );

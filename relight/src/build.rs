@@ -308,8 +308,11 @@ fn drop_small(v: &mut [f64], threshold: f64) -> (u64, u64) {
 /// Tiles are computed in parallel on the current rayon pool, a wave of one tile per thread while the previous
 /// wave is written, so the output is byte-identical for any thread count and the tile buffers take at most
 /// [`BuildReport::tile_bytes`] × 2 × threads (a 256×256 RGB IAI at M = 6144 with 1024-pixel blocks: 75.5 MB per
-/// tile, 302 MB on two threads), plus `iai-io`'s writer tables (32 bytes per block and lightmap) and the pages
-/// of a memory-mapped `.iai` the system keeps cached.
+/// tile, 302 MB on two threads; at M = 24,576: 302 MB per tile), plus `iai-io`'s writer tables (32 bytes per
+/// block and lightmap) and the reader's: none beyond its buffer for an [`IaiReader::open_streaming`] reader (the
+/// out-of-core path: each tile is M positioned reads of `block_pixels × channels` samples, 6 KB for the default
+/// 1024 RGB f16 pixels), the whole file for [`IaiReader::open`], and the touched pages (all of them, after
+/// verification) for a memory map. The output is byte-identical whichever reader and buffer size.
 ///
 /// The `.lmap` metadata is the `.iai`'s (camera and all), with `source` (its old value moved to
 /// `iai_source`), `weighting` (Haar), `quadrature` (SH), `threshold` and, for resampled IAIs, `resample*`.

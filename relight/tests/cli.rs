@@ -1065,3 +1065,35 @@ fn brute_force_matches_any_build() {
         &["--like", "--n"],
     );
 }
+
+/// `--read-buffer` caps the buffers the `.iai` is streamed through: 64 bytes (far below the file's size) builds
+/// the `.lmap` the default and the library's in-memory build write, byte for byte, and brute force writes the same
+/// picture; a byte count that is not one is refused.
+#[test]
+fn any_read_buffer_builds_and_relights_the_same_bytes() {
+    let dir = workspace();
+    let d = dir.path();
+    assert!(std::fs::metadata(d.join("scene.iai")).unwrap().len() > 64 * 1000);
+    succeeds(d, &["build", "scene.iai", "-o", "default.lmap", "-q"]);
+    succeeds(d, &["build", "scene.iai", "-o", "small.lmap", "--read-buffer", "64", "-q"]);
+    let default = std::fs::read(d.join("default.lmap")).unwrap();
+    assert!(default == std::fs::read(d.join("small.lmap")).unwrap(), "--read-buffer 64 differs");
+    let write = LmapWriteOptions {
+        codec: Codec::F16,
+        sparsity: iai_io::Sparsity::Auto,
+        zero_threshold: 0.0,
+    };
+    let options = BuildOptions { write, ..BuildOptions::default() };
+    assert!(library_build(d, "scene.iai", &options) == default, "the in-memory build differs");
+    for (buffer, out) in [("1M", "a.exr"), ("100", "b.exr")] {
+        succeeds(
+            d,
+            &["brute", "scene.iai", "--env", "sky.exr", "--read-buffer", buffer, "-o", out],
+        );
+    }
+    assert!(std::fs::read(d.join("a.exr")).unwrap() == std::fs::read(d.join("b.exr")).unwrap());
+    for bad in ["0", "1T", "1.5M", "K"] {
+        fails(d, &["build", "scene.iai", "-o", "x.lmap", "--read-buffer", bad], &["byte count"]);
+    }
+    assert!(!d.join("x.lmap").exists());
+}
