@@ -2,11 +2,13 @@
 //! f16 samples, 2.4 GB; N = 64: M = 24,576, 9.7 GB), built into f16 lightmaps; prints the time and the process's
 //! peak resident memory.
 //!
-//! `cargo run --release -p relight --example build_scale [SIZE] [N] [DIR] [--write-only]` (defaults 256, 32, a
-//! temporary directory; `--write-only` keeps `DIR/scale.iai` and stops, for measuring `relight build` on it).
+//! `cargo run --release -p relight --example build_scale [SIZE] [N] [DIR] [--write-only | --mmap]` (defaults 256,
+//! 32, a temporary directory; `--write-only` keeps `DIR/scale.iai` and stops, for measuring `relight build` on it;
+//! `--mmap` reads it by memory map instead, for comparison).
 //! The IAI is written one image at a time and read by positioned reads (`IaiReader::open_streaming`), so the
 //! peak is the tile buffers (`BuildReport::tile_bytes` × `tiles_in_flight`), the writer's tables and the
-//! reader's buffers, not the file.
+//! reader's buffers, not the file; with `--mmap` the pages the build touches (all of them: verification reads
+//! every image) count in the peak too.
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;
@@ -31,7 +33,8 @@ fn peak_rss_mb() -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let write_only = std::env::args().any(|a| a == "--write-only");
-    let mut args = std::env::args().skip(1).filter(|a| a != "--write-only");
+    let mmap = std::env::args().any(|a| a == "--mmap");
+    let mut args = std::env::args().skip(1).filter(|a| !a.starts_with("--"));
     let size: u32 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(256);
     let n: u32 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(32);
     let tmp = tempfile::tempdir()?;
@@ -87,7 +90,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if write_only {
         return Ok(());
     }
-    let iai = IaiReader::open_streaming(&iai_path, &ReadOptions::structure_only())?;
+    let iai = if mmap {
+        // SAFETY: nothing modifies the file while it is mapped.
+        unsafe { IaiReader::open_mmap(&iai_path)? }
+    } else {
+        IaiReader::open_streaming(&iai_path, &ReadOptions::structure_only())?
+    };
     let rss_loaded = peak_rss_mb();
     let options = BuildOptions {
         write: LmapWriteOptions {
