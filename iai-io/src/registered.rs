@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::types::Metadata;
 
 /// The keys with a defined value, the grammar of each as FORMAT.md states it.
-pub const REGISTERED_KEYS: [(&str, &str); 7] = [
+pub const REGISTERED_KEYS: [(&str, &str); 8] = [
     ("weighting", "`lighting` or `transport`"),
     ("quadrature", "`isocube:N` or `cubemap:N`, N a decimal integer ≥ 1"),
     ("threshold", "a decimal number, finite and ≥ 0"),
@@ -16,6 +16,7 @@ pub const REGISTERED_KEYS: [(&str, &str); 7] = [
     ("resample_dark_texels", "a decimal integer ≥ 0"),
     ("resample_max_angle_deg", "a decimal number in [0, 180]"),
     ("camera", "a JSON object (see \"The `camera` key\"), checked where the camera is used"),
+    ("shard", "`I/K`, decimal integers with 0 ≤ I < K"),
 ];
 
 /// Checks every registered key of `metadata`; the error names the file, the key and the grammar.
@@ -29,6 +30,10 @@ pub(crate) fn check_registered(file: &Path, metadata: &Metadata) -> Result<()> {
             "threshold" => number(value).is_some_and(|t| t >= 0.0),
             "resample_captures" | "resample_dark_texels" => decimal(value).is_some(),
             "resample_max_angle_deg" => number(value).is_some_and(|a| (0.0..=180.0).contains(&a)),
+            "shard" => value
+                .split_once('/')
+                .and_then(|(i, k)| Some((decimal(i)?, decimal(k)?)))
+                .is_some_and(|(i, k)| i < k),
             _ => true,
         };
         if !ok {
@@ -73,6 +78,7 @@ mod tests {
             ("resample_max_angle_deg", "21.5000"),
             ("scene", "anything"),
             ("camera", "not checked at open"),
+            ("shard", "2/3"),
         ])
         .unwrap();
         for (key, value) in [
@@ -90,6 +96,10 @@ mod tests {
             ("resample_dark_texels", "-1"),
             ("resample_max_angle_deg", "181"),
             ("resample_max_angle_deg", "x"),
+            ("shard", "3/3"),
+            ("shard", "1"),
+            ("shard", "-1/3"),
+            ("shard", "0/0"),
         ] {
             let err = check(&[(key, value)]).unwrap_err();
             assert!(

@@ -9,7 +9,8 @@ use std::ops::Range;
 use std::path::Path;
 
 use iai_io::{
-    Basis, DirectionSource, IaiReader, LmapHeader, LmapSummary, LmapWriteOptions, LmapWriter,
+    Basis, Codec, DirectionSource, IaiReader, LmapHeader, LmapSummary, LmapWriteOptions,
+    LmapWriter, Sparsity,
 };
 use ndarray::{ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
@@ -349,6 +350,160 @@ pub fn build_lightmaps(
     options: &BuildOptions,
     progress: &mut dyn Progress,
 ) -> Result<BuildReport> {
+    build_blocks(iai, path.as_ref(), options, None, progress)
+}
+
+/// Builds shard `shard` of the lightmaps [`build_lightmaps`] builds with `options`: a valid `.lmap` with the same
+/// header plus the `shard` metadata key (`I/K`), whose blocks [`Shard::blocks`] hold the lightmaps' values
+/// losslessly (f32, the values `build_lightmaps` hands its writer) and whose other blocks are zero. The K shards,
+/// built anywhere in any order, merge ([`merge_shards`]) into the file `build_lightmaps` writes, byte for byte;
+/// `options.write` is applied by the merge, not here. Each shard reads only its blocks' tiles of the `.iai` (after
+/// verifying it, [`IaiReader::verify_once`]).
+///
+/// # Errors
+/// As [`build_lightmaps`].
+pub fn build_shard(
+    iai: &IaiReader,
+    path: impl AsRef<Path>,
+    options: &BuildOptions,
+    shard: Shard,
+    progress: &mut dyn Progress,
+) -> Result<BuildReport> {
+    build_blocks(iai, path.as_ref(), options, Some(shard), progress)
+}
+
+/// One of K parts of a lightmap build, by ranges of `.lmap` pixel blocks: shard I of K holds blocks
+/// ⌊I·B/K⌋..⌊(I+1)·B/K⌋ of B (so the K ranges cover every block once, in order; a shard may be empty when K > B).
+/// Written `I/K` (0 ≤ I < K), the value of the `shard` metadata key of a shard's `.lmap`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Shard {
+    /// I, in 0..count.
+    pub index: usize,
+    /// K ≥ 1.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The `.lmap` metadata key of a shard (registered in `iai_io::REGISTERED_KEYS`).
+    pub const METADATA_KEY: &'static str = "shard";
+
+    /// Shard `index` of `count`.
+    ///
+    /// # Errors
+    /// [`Error::Argument`] unless `index < count`.
+    pub fn new(index: usize, count: usize) -> Result<Shard> {
+        if index >= count {
+            return Err(Error::argument(format!(
+                "shard {index}/{count}: the index must be below the count"
+            )));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Parses `I/K`.
+    ///
+    /// # Errors
+    /// [`Error::Argument`] for anything else, or I ≥ K.
+    pub fn parse(s: &str) -> Result<Shard> {
+        let bad = || Error::argument(format!("shard {s:?} is not I/K with 0 ≤ I < K"));
+        let (i, k) = s.split_once('/').ok_or_else(bad)?;
+        let digits =
+            |t: &str| t.bytes().all(|b| b.is_ascii_digit()).then(|| t.parse().ok()).flatten();
+        Shard::new(digits(i).ok_or_else(bad)?, digits(k).ok_or_else(bad)?)
+    }
+
+    /// The blocks of `blocks` this shard holds.
+    pub fn blocks(&self, blocks: usize) -> Range<usize> {
+        let at = |i: usize| (i as u128 * blocks as u128 / self.count as u128) as usize;
+        at(self.index)..at(self.index + 1)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Merges the K shards of one build ([`build_shard`], any order) into a new `.lmap` at `path`, encoded with
+/// `write`: the file [`build_lightmaps`] writes with those write options, byte for byte. Each shard is verified
+/// (checksums) before it is read; blocks are decoded from the shard that holds them and handed to the writer in
+/// the order a one-machine build does, so the coefficient records' sums run in the same order.
+///
+/// # Errors
+/// [`Error::Argument`] if the shards are not the K distinct parts of one build (a missing, repeated or foreign
+/// `shard` key, differing headers or metadata, a lossy block); file errors of `iai-io`.
+pub fn merge_shards(
+    shards: &[&iai_io::LmapReader],
+    path: impl AsRef<Path>,
+    write: &LmapWriteOptions,
+) -> Result<LmapSummary> {
+    let mut parts: Vec<(Shard, &iai_io::LmapReader)> = Vec::with_capacity(shards.len());
+    for lmap in shards {
+        let name = lmap.path().display();
+        let value = lmap.header().metadata.get(Shard::METADATA_KEY).ok_or_else(|| {
+            Error::argument(format!(
+                "{name}: not a shard (no `{}` metadata key)",
+                Shard::METADATA_KEY
+            ))
+        })?;
+        parts.push((Shard::parse(value)?, lmap));
+    }
+    parts.sort_by_key(|(s, _)| s.index);
+    let count = parts.first().map_or(0, |(s, _)| s.count);
+    if count != parts.len()
+        || parts.iter().enumerate().any(|(i, (s, _))| *s != Shard { index: i, count })
+    {
+        let found: Vec<String> = parts.iter().map(|(s, _)| s.to_string()).collect();
+        return Err(Error::argument(format!(
+            "shards {found:?}: expected every shard 0/K..K-1/K of one build exactly once"
+        )));
+    }
+    let strip = |lmap: &iai_io::LmapReader| {
+        let mut h = lmap.header().clone();
+        h.metadata.remove(Shard::METADATA_KEY);
+        h
+    };
+    let header = strip(parts[0].1);
+    for (s, lmap) in &parts {
+        if strip(lmap) != header {
+            return Err(Error::argument(format!(
+                "{}: shard {s} has another header or metadata than {}",
+                lmap.path().display(),
+                parts[0].1.path().display()
+            )));
+        }
+        lmap.verify()?;
+    }
+    let (m, nb, c) = (header.lightmap_count(), header.block_count(), header.channels.count());
+    let mut writer = LmapWriter::create(path, &header, write)?;
+    let mut values = Vec::new();
+    for (s, lmap) in &parts {
+        for b in s.blocks(nb) {
+            values.resize(header.block_range(b).len() * c, 0.0);
+            for k in 0..m {
+                use iai_io::BlockEncoding::{DenseF32, SparseF32, Zero};
+                if !matches!(lmap.entry(k, b).encoding(), Zero | DenseF32 | SparseF32) {
+                    return Err(Error::argument(format!(
+                        "{}: block {b} of lightmap {k} is not stored losslessly (f32), as a shard's are",
+                        lmap.path().display()
+                    )));
+                }
+                lmap.block(k, b).decode_into(&mut values);
+                writer.write_block(k, b, &values)?;
+            }
+        }
+    }
+    Ok(writer.finish()?)
+}
+
+fn build_blocks(
+    iai: &IaiReader,
+    path: &Path,
+    options: &BuildOptions,
+    shard: Option<Shard>,
+    progress: &mut dyn Progress,
+) -> Result<BuildReport> {
     if !(options.threshold.is_finite() && options.threshold >= 0.0) {
         return Err(Error::argument(format!("threshold {} is not ≥ 0", options.threshold)));
     }
@@ -416,7 +571,17 @@ pub fn build_lightmaps(
     if let Some(r) = &resampling {
         header.metadata.extend(r.metadata());
     }
-    let mut writer = LmapWriter::create(path, &header, &options.write)?;
+    // A shard stores the values the writer is handed losslessly, for the merge to encode.
+    let lossless =
+        LmapWriteOptions { codec: Codec::F32, sparsity: Sparsity::Auto, zero_threshold: 0.0 };
+    let write = match shard {
+        Some(s) => {
+            header.metadata.insert(Shard::METADATA_KEY.into(), s.to_string());
+            &lossless
+        }
+        None => &options.write,
+    };
+    let mut writer = LmapWriter::create(path, &header, write)?;
     let lightmaps = header.lightmap_count();
     let ctx = Context {
         iai,
@@ -446,14 +611,28 @@ pub fn build_lightmaps(
             .collect();
         results.into_iter().collect()
     };
-    progress.start(header.covered_pixels() as u64);
+    let todo = shard.map_or(0..nb, |s| s.blocks(nb));
+    // The blocks of other shards are zero.
+    let zero_blocks = |writer: &mut LmapWriter, blocks: Range<usize>| -> Result<()> {
+        let mut zeros = Vec::new();
+        for b in blocks {
+            zeros.resize(header.block_range(b).len() * ctx.channels, 0.0);
+            for k in 0..lightmaps {
+                writer.write_block(k, b, &zeros)?;
+            }
+        }
+        Ok(())
+    };
+    zero_blocks(&mut writer, 0..todo.start)?;
+    let pixels: usize = todo.clone().map(|b| header.block_range(b).len()).sum();
+    progress.start(pixels as u64);
     let mut current: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
     let mut next: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
-    let mut blocks = 0..wave.min(nb);
+    let mut blocks = todo.start..(todo.start + wave).min(todo.end);
     compute(blocks.clone(), &mut current)?;
     let (mut dropped, mut nonzero) = (0u64, 0u64);
     while !blocks.is_empty() {
-        let following = blocks.end..(blocks.end + wave).min(nb);
+        let following = blocks.end..(blocks.end + wave).min(todo.end);
         let (written, computed) = rayon::join(
             || -> Result<(u64, u64)> {
                 let (mut dropped, mut nonzero) = (0, 0);
@@ -473,6 +652,7 @@ pub fn build_lightmaps(
         std::mem::swap(&mut current, &mut next);
         blocks = following;
     }
+    zero_blocks(&mut writer, todo.end..nb)?;
     let summary = writer.finish()?;
     progress.finish();
     let entries = (header.covered_pixels() * ctx.channels) as u64 * lightmaps as u64;

@@ -116,8 +116,8 @@ pub use brute::{
     quadrature_weights,
 };
 pub use build::{
-    BuildOptions, BuildReport, DEFAULT_BLOCK_PIXELS, IAI_SOURCE_KEY, SOURCE_KEY, THRESHOLD_KEY,
-    build_lightmaps,
+    BuildOptions, BuildReport, DEFAULT_BLOCK_PIXELS, IAI_SOURCE_KEY, SOURCE_KEY, Shard,
+    THRESHOLD_KEY, build_lightmaps, build_shard, merge_shards,
 };
 pub use dense::DenseSet;
 pub use error::{Error, Result};

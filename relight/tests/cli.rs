@@ -837,6 +837,7 @@ fn help_of_every_command() {
     check_help(&["sequence", "--help"], expect_file!["snapshots/help-sequence.txt"]);
     check_help(&["info", "--help"], expect_file!["snapshots/help-info.txt"]);
     check_help(&["brute", "--help"], expect_file!["snapshots/help-brute.txt"]);
+    check_help(&["merge", "--help"], expect_file!["snapshots/help-merge.txt"]);
 }
 
 #[test]
@@ -1096,4 +1097,59 @@ fn any_read_buffer_builds_and_relights_the_same_bytes() {
         fails(d, &["build", "scene.iai", "-o", "x.lmap", "--read-buffer", bad], &["byte count"]);
     }
     assert!(!d.join("x.lmap").exists());
+}
+
+/// `relight build --shard I/3` in three processes at once, then `relight merge` (shards in any order), writes the
+/// file one `relight build` writes, byte for byte; a missing shard is an error that writes nothing.
+#[test]
+fn three_shards_built_in_parallel_merge_into_the_one_machine_build() {
+    let dir = workspace();
+    let d = dir.path();
+    succeeds(
+        d,
+        &[
+            "build",
+            "scene.iai",
+            "-o",
+            "whole.lmap",
+            "--precision",
+            "q8",
+            "--block-pixels",
+            "40",
+            "-q",
+        ],
+    );
+    let children: Vec<_> = (0..3)
+        .map(|i| {
+            Command::new(relight_exe())
+                .args(["build", "scene.iai", "--block-pixels", "40", "-q"])
+                .args(["--shard", &format!("{i}/3"), "-o", &format!("part{i}.lmap")])
+                .current_dir(d)
+                .spawn()
+                .expect("spawning relight build --shard")
+        })
+        .collect();
+    for mut child in children {
+        assert!(child.wait().unwrap().success());
+    }
+    let info = succeeds(d, &["info", "part1.lmap"]);
+    assert!(info.contains("shard"), "{info}");
+    succeeds(
+        d,
+        &[
+            "merge",
+            "part2.lmap",
+            "part0.lmap",
+            "part1.lmap",
+            "--precision",
+            "q8",
+            "-o",
+            "merged.lmap",
+        ],
+    );
+    let whole = std::fs::read(d.join("whole.lmap")).unwrap();
+    assert!(whole == std::fs::read(d.join("merged.lmap")).unwrap(), "the merged file differs");
+    fails(d, &["merge", "part0.lmap", "part2.lmap", "-o", "bad.lmap"], &["shards", "exactly once"]);
+    fails(d, &["merge", "whole.lmap", "-o", "bad.lmap"], &["whole.lmap", "not a shard"]);
+    assert!(!d.join("bad.lmap").exists());
 }

@@ -460,3 +460,76 @@ fn streaming_a_damaged_iai_is_an_error_and_nothing_is_written() {
     let weights = vec![[1.0; 3]; iai.direction_count()];
     assert!(matches!(brute_force(&iai, &weights), Err(Error::File(_))));
 }
+
+/// Sharded builds: K shards (K = 1, 3, and more shards than blocks) merge into the file one build writes, byte for
+/// byte, for every codec and for Haar, resampled and SH bases; shards that are not one build's K parts are refused.
+#[test]
+fn merged_shards_are_the_one_machine_build() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 4 }), 42);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let codecs = [
+        Codec::F32,
+        Codec::F16,
+        Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 5 }),
+    ];
+    let merged = dir.path().join("merged.lmap");
+    let whole = dir.path().join("whole.lmap");
+    for (basis, codec) in [
+        (None, codecs[0].clone()),
+        (None, codecs[1].clone()),
+        (None, codecs[2].clone()),
+        (Some(Basis::CubeHaar { n: 2 }), codecs[1].clone()),
+        (Some(Basis::Sh { order: 2 }), codecs[0].clone()),
+    ] {
+        let write = LmapWriteOptions {
+            codec: codec.clone(),
+            sparsity: Sparsity::Auto,
+            zero_threshold: 0.0,
+        };
+        let options = BuildOptions {
+            basis,
+            block_pixels: 4,
+            threshold: 0.01,
+            write: write.clone(),
+            ..BuildOptions::default()
+        };
+        build_lightmaps(&iai, &whole, &options, &mut NoProgress).unwrap();
+        let want = std::fs::read(&whole).unwrap();
+        let blocks = LmapReader::open(&whole).unwrap().block_count();
+        for count in [1, 3, blocks + 2] {
+            let paths: Vec<_> =
+                (0..count).map(|i| dir.path().join(format!("part{i}.lmap"))).collect();
+            for (i, p) in paths.iter().enumerate().rev() {
+                build_shard(&iai, p, &options, Shard::new(i, count).unwrap(), &mut NoProgress)
+                    .unwrap();
+            }
+            let parts: Vec<LmapReader> =
+                paths.iter().map(|p| LmapReader::open(p).unwrap()).collect();
+            assert_eq!(parts[0].header().metadata["shard"], format!("0/{count}"));
+            let refs: Vec<&LmapReader> = parts.iter().rev().collect();
+            merge_shards(&refs, &merged, &write).unwrap();
+            assert!(
+                std::fs::read(&merged).unwrap() == want,
+                "{basis:?} {codec:?}, {count} shards: the merged file differs"
+            );
+            if count == 3 {
+                for bad in [&refs[..2], &[refs[0], refs[0], refs[1]][..]] {
+                    assert!(matches!(
+                        merge_shards(bad, &merged, &write),
+                        Err(Error::Argument { .. })
+                    ));
+                }
+            }
+        }
+    }
+    let plain = LmapReader::open(&whole).unwrap();
+    assert!(matches!(
+        merge_shards(&[&plain], &merged, &LmapWriteOptions::default()),
+        Err(Error::Argument { .. })
+    ));
+    assert_eq!(Shard::parse("2/3").unwrap().blocks(10), 6..10);
+    for bad in ["3/3", "1", "a/3", "-1/3", "1/0", "+1/2"] {
+        assert!(Shard::parse(bad).is_err(), "{bad}");
+    }
+}

@@ -6,9 +6,9 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use iai_io::{Codec, LmapWriteOptions, QuantScale, Quantization, Sparsity};
-use relight::{BuildOptions, DEFAULT_BLOCK_PIXELS, Grid, Weighting};
+use relight::{BuildOptions, DEFAULT_BLOCK_PIXELS, Grid, Shard, Weighting};
 
-use super::common::{GridArgs, Progress, ReadArgs, check_folder, open_iai};
+use super::common::{GridArgs, Progress, ReadArgs, check_folder, open_iai, open_lmap};
 
 /// Build the lightmaps of an `.iai` once; `relight render` and `relight sequence` then relight from them.
 ///
@@ -43,8 +43,32 @@ pub(crate) struct BuildArgs {
     /// verified by default, one extra pass over the file, so that a damaged capture is an error, not an output.
     #[arg(long)]
     no_verify: bool,
+    /// Build only shard I of K (0 ≤ I < K): the lightmaps of one range of pixel blocks, stored losslessly (f32;
+    /// --precision applies at `relight merge`), for `relight merge` to assemble into the file one build writes.
+    #[arg(long, value_parser = parse_shard, value_name = "I/K")]
+    shard: Option<Shard>,
     #[command(flatten)]
     read: ReadArgs,
+}
+
+/// Merge the K shards of a build (`relight build --shard I/K`, one per I, any order) into one `.lmap`: the file
+/// `relight build` writes without --shard and with the same --precision, byte for byte.
+///
+/// Run the shards anywhere the .iai is (each reads only its blocks' pixels): e.g. `parallel relight build
+/// scene.iai --shard {}/4 -o part{}.lmap -q ::: 0 1 2 3`, or a Slurm job array whose task I runs `relight build
+/// scene.iai --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT -o part$SLURM_ARRAY_TASK_ID.lmap -q`; then
+/// `relight merge part*.lmap -o scene.lmap`.
+#[derive(Debug, Args)]
+pub(crate) struct MergeArgs {
+    /// The shards, in any order.
+    #[arg(required = true, value_name = "PART.lmap")]
+    parts: Vec<PathBuf>,
+    /// The `.lmap` to write (replaced atomically when complete).
+    #[arg(short, long, value_name = "SCENE.lmap")]
+    output: PathBuf,
+    /// Storage of the lightmap values, as `relight build --precision`.
+    #[arg(long, value_enum, default_value_t = Precision::F16)]
+    precision: Precision,
 }
 
 /// The `--precision` values.
@@ -70,13 +94,6 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
     }
     let own = Grid::from_direction_source(&iai.header().directions);
     let (basis, quadrature, resample) = a.grid.build_options(own)?;
-    let codec = match a.precision {
-        Precision::F32 => Codec::F32,
-        Precision::F16 => Codec::F16,
-        Precision::Q8 => {
-            Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 0 })
-        }
-    };
     let options = BuildOptions {
         basis,
         weighting: match a.weighting {
@@ -85,15 +102,18 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
         },
         quadrature,
         threshold: a.threshold,
-        write: LmapWriteOptions { codec, sparsity: Sparsity::Auto, zero_threshold: 0.0 },
+        write: write_options(a.precision),
         block_pixels: a.block_pixels,
         resample,
     };
     let start = Instant::now();
     let mut bar = Bar(progress.bar(iai.covered_pixels() as u64, "building"));
     bar.0.set_message("pixels");
-    let report = relight::build_lightmaps(&iai, &a.output, &options, &mut bar)
-        .with_context(|| format!("building {} from {}", a.output.display(), a.iai.display()))?;
+    let report = match a.shard {
+        None => relight::build_lightmaps(&iai, &a.output, &options, &mut bar),
+        Some(shard) => relight::build_shard(&iai, &a.output, &options, shard, &mut bar),
+    }
+    .with_context(|| format!("building {} from {}", a.output.display(), a.iai.display()))?;
     bar.0.finish_and_clear();
     let s = &report.summary;
     eprintln!(
@@ -114,6 +134,13 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
         100.0 * report.dropped_entries as f64 / report.entries.max(1) as f64,
         s.max_abs_error
     );
+    if let Some(shard) = a.shard {
+        let blocks = shard.blocks(report.blocks);
+        eprintln!(
+            "  shard {shard}: blocks {}..{} of {}, stored as f32 for `relight merge`",
+            blocks.start, blocks.end, report.blocks
+        );
+    }
     if let Some(r) = &report.resample {
         eprintln!(
             "  resampled {} captures onto {} texels: {} texels dark (farther than {:.1}° from every capture), \
@@ -144,4 +171,37 @@ impl relight::Progress for Bar {
     fn finish(&mut self) {
         self.0.finish_and_clear();
     }
+}
+
+/// The writer options of a `--precision`.
+fn write_options(precision: Precision) -> LmapWriteOptions {
+    let codec = match precision {
+        Precision::F32 => Codec::F32,
+        Precision::F16 => Codec::F16,
+        Precision::Q8 => {
+            Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 0 })
+        }
+    };
+    LmapWriteOptions { codec, sparsity: Sparsity::Auto, zero_threshold: 0.0 }
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    Shard::parse(s).map_err(|e| e.to_string())
+}
+
+pub(crate) fn run_merge(a: &MergeArgs) -> anyhow::Result<()> {
+    check_folder(&a.output)?;
+    let start = Instant::now();
+    let parts = a.parts.iter().map(|p| open_lmap(p)).collect::<anyhow::Result<Vec<_>>>()?;
+    let refs: Vec<&iai_io::LmapReader> = parts.iter().collect();
+    let s = relight::merge_shards(&refs, &a.output, &write_options(a.precision))
+        .with_context(|| format!("merging {} shards into {}", parts.len(), a.output.display()))?;
+    eprintln!(
+        "{}: {} shards merged in {:.1} s, {:.1} MB",
+        a.output.display(),
+        parts.len(),
+        start.elapsed().as_secs_f64(),
+        s.file_bytes as f64 / 1e6
+    );
+    Ok(())
 }

@@ -38,6 +38,7 @@ enum Command {
     Sequence(render::SequenceArgs),
     Info(info::InfoArgs),
     Brute(brute::BruteArgs),
+    Merge(build::MergeArgs),
 }
 
 /// Runs the command line `args` (the program name first).
@@ -51,6 +52,7 @@ pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> anyhow::Result<()
         Command::Sequence(a) => render::run_sequence(&a, progress),
         Command::Info(a) => info::run(&a),
         Command::Brute(a) => brute::run(&a, progress),
+        Command::Merge(a) => build::run_merge(&a),
     }
 }
 
