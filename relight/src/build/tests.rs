@@ -396,3 +396,140 @@ fn nan_in_an_iai_is_reported_and_nothing_is_written() {
     ));
     assert!(!path.exists());
 }
+
+/// The out-of-core path: an `.iai` streamed by positioned reads with a reader buffer far below the file's size
+/// (64 bytes and 1000 bytes against 94 KB in f16, 188 KB in f32) builds `.lmap`s byte-identical to the in-memory build, for a Haar basis on
+/// the file's grid, one resampled onto another grid, and SH; brute force gives the same bits too.
+#[test]
+fn streaming_with_a_small_buffer_builds_byte_identical_lightmaps() {
+    let (dir, iai_path) = scratch("s.iai");
+    for sample_type in [iai_io::SampleType::F16, iai_io::SampleType::F32] {
+        let scene = Scene {
+            width: 17,
+            height: 12,
+            sample_type,
+            ..Scene::new(DirectionSource::Isocube { n: 4 })
+        };
+        write_iai(&iai_path, &scene, 40);
+        let file_len = std::fs::metadata(&iai_path).unwrap().len();
+        let memory = IaiReader::open(&iai_path).unwrap();
+        let env = hdr_env(64, [0.3, -0.4, 0.8], 0.1);
+        let brute = brute_force_env(&memory, &env, 0.4, Sampling::Area).unwrap();
+        for buffer_bytes in [64, 1000] {
+            assert!((buffer_bytes as u64) * 50 < file_len, "{file_len} bytes");
+            let options = ReadOptions { buffer_bytes, ..ReadOptions::structure_only() };
+            let streaming = IaiReader::open_streaming(&iai_path, &options).unwrap();
+            assert!(streaming.is_streaming() && !streaming.is_verified());
+            for basis in [None, Some(Basis::CubeHaar { n: 4 }), Some(Basis::Sh { order: 3 })] {
+                let options = BuildOptions { basis, block_pixels: 50, ..BuildOptions::default() };
+                let want = dir.path().join("memory.lmap");
+                let got = dir.path().join("streaming.lmap");
+                build_lightmaps(&memory, &want, &options, &mut NoProgress).unwrap();
+                build_lightmaps(&streaming, &got, &options, &mut NoProgress).unwrap();
+                assert!(
+                    std::fs::read(&want).unwrap() == std::fs::read(&got).unwrap(),
+                    "{sample_type:?}, buffer {buffer_bytes}, basis {basis:?}: the .lmap differs"
+                );
+            }
+            assert!(streaming.is_verified(), "the build verified the payload as it streamed");
+            let streamed = brute_force_env(&streaming, &env, 0.4, Sampling::Area).unwrap();
+            assert!(
+                brute.iter().zip(&streamed).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{sample_type:?}, buffer {buffer_bytes}: brute force differs"
+            );
+        }
+    }
+}
+
+/// A damaged `.iai` read by streaming is an error before anything is written, as from memory.
+#[test]
+fn streaming_a_damaged_iai_is_an_error_and_nothing_is_written() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 2 }), 41);
+    let mut bytes = std::fs::read(&iai_path).unwrap();
+    poke_sample(&mut bytes, 13, f32::NAN);
+    std::fs::write(&iai_path, &bytes).unwrap();
+    let options = ReadOptions { buffer_bytes: 64, ..ReadOptions::structure_only() };
+    let iai = IaiReader::open_streaming(&iai_path, &options).unwrap();
+    let path = dir.path().join("bad.lmap");
+    match build_lightmaps(&iai, &path, &BuildOptions::default(), &mut NoProgress).unwrap_err() {
+        Error::File(e) => assert!(e.to_string().contains("reference image 13"), "{e}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(!path.exists());
+    let weights = vec![[1.0; 3]; iai.direction_count()];
+    assert!(matches!(brute_force(&iai, &weights), Err(Error::File(_))));
+}
+
+/// Sharded builds: K shards (K = 1, 3, and more shards than blocks) merge into the file one build writes, byte for
+/// byte, for every codec and for Haar, resampled and SH bases; shards that are not one build's K parts are refused.
+#[test]
+fn merged_shards_are_the_one_machine_build() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 4 }), 42);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let codecs = [
+        Codec::F32,
+        Codec::F16,
+        Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 5 }),
+    ];
+    let merged = dir.path().join("merged.lmap");
+    let whole = dir.path().join("whole.lmap");
+    for (basis, codec) in [
+        (None, codecs[0].clone()),
+        (None, codecs[1].clone()),
+        (None, codecs[2].clone()),
+        (Some(Basis::CubeHaar { n: 2 }), codecs[1].clone()),
+        (Some(Basis::Sh { order: 2 }), codecs[0].clone()),
+    ] {
+        let write = LmapWriteOptions {
+            codec: codec.clone(),
+            sparsity: Sparsity::Auto,
+            zero_threshold: 0.0,
+        };
+        let options = BuildOptions {
+            basis,
+            block_pixels: 4,
+            threshold: 0.01,
+            write: write.clone(),
+            ..BuildOptions::default()
+        };
+        build_lightmaps(&iai, &whole, &options, &mut NoProgress).unwrap();
+        let want = std::fs::read(&whole).unwrap();
+        let blocks = LmapReader::open(&whole).unwrap().block_count();
+        for count in [1, 3, blocks + 2] {
+            let paths: Vec<_> =
+                (0..count).map(|i| dir.path().join(format!("part{i}.lmap"))).collect();
+            for (i, p) in paths.iter().enumerate().rev() {
+                build_shard(&iai, p, &options, Shard::new(i, count).unwrap(), &mut NoProgress)
+                    .unwrap();
+            }
+            let parts: Vec<LmapReader> =
+                paths.iter().map(|p| LmapReader::open(p).unwrap()).collect();
+            assert_eq!(parts[0].header().metadata["shard"], format!("0/{count}"));
+            let refs: Vec<&LmapReader> = parts.iter().rev().collect();
+            merge_shards(&refs, &merged, &write).unwrap();
+            assert!(
+                std::fs::read(&merged).unwrap() == want,
+                "{basis:?} {codec:?}, {count} shards: the merged file differs"
+            );
+            if count == 3 {
+                for bad in [&refs[..2], &[refs[0], refs[0], refs[1]][..]] {
+                    assert!(matches!(
+                        merge_shards(bad, &merged, &write),
+                        Err(Error::Argument { .. })
+                    ));
+                }
+            }
+        }
+    }
+    let plain = LmapReader::open(&whole).unwrap();
+    assert!(matches!(
+        merge_shards(&[&plain], &merged, &LmapWriteOptions::default()),
+        Err(Error::Argument { .. })
+    ));
+    assert_eq!(Shard::parse("2/3").unwrap().blocks(10), 6..10);
+    for bad in ["3/3", "1", "a/3", "-1/3", "1/0", "+1/2"] {
+        assert!(Shard::parse(bad).is_err(), "{bad}");
+    }
+}
