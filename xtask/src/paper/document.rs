@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use capture::{Datasets, git_revision};
+use capture::Datasets;
 use relight::Priority;
 use report::{Cell, Report, Section, Table, format_sig};
 
@@ -28,14 +28,13 @@ pub(crate) fn report_text(
     let r = &o.results;
     let m = cfg.coefficient_count();
     let m_fine = 6 * (cfg.n_fine as usize).pow(2);
-    let repo = cfg.capture.data_dir.parent().unwrap_or(&cfg.capture.data_dir);
     let threads = rayon::current_num_threads();
     let mut report = Report::new(
         "Isocube spherical wavelets for image-based relighting: the paper's experiments",
     );
     report.paragraph(format!(
         "Written by `{}` on {} at git revision `{}`, on {} with {threads} threads; the whole run took {:.1} s wall. Every number below was computed in this run; the columns labelled \"paper\" are the seed paper's (Wan et al. 2011, Section IV) for comparison.",
-        command(cfg), utc_now(), git_revision(repo), cpu_model(), o.seconds
+        command(cfg), utc_now(), o.git_revision, cpu_model(), o.seconds
     ));
 
     // Headline.

@@ -82,6 +82,8 @@ impl Clock {
 /// Capture, build, read, render or write errors, each naming the file or stage.
 pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutcome> {
     let mut clock = Clock { start: Instant::now(), stage: Instant::now(), stages: Vec::new() };
+    let repo = config.capture.data_dir.parent().unwrap_or(&config.capture.data_dir);
+    let git_revision = capture::git_revision(repo);
     let mut capture_config = config.capture.clone();
     capture_config.fresh = config.fresh;
     let data = capture::ensure(&capture_config, bars)?;
@@ -221,6 +223,7 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
         lmaps,
         figure_results,
         stages: clock.stages,
+        git_revision,
         seconds,
         warnings: Vec::new(),
     };

@@ -27,6 +27,9 @@ pub(crate) struct PaperOutcome {
     pub(crate) figure_results: Vec<FigureResult>,
     /// Wall time of each stage (no shadow rays: `rays` is 0).
     pub(crate) stages: Vec<StageReport>,
+    /// The git revision the run was started at (`-dirty` with uncommitted changes), read when it started: the
+    /// code that produced its numbers, even if the checkout moves while it runs.
+    pub(crate) git_revision: String,
     /// Wall seconds of the whole run.
     pub(crate) seconds: f64,
     /// Plot warnings (dropped points), one line per plot.

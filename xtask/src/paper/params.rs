@@ -1,7 +1,7 @@
 //! `params.json`: every parameter of a run with the machine and the git revision, and the facts both it and
 //! `report.md` state (the command, the CPU, the date).
 
-use capture::{Datasets, Scale, git_revision, grid_label};
+use capture::{Datasets, Scale, grid_label};
 use serde_json::json;
 
 use super::config::{FIGURE_COUNTS, PARETO_COUNTS, PaperConfig};
@@ -54,12 +54,11 @@ pub(crate) fn params_json(
     data: &Datasets,
     o: &PaperOutcome,
 ) -> anyhow::Result<serde_json::Value> {
-    let repo = cfg.capture.data_dir.parent().unwrap_or(&cfg.capture.data_dir);
     Ok(json!({
         "command": command(cfg),
         "scale": scale_name(cfg.scale),
         "date": utc_now(),
-        "git_revision": git_revision(repo),
+        "git_revision": o.git_revision,
         "machine": { "cpu": cpu_model(), "threads": rayon::current_num_threads(), "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) },
         "capture": {
             "resolution": cfg.capture.resolution,
