@@ -149,8 +149,9 @@ pub(crate) fn bright_errors(
     brute: &BruteImages,
     progress: &mut dyn Progress,
 ) -> anyhow::Result<Vec<Sample>> {
-    let iai =
-        IaiReader::open(&file.iai).with_context(|| format!("reading {}", file.iai.display()))?;
+    // Streamed (verified on open, images read one at a time): the experiment reads a few images per frame.
+    let iai = IaiReader::open_streaming(&file.iai, &iai_io::ReadOptions::default())
+        .with_context(|| format!("reading {}", file.iai.display()))?;
     let grid = file.grid;
     let channels = iai.channels();
     let covered = iai.covered_pixels();
