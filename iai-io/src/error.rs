@@ -34,6 +34,11 @@ pub enum Part {
     },
     /// The block index table of an `.lmap` file.
     IndexTable,
+    /// The light-vector section of a PCA `.lmap` file, at vector (lightmap) `vector` if known.
+    LightVectors {
+        /// The light vector (lightmap) index k at fault.
+        vector: Option<usize>,
+    },
     /// Pixel block `block` of lightmap `lightmap` in an `.lmap` file.
     Block {
         /// The lightmap (coefficient) index k.
@@ -73,6 +78,8 @@ impl fmt::Display for Part {
                 write!(f, "coefficient table entry of lightmap {k}")
             }
             Part::IndexTable => write!(f, "block index table"),
+            Part::LightVectors { vector: None } => write!(f, "light vectors"),
+            Part::LightVectors { vector: Some(k) } => write!(f, "light vector {k}"),
             Part::Block { lightmap, block } => write!(f, "lightmap {lightmap} block {block}"),
             Part::Sample { x, y, channel } => {
                 write!(f, "pixel (x {x}, y {y}) channel {channel}")

@@ -14,7 +14,7 @@ mod writer;
 
 pub use header::{
     Basis, BlockEncoding, BlockEntry, CoefficientRecord, LMAP_MAGIC, LMAP_VERSION, LmapHeader,
-    MAX_BLOCK_PIXELS, MAX_QUANT_STEP,
+    MAX_BLOCK_PIXELS, MAX_QUANT_STEP, PcaGrid,
 };
 pub use reader::LmapReader;
 pub use writer::{

@@ -60,13 +60,16 @@ impl WaveletBasis {
     /// The basis an `.lmap` of Haar basis `basis` uses.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] for SH; otherwise as [`WaveletBasis::new`].
+    /// [`Error::Unsupported`] for SH and PCA; otherwise as [`WaveletBasis::new`].
     pub fn from_basis(basis: Basis) -> Result<WaveletBasis> {
         let grid = match basis {
             Basis::IsoHaar { n } => Grid::isocube(n)?,
             Basis::CubeHaar { n } => Grid::cubemap(n)?,
             Basis::Sh { .. } => {
                 return Err(Error::Unsupported { what: "SH is not a wavelet basis".into() });
+            }
+            Basis::Pca { .. } => {
+                return Err(Error::Unsupported { what: "PCA is not a wavelet basis".into() });
             }
         };
         WaveletBasis::new(grid)

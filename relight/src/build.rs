@@ -10,6 +10,7 @@ use std::path::Path;
 
 use iai_io::{
     Basis, DirectionSource, IaiReader, LmapHeader, LmapSummary, LmapWriteOptions, LmapWriter,
+    PcaGrid,
 };
 use ndarray::{ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
@@ -18,6 +19,7 @@ use crate::basis::WaveletBasis;
 use crate::error::{Error, Result};
 use crate::grid::{Grid, SphereGrid};
 use crate::lighting::{QUADRATURE_KEY, Weighting};
+use crate::pca::{self, PcaOptions, PcaReport, TileSource};
 use crate::progress::Progress;
 use crate::resample::{ResampleOptions, ResampleReport, Resampling};
 use crate::sh::ShBasis;
@@ -40,7 +42,7 @@ pub struct BuildOptions {
     /// `IsoHaar { n: 32 }` for explicit directions. An IAI on another grid (or with explicit directions) is
     /// resampled onto the basis's grid by nearest direction ([`Resampling`]).
     pub basis: Option<Basis>,
-    /// Where ΔΩ goes (Haar only; SH lightmaps always carry it: λₖ = Σᵢ Pᵢ Yₖ(ωᵢ) ΔΩᵢ).
+    /// Where ΔΩ goes (Haar and PCA; SH lightmaps always carry it: λₖ = Σᵢ Pᵢ Yₖ(ωᵢ) ΔΩᵢ).
     pub weighting: Weighting,
     /// The quadrature grid of SH lightmaps. `None`: the IAI's grid, or the isocube N = 32 for explicit
     /// directions.
@@ -55,6 +57,8 @@ pub struct BuildOptions {
     pub block_pixels: u32,
     /// How explicit directions are resampled.
     pub resample: ResampleOptions,
+    /// How a PCA basis's transport is factored.
+    pub pca: PcaOptions,
 }
 
 impl Default for BuildOptions {
@@ -67,6 +71,7 @@ impl Default for BuildOptions {
             write: LmapWriteOptions::default(),
             block_pixels: DEFAULT_BLOCK_PIXELS,
             resample: ResampleOptions::default(),
+            pca: PcaOptions::default(),
         }
     }
 }
@@ -85,8 +90,12 @@ impl BuildOptions {
             None => Basis::IsoHaar { n: 32 },
         });
         let grid = match basis {
-            Basis::IsoHaar { n } => Grid::isocube(n)?,
-            Basis::CubeHaar { n } => Grid::cubemap(n)?,
+            Basis::IsoHaar { n } | Basis::Pca { grid: PcaGrid::Isocube, n, .. } => {
+                Grid::isocube(n)?
+            }
+            Basis::CubeHaar { n } | Basis::Pca { grid: PcaGrid::Cubemap, n, .. } => {
+                Grid::cubemap(n)?
+            }
             Basis::Sh { .. } => match (self.quadrature, source_grid) {
                 (Some(g), _) | (None, Some(g)) => g,
                 (None, None) => Grid::isocube(32)?,
@@ -127,6 +136,8 @@ pub struct BuildReport {
     /// Tiles held at once (2 × threads: one wave being written while the next is computed), so the buffers'
     /// peak is `tile_bytes × tiles_in_flight`.
     pub tiles_in_flight: usize,
+    /// The factorisation, for a PCA basis.
+    pub pca: Option<PcaReport>,
 }
 
 enum Transform {
@@ -134,24 +145,32 @@ enum Transform {
         basis: WaveletBasis,
         weighting: Weighting,
     },
-    /// Yᵢₖ·ΔΩᵢ, M rows of K, f32.
-    Sh {
+    /// Lightmaps = T · YW for an M × K matrix YW (f32, M rows of K): SH (Yᵢₖ·ΔΩᵢ) and PCA (vₖ[i], ×ΔΩᵢ under
+    /// [`Weighting::Transport`]).
+    Matrix {
         k: usize,
         yw: Vec<f32>,
     },
 }
 
-struct Context<'a> {
+/// Reads the transport on the grid, tile by tile: one `.lmap` block of covered pixels, all channels, every grid
+/// texel (resampled if the `.iai` is not on the grid).
+struct Tiles<'a> {
     iai: &'a IaiReader,
-    header: &'a LmapHeader,
     resampling: Option<Resampling>,
-    transform: Transform,
-    threshold: f64,
+    block_pixels: usize,
+    covered: usize,
     /// Grid directions M.
     m: usize,
     /// Source directions.
     m_src: usize,
     channels: usize,
+}
+
+struct Context<'a> {
+    tiles: &'a Tiles<'a>,
+    transform: Transform,
+    threshold: f64,
 }
 
 #[derive(Default)]
@@ -165,28 +184,97 @@ struct Slot {
     nonzero: u64,
 }
 
-impl Context<'_> {
-    fn compute(&self, b: usize, slot: &mut Slot) -> Result<()> {
-        let range = self.header.block_range(b);
+impl Tiles<'_> {
+    fn block_count(&self) -> usize {
+        self.covered.div_ceil(self.block_pixels)
+    }
+
+    /// The covered pixels of block `b`.
+    fn block_range(&self, b: usize) -> Range<usize> {
+        (b * self.block_pixels).min(self.covered)..((b + 1) * self.block_pixels).min(self.covered)
+    }
+
+    /// Reads block `b`'s transport on the grid into `input` ([pixel][channel][texel]), through `stage` if it
+    /// is resampled.
+    fn read_into(&self, b: usize, stage: &mut Vec<f32>, input: &mut Vec<f32>) -> Result<()> {
+        let range = self.block_range(b);
         let rows = range.len() * self.channels;
-        slot.pixels = range.len();
-        slot.dropped = 0;
-        slot.nonzero = 0;
         let (m, m_src) = (self.m, self.m_src);
         match &self.resampling {
             None => {
-                slot.input.resize(rows * m, 0.0);
-                self.iai.read_tile_into(range.clone(), &mut slot.input)?;
-                self.check_finite(&slot.input, &range)?;
+                input.resize(rows * m, 0.0);
+                self.iai.read_tile_into(range.clone(), input)?;
+                self.check_finite(input, &range)
             }
             Some(r) => {
-                slot.stage.resize(rows * m_src, 0.0);
-                self.iai.read_tile_into(range.clone(), &mut slot.stage)?;
-                self.check_finite(&slot.stage, &range)?;
-                slot.input.resize(rows * m, 0.0);
-                r.apply(&slot.stage, &mut slot.input);
+                stage.resize(rows * m_src, 0.0);
+                self.iai.read_tile_into(range.clone(), stage)?;
+                self.check_finite(stage, &range)?;
+                input.resize(rows * m, 0.0);
+                r.apply(stage, input);
+                Ok(())
             }
         }
+    }
+
+    /// Names the first non-finite sample of a tile laid out [pixel][channel][source direction].
+    fn check_finite(&self, tile: &[f32], range: &Range<usize>) -> Result<()> {
+        match tile.iter().position(|v| !v.is_finite()) {
+            None => Ok(()),
+            Some(j) => {
+                let row = j / self.m_src;
+                Err(Error::non_finite(
+                    format!(
+                        "{}: reference image {}, covered pixel {}, channel {}",
+                        self.iai.path().display(),
+                        j % self.m_src,
+                        range.start + row / self.channels,
+                        row % self.channels
+                    ),
+                    tile[j] as f64,
+                ))
+            }
+        }
+    }
+}
+
+/// The weighted transport's tiles for the PCA factorisation: columns × ΔΩ under [`Weighting::Transport`].
+struct PcaTiles<'a> {
+    tiles: &'a Tiles<'a>,
+    weights: Option<Vec<f64>>,
+}
+
+impl TileSource for PcaTiles<'_> {
+    fn columns(&self) -> usize {
+        self.tiles.m
+    }
+
+    fn tiles(&self) -> usize {
+        self.tiles.block_count()
+    }
+
+    fn read(&self, t: usize, buf: &mut Vec<f32>) -> Result<usize> {
+        let mut stage = Vec::new();
+        self.tiles.read_into(t, &mut stage, buf)?;
+        if let Some(w) = &self.weights {
+            for row in buf.chunks_exact_mut(self.tiles.m) {
+                row.iter_mut().zip(w).for_each(|(v, w)| *v = (*v as f64 * w) as f32);
+            }
+        }
+        Ok(self.tiles.block_range(t).len() * self.tiles.channels)
+    }
+}
+
+impl Context<'_> {
+    fn compute(&self, b: usize, slot: &mut Slot) -> Result<()> {
+        let tiles = self.tiles;
+        let range = tiles.block_range(b);
+        let rows = range.len() * tiles.channels;
+        slot.pixels = range.len();
+        slot.dropped = 0;
+        slot.nonzero = 0;
+        let m = tiles.m;
+        tiles.read_into(b, &mut slot.stage, &mut slot.input)?;
         match &self.transform {
             Transform::Haar { basis, weighting } => {
                 slot.scratch.resize(m, 0.0);
@@ -209,7 +297,7 @@ impl Context<'_> {
                     row.iter_mut().zip(s.iter()).for_each(|(r, &v)| *r = v as f32);
                 }
             }
-            Transform::Sh { k, yw } => {
+            Transform::Matrix { k, yw } => {
                 slot.output.resize(rows * k, 0.0);
                 let a = ArrayView2::from_shape((rows, m), &slot.input[..]).expect("tile shape");
                 let y = ArrayView2::from_shape((m, *k), &yw[..]).expect("matrix shape");
@@ -237,35 +325,15 @@ impl Context<'_> {
             return Err(Error::non_finite(
                 format!(
                     "{}: coefficient {} of covered pixel {} channel {} (overflows f32)",
-                    self.iai.path().display(),
+                    tiles.iai.path().display(),
                     j % k,
-                    range.start + j / k / self.channels,
-                    j / k % self.channels
+                    range.start + j / k / tiles.channels,
+                    j / k % tiles.channels
                 ),
                 values[j] as f64,
             ));
         }
         Ok(())
-    }
-
-    /// Names the first non-finite sample of a tile laid out [pixel][channel][source direction].
-    fn check_finite(&self, tile: &[f32], range: &Range<usize>) -> Result<()> {
-        match tile.iter().position(|v| !v.is_finite()) {
-            None => Ok(()),
-            Some(j) => {
-                let row = j / self.m_src;
-                Err(Error::non_finite(
-                    format!(
-                        "{}: reference image {}, covered pixel {}, channel {}",
-                        self.iai.path().display(),
-                        j % self.m_src,
-                        range.start + row / self.channels,
-                        row % self.channels
-                    ),
-                    tile[j] as f64,
-                ))
-            }
-        }
     }
 }
 
@@ -273,7 +341,7 @@ impl Slot {
     fn values(&self, transform: &Transform) -> &[f32] {
         match transform {
             Transform::Haar { .. } => &self.input,
-            Transform::Sh { .. } => &self.output,
+            Transform::Matrix { .. } => &self.output,
         }
     }
 }
@@ -359,6 +427,18 @@ pub fn build_lightmaps(
         Some(Resampling::for_iai(iai, &grid, &options.resample)?)
     };
     let m = grid.texel_count();
+    let src = iai.header();
+    let tiles = Tiles {
+        iai,
+        resampling,
+        block_pixels: options.block_pixels.max(1) as usize,
+        covered: src.covered_pixels(),
+        m,
+        m_src: iai.direction_count(),
+        channels: iai.channels(),
+    };
+    let mut pca_vectors = Vec::new();
+    let mut pca_report = None;
     let (transform, areas, weighting) = match basis {
         Basis::Sh { order } => {
             if options.weighting != Weighting::Lighting {
@@ -381,7 +461,43 @@ pub fn build_lightmaps(
                     }
                 },
             );
-            (Transform::Sh { k, yw }, vec![(4.0 * std::f64::consts::PI) as f32; k], None)
+            (Transform::Matrix { k, yw }, vec![(4.0 * std::f64::consts::PI) as f32; k], None)
+        }
+        Basis::Pca { rank, .. } => {
+            let k = rank as usize;
+            if k == 0 || k > m {
+                return Err(Error::argument(format!(
+                    "PCA rank {k} not in 1..={m} (the grid's texels)"
+                )));
+            }
+            if options.block_pixels == 0 || options.block_pixels > iai_io::MAX_BLOCK_PIXELS {
+                return Err(Error::argument(format!(
+                    "block_pixels {} not in 1..=65536",
+                    options.block_pixels
+                )));
+            }
+            let omega = grid.solid_angles();
+            let weights = (options.weighting == Weighting::Transport).then(|| omega.clone());
+            let source = PcaTiles { tiles: &tiles, weights };
+            let passes = pca::passes(k, m, &options.pca);
+            progress.start(tiles.covered as u64 * (passes as u64 + 1));
+            let mut advance = |rows: usize| progress.advance((rows / tiles.channels) as u64);
+            let factor = pca::factor(&source, k, &options.pca, &mut advance)?;
+            // Lightmap k = T_w v_k: the weights go into the matrix, v_k[i]·ΔΩᵢ under Transport.
+            let mut yw = vec![0.0f32; m * k];
+            for (j, v) in factor.vectors.chunks_exact(m).enumerate() {
+                for (i, &x) in v.iter().enumerate() {
+                    let w = if options.weighting == Weighting::Transport { omega[i] } else { 1.0 };
+                    yw[i * k + j] = (x * w) as f32;
+                }
+            }
+            pca_vectors = factor.vectors.iter().map(|&v| v as f32).collect();
+            pca_report = Some(factor.report);
+            (
+                Transform::Matrix { k, yw },
+                vec![(4.0 * std::f64::consts::PI) as f32; k],
+                Some(options.weighting),
+            )
         }
         _ => {
             let wb = WaveletBasis::new(grid)?;
@@ -393,9 +509,9 @@ pub fn build_lightmaps(
             )
         }
     };
-    let src = iai.header();
     let mut header =
         LmapHeader::new(basis, src.width, src.height, src.channels, options.block_pixels, areas);
+    header.light_vectors = pca_vectors;
     header.mask = src.mask.clone();
     header.metadata = src.metadata.clone();
     if let Some(s) = header.metadata.remove(SOURCE_KEY) {
@@ -410,29 +526,20 @@ pub fn build_lightmaps(
         None => header.metadata.insert(QUADRATURE_KEY.into(), grid.name()),
     };
     header.metadata.insert(THRESHOLD_KEY.into(), format!("{}", options.threshold));
-    if let Some(r) = &resampling {
+    if let Some(r) = &tiles.resampling {
         header.metadata.extend(r.metadata());
     }
     let mut writer = LmapWriter::create(path, &header, &options.write)?;
     let lightmaps = header.lightmap_count();
-    let ctx = Context {
-        iai,
-        header: &header,
-        resampling,
-        transform,
-        threshold: options.threshold,
-        m,
-        m_src: iai.direction_count(),
-        channels: iai.channels(),
-    };
+    let ctx = Context { tiles: &tiles, transform, threshold: options.threshold };
     let wave = rayon::current_num_threads().max(1);
     let nb = header.block_count();
-    let rows = options.block_pixels as u64 * ctx.channels as u64;
+    let rows = options.block_pixels as u64 * tiles.channels as u64;
     let tile_bytes = rows
         * 4
         * (m as u64
-            + if ctx.resampling.is_some() { ctx.m_src as u64 } else { 0 }
-            + if matches!(ctx.transform, Transform::Sh { .. }) { lightmaps as u64 } else { 0 })
+            + if tiles.resampling.is_some() { tiles.m_src as u64 } else { 0 }
+            + if matches!(ctx.transform, Transform::Matrix { .. }) { lightmaps as u64 } else { 0 })
         + 8 * m.max(lightmaps) as u64;
 
     let compute = |blocks: Range<usize>, slots: &mut [Slot]| -> Result<()> {
@@ -443,7 +550,9 @@ pub fn build_lightmaps(
             .collect();
         results.into_iter().collect()
     };
-    progress.start(header.covered_pixels() as u64);
+    if pca_report.is_none() {
+        progress.start(header.covered_pixels() as u64);
+    }
     let mut current: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
     let mut next: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
     let mut blocks = 0..wave.min(nb);
@@ -472,7 +581,7 @@ pub fn build_lightmaps(
     }
     let summary = writer.finish()?;
     progress.finish();
-    let entries = (header.covered_pixels() * ctx.channels) as u64 * lightmaps as u64;
+    let entries = (header.covered_pixels() * tiles.channels) as u64 * lightmaps as u64;
     Ok(BuildReport {
         basis,
         grid,
@@ -483,10 +592,11 @@ pub fn build_lightmaps(
         dropped_entries: dropped,
         entries,
         nonzero_entries: nonzero,
-        resample: ctx.resampling.as_ref().map(|r| *r.report()),
+        resample: tiles.resampling.as_ref().map(|r| *r.report()),
         summary,
         tile_bytes,
         tiles_in_flight: 2 * wave,
+        pca: pca_report,
     })
 }
 

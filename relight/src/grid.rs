@@ -5,7 +5,7 @@ use std::str::FromStr;
 
 use cubemap::Cubemap;
 use glam::{DVec2, DVec3};
-use iai_io::{Basis, DirectionSource};
+use iai_io::{Basis, DirectionSource, PcaGrid};
 use isocube::Isocube;
 
 use crate::error::{Error, Result};
@@ -228,11 +228,15 @@ impl Grid {
         Grid::new(GridKind::Cubemap, n)
     }
 
-    /// The grid of a Haar basis (`IsoHaar`/`CubeHaar`); `None` for SH.
+    /// The grid of a Haar or PCA basis (`IsoHaar`/`CubeHaar`, `Pca`); `None` for SH.
     pub fn from_basis(basis: Basis) -> Option<Grid> {
         match basis {
-            Basis::IsoHaar { n } => Grid::isocube(n).ok(),
-            Basis::CubeHaar { n } => Grid::cubemap(n).ok(),
+            Basis::IsoHaar { n } | Basis::Pca { grid: PcaGrid::Isocube, n, .. } => {
+                Grid::isocube(n).ok()
+            }
+            Basis::CubeHaar { n } | Basis::Pca { grid: PcaGrid::Cubemap, n, .. } => {
+                Grid::cubemap(n).ok()
+            }
             Basis::Sh { .. } => None,
         }
     }

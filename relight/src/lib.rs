@@ -99,6 +99,7 @@ mod error;
 mod grid;
 mod lighting;
 pub mod metrics;
+mod pca;
 mod progress;
 mod relighter;
 pub mod render;
@@ -126,6 +127,7 @@ pub use lighting::{
     Lighting, LightingBasis, LightingTransform, Projector, QUADRATURE_KEY, Weighting,
     project_lighting,
 };
+pub use pca::{PcaOptions, PcaReport};
 pub use progress::{CountingProgress, NoProgress, Progress};
 pub use relighter::{Environment, FrameTimings, Relighter, RelighterBuilder};
 pub use render::{

@@ -3,13 +3,13 @@
 use std::fmt;
 use std::str::FromStr;
 
-use iai_io::{Basis, EnvMap, LmapHeader, Metadata};
+use iai_io::{Basis, EnvMap, LmapHeader, Metadata, PcaGrid};
 use rayon::prelude::*;
 
 use crate::basis::WaveletBasis;
 use crate::dense::DenseSet;
 use crate::error::{Error, Result};
-use crate::grid::{Grid, SphereGrid};
+use crate::grid::{Grid, GridKind, SphereGrid};
 use crate::sample::{GridSampler, Sampling};
 use crate::sh::ShBasis;
 use crate::terms::Term;
@@ -76,8 +76,9 @@ impl FromStr for Weighting {
 /// The `.lmap` metadata key naming the quadrature grid of SH lightmaps ([`Grid::name`], e.g. `isocube:32`).
 pub const QUADRATURE_KEY: &str = "quadrature";
 
-/// The basis lighting is projected on, with what the projection needs besides: the Haar grid and weighting, or
-/// the SH order and its quadrature grid.
+/// The basis lighting is projected on, with what the projection needs besides: the Haar grid and weighting, the
+/// SH order and its quadrature grid, or the PCA grid, rank and weighting (the light vectors themselves are in
+/// the `.lmap`: [`LightingTransform::for_lmap`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightingBasis {
     /// Haar wavelets on `grid` (IsoSW or CSW).
@@ -94,6 +95,17 @@ pub enum LightingBasis {
         order: u32,
         /// The grid whose texel centres and solid angles are the quadrature (the `.iai`'s grid).
         quadrature: Grid,
+    },
+    /// The K principal components of the transport on `grid` (`iai_io::Basis::Pca`): μₖ = Σᵢ vₖ[i] Lᵢ ΔΩᵢ
+    /// (ΔΩᵢ under [`Weighting::Lighting`], 1 under [`Weighting::Transport`]) with the light vectors vₖ of the
+    /// `.lmap`.
+    Pca {
+        /// The grid the transport was factored on.
+        grid: Grid,
+        /// The number of components K.
+        rank: u32,
+        /// Where ΔΩ goes.
+        weighting: Weighting,
     },
 }
 
@@ -120,6 +132,17 @@ impl LightingBasis {
                 };
                 Ok(LightingBasis::Sh { order, quadrature })
             }
+            Basis::Pca { grid, n, rank } => Ok(LightingBasis::Pca {
+                grid: Grid::new(
+                    match grid {
+                        PcaGrid::Isocube => GridKind::Isocube,
+                        PcaGrid::Cubemap => GridKind::Cubemap,
+                    },
+                    n,
+                )?,
+                rank,
+                weighting: Weighting::from_metadata(&header.metadata)?,
+            }),
         }
     }
 
@@ -128,13 +151,23 @@ impl LightingBasis {
         match *self {
             LightingBasis::Haar { grid, .. } => grid.basis(),
             LightingBasis::Sh { order, .. } => Basis::Sh { order },
+            LightingBasis::Pca { grid, rank, .. } => Basis::Pca {
+                grid: match grid {
+                    Grid::Isocube(_) => PcaGrid::Isocube,
+                    Grid::Cubemap(_) => PcaGrid::Cubemap,
+                },
+                n: grid.n(),
+                rank,
+            },
         }
     }
 
     /// The grid the lighting is sampled on.
     pub fn grid(&self) -> Grid {
         match *self {
-            LightingBasis::Haar { grid, .. } | LightingBasis::Sh { quadrature: grid, .. } => grid,
+            LightingBasis::Haar { grid, .. }
+            | LightingBasis::Sh { quadrature: grid, .. }
+            | LightingBasis::Pca { grid, .. } => grid,
         }
     }
 
@@ -143,6 +176,7 @@ impl LightingBasis {
         match *self {
             LightingBasis::Haar { grid, .. } => grid.texel_count(),
             LightingBasis::Sh { order, .. } => (order as usize + 1).pow(2),
+            LightingBasis::Pca { rank, .. } => rank as usize,
         }
     }
 }
@@ -210,9 +244,18 @@ impl Lighting {
     }
 }
 
+#[derive(Clone)]
 enum Kind {
     Haar(WaveletBasis),
-    Sh { sh: ShBasis, centers: Vec<glam::DVec3>, y: Option<Vec<f64>> },
+    Sh {
+        sh: ShBasis,
+        centers: Vec<glam::DVec3>,
+        y: Option<Vec<f64>>,
+    },
+    /// The light vectors, K rows of M (row k = vₖ), each already multiplied by the weights wᵢ (ΔΩᵢ or 1).
+    Pca {
+        weighted: Vec<f64>,
+    },
 }
 
 /// The largest SH matrix (texels × coefficients) kept in memory; larger ones are evaluated on the fly.
@@ -221,7 +264,9 @@ const MAX_SH_MATRIX: usize = 8 << 20;
 /// The linear map between grid radiance and coefficients of one basis: forward (eq. 9) and reconstruction.
 ///
 /// Haar, weighting [`Weighting::Lighting`]: μ = H(L·ΔΩ), L̂ = H⁻¹(μ̂)/ΔΩ; [`Weighting::Transport`]: μ = H(L),
-/// L̂ = H⁻¹(μ̂). SH: μₖ = Σᵢ Lᵢ Yₖ(ωᵢ) ΔΩᵢ, L̂(ω) = Σₖ μ̂ₖ Yₖ(ω). All in f64.
+/// L̂ = H⁻¹(μ̂). SH: μₖ = Σᵢ Lᵢ Yₖ(ωᵢ) ΔΩᵢ, L̂(ω) = Σₖ μ̂ₖ Yₖ(ω). PCA: μₖ = Σᵢ vₖ[i] Lᵢ wᵢ,
+/// L̂ᵢ = Σₖ μ̂ₖ vₖ[i] / wᵢ (the lighting's projection on the light vectors' span), wᵢ = ΔΩᵢ or 1. All in f64.
+#[derive(Clone)]
 pub struct LightingTransform {
     basis: LightingBasis,
     grid: Grid,
@@ -241,7 +286,8 @@ impl LightingTransform {
     ///
     /// # Errors
     /// [`Error::Resolution`] for a Haar grid whose N is not a power of two; [`Error::Argument`] for an SH order
-    /// above [`ShBasis::MAX_ORDER`].
+    /// above [`ShBasis::MAX_ORDER`], and for PCA, whose light vectors only an `.lmap` holds (use
+    /// [`LightingTransform::for_lmap`]).
     pub fn new(basis: &LightingBasis) -> Result<LightingTransform> {
         let grid = basis.grid();
         let (kind, solid_angles, areas) = match *basis {
@@ -262,8 +308,46 @@ impl LightingTransform {
                 let areas = vec![4.0 * std::f64::consts::PI; k];
                 (Kind::Sh { sh, centers, y }, quadrature.solid_angles(), areas)
             }
+            LightingBasis::Pca { .. } => {
+                return Err(Error::argument(
+                    "the light vectors of a PCA basis are stored in its .lmap: use LightingTransform::for_lmap",
+                ));
+            }
         };
         Ok(LightingTransform { basis: *basis, grid, solid_angles, areas, kind })
+    }
+
+    /// The transform of the lightmaps described by `header` ([`LightingBasis::from_lmap`]), with a PCA
+    /// basis's light vectors from the header.
+    ///
+    /// # Errors
+    /// As [`LightingBasis::from_lmap`] and [`LightingTransform::new`]; [`Error::Argument`] if a PCA header's
+    /// light vectors are not K × M values.
+    pub fn for_lmap(header: &LmapHeader) -> Result<LightingTransform> {
+        let basis = LightingBasis::from_lmap(header)?;
+        let LightingBasis::Pca { grid, rank, weighting } = basis else {
+            return LightingTransform::new(&basis);
+        };
+        let m = grid.texel_count();
+        if header.light_vectors.len() != rank as usize * m {
+            return Err(Error::argument(format!(
+                "{} light-vector values for {rank} components of {m} texels",
+                header.light_vectors.len()
+            )));
+        }
+        let solid_angles = grid.solid_angles();
+        let weighted = header
+            .light_vectors
+            .chunks_exact(m)
+            .flat_map(|v| {
+                v.iter().zip(&solid_angles).map(|(&v, w)| match weighting {
+                    Weighting::Lighting => v as f64 * w,
+                    Weighting::Transport => v as f64,
+                })
+            })
+            .collect();
+        let areas = vec![4.0 * std::f64::consts::PI; rank as usize];
+        Ok(LightingTransform { basis, grid, solid_angles, areas, kind: Kind::Pca { weighted } })
     }
 
     /// The basis.
@@ -300,15 +384,15 @@ impl LightingTransform {
     pub fn wavelet_basis(&self) -> Option<&WaveletBasis> {
         match &self.kind {
             Kind::Haar(b) => Some(b),
-            Kind::Sh { .. } => None,
+            _ => None,
         }
     }
 
     /// The SH basis, for SH.
     pub fn sh_basis(&self) -> Option<&ShBasis> {
         match &self.kind {
-            Kind::Haar(_) => None,
             Kind::Sh { sh, .. } => Some(sh),
+            _ => None,
         }
     }
 
@@ -389,6 +473,20 @@ impl LightingTransform {
                     *mu = [a[0] as f32, a[1] as f32, a[2] as f32];
                 }
             }
+            Kind::Pca { weighted } => {
+                let radiance = &out.radiance;
+                out.coefficients.par_iter_mut().zip(weighted.par_chunks_exact(m)).for_each(
+                    |(mu, v)| {
+                        let mut acc = [0.0f64; 3];
+                        for (l, &vw) in radiance.iter().zip(v) {
+                            acc[0] += l[0] * vw;
+                            acc[1] += l[1] * vw;
+                            acc[2] += l[2] * vw;
+                        }
+                        *mu = acc.map(|a| a as f32);
+                    },
+                );
+            }
         }
         if let Some((k, c, v)) = out.coefficients.iter().enumerate().find_map(|(k, mu)| {
             mu.iter().position(|v| !v.is_finite()).map(|c| (k, c, mu[c] as f64))
@@ -448,6 +546,24 @@ impl LightingTransform {
                     },
                 );
             }
+            Kind::Pca { weighted } => {
+                out.fill([0.0; 3]);
+                for t in terms {
+                    let v = &weighted[t.k as usize * m..][..m];
+                    for ((o, &vw), w) in out.iter_mut().zip(v).zip(&self.solid_angles) {
+                        // vw = vₖ[i]·wᵢ; the reconstruction needs vₖ[i]/wᵢ = vw/wᵢ².
+                        let scale = match self.basis {
+                            LightingBasis::Pca { weighting: Weighting::Lighting, .. } => {
+                                vw / (w * w)
+                            }
+                            _ => vw,
+                        };
+                        for c in 0..3 {
+                            o[c] += t.weight[c] as f64 * scale;
+                        }
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -472,7 +588,7 @@ impl LightingTransform {
         }
         self.check_terms(terms)?;
         match &self.kind {
-            Kind::Haar(_) => {
+            Kind::Haar(_) | Kind::Pca { .. } => {
                 let mut grid_values = vec![[0.0; 3]; self.grid.texel_count()];
                 self.reconstruct(terms, &mut grid_values)?;
                 let texels = dense.texels(&self.grid);
@@ -554,17 +670,29 @@ impl Projector {
     /// # Errors
     /// Those of [`LightingTransform::new`] and [`GridSampler::new`].
     pub fn new(basis: &LightingBasis, env: &EnvMap, sampling: Sampling) -> Result<Projector> {
-        let transform = LightingTransform::new(basis)?;
-        let sampler = GridSampler::new(basis.grid(), env, sampling)?;
+        Projector::from_transform(LightingTransform::new(basis)?, env, sampling)
+    }
+
+    /// Prepares projecting `env` with `transform` (on its grid) with `sampling`.
+    ///
+    /// # Errors
+    /// Those of [`GridSampler::new`].
+    pub fn from_transform(
+        transform: LightingTransform,
+        env: &EnvMap,
+        sampling: Sampling,
+    ) -> Result<Projector> {
+        let sampler = GridSampler::new(transform.grid(), env, sampling)?;
         Ok(Projector { sampler, transform })
     }
 
-    /// A projector for the lightmaps described by `header` ([`LightingBasis::from_lmap`]).
+    /// A projector for the lightmaps described by `header` ([`LightingTransform::for_lmap`]; the only way to
+    /// project on a PCA basis).
     ///
     /// # Errors
-    /// Those of [`LightingBasis::from_lmap`] and [`Projector::new`].
+    /// Those of [`LightingTransform::for_lmap`] and [`Projector::from_transform`].
     pub fn for_lmap(header: &LmapHeader, env: &EnvMap, sampling: Sampling) -> Result<Projector> {
-        Projector::new(&LightingBasis::from_lmap(header)?, env, sampling)
+        Projector::from_transform(LightingTransform::for_lmap(header)?, env, sampling)
     }
 
     /// The transform (for reconstruction and areas).

@@ -8,9 +8,7 @@ use iai_io::{EnvMap, Image, LmapReader, Orientation};
 
 use crate::error::Result;
 use crate::render::{Background, RenderOptions, Renderer, Verify};
-use crate::{
-    Lighting, LightingBasis, LightingTransform, Priority, Projector, Sampling, Selector, Term,
-};
+use crate::{Lighting, LightingTransform, Priority, Projector, Sampling, Selector, Term};
 
 /// Configures a [`Relighter`]: the term budget M′, the selection scheme, how the environment is sampled, and
 /// checksum verification. Start from [`Relighter::builder`].
@@ -76,10 +74,9 @@ impl RelighterBuilder {
     ///
     /// # Errors
     /// [`Error::Argument`](crate::Error::Argument) or [`Error::Resolution`](crate::Error::Resolution) if the
-    /// lightmaps' basis metadata is not understood ([`LightingBasis::from_lmap`]).
+    /// lightmaps' basis metadata is not understood ([`LightingTransform::for_lmap`]).
     pub fn build(self, lmap: &LmapReader) -> Result<Relighter<'_>> {
-        let basis = LightingBasis::from_lmap(lmap.header())?;
-        let transform = LightingTransform::new(&basis)?;
+        let transform = LightingTransform::for_lmap(lmap.header())?;
         let lighting = Lighting::new(&transform);
         let mut selector = Selector::for_lmap(self.priority, lmap);
         if self.skip_zero_lightmaps {
@@ -92,7 +89,7 @@ impl RelighterBuilder {
         );
         Ok(Relighter {
             renderer,
-            basis,
+            transform,
             sampling: self.sampling,
             count: self.terms,
             selector,
@@ -179,7 +176,7 @@ impl FrameTimings {
 #[derive(Debug)]
 pub struct Relighter<'a> {
     renderer: Renderer<'a>,
-    basis: LightingBasis,
+    transform: LightingTransform,
     sampling: Sampling,
     count: usize,
     selector: Selector,
@@ -196,9 +193,10 @@ impl<'a> Relighter<'a> {
     /// Prepares `env` for this relighter's grid and sampling (see [`Environment`]).
     ///
     /// # Errors
-    /// Those of [`Projector::new`].
+    /// Those of [`Projector::from_transform`].
     pub fn environment<'e>(&self, env: &'e EnvMap) -> Result<Environment<'e>> {
-        Ok(Environment { env, projector: Projector::new(&self.basis, env, self.sampling)? })
+        let projector = Projector::from_transform(self.transform.clone(), env, self.sampling)?;
+        Ok(Environment { env, projector })
     }
 
     /// Renders one frame of `env` turned by `rotation` radians about +z into `out` (covered pixels × 3, RGB, as

@@ -37,16 +37,44 @@ pub enum Basis {
         /// The highest degree.
         order: u32,
     },
+    /// Principal components of the transport on a grid of G = 6n² texels (M = rank): lightmap k is the
+    /// eigen-image σ_k·u_k and [`LmapHeader::light_vectors`] row k the light vector v_k, k in order of
+    /// decreasing σ_k.
+    Pca {
+        /// The grid the transport and the light vectors are sampled on.
+        grid: PcaGrid,
+        /// Texels per face edge of the grid, ≥ 1 (any, not only powers of two).
+        n: u32,
+        /// The number of components K, 1..=6n².
+        rank: u32,
+    },
+}
+
+/// The grid of a [`Basis::Pca`]'s light vectors: the texel order of the `isocube` or `cubemap` crate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PcaGrid {
+    /// The equal-area isocube.
+    Isocube,
+    /// The cube map.
+    Cubemap,
 }
 
 impl Basis {
     /// The number of coefficients M, or `None` on overflow.
     pub fn coefficient_count(&self) -> Option<u64> {
         match *self {
-            Basis::IsoHaar { n } | Basis::CubeHaar { n } => {
-                (n as u64).checked_mul(n as u64)?.checked_mul(6)
-            }
+            Basis::IsoHaar { n } | Basis::CubeHaar { n } => grid_texels(n),
             Basis::Sh { order } => (order as u64 + 1).checked_mul(order as u64 + 1),
+            Basis::Pca { rank, .. } => Some(rank as u64),
+        }
+    }
+
+    /// The length G of each light vector: 6n² for [`Basis::Pca`] (`None` on overflow), 0 for the other bases,
+    /// whose lighting coefficients need no stored vectors.
+    pub fn light_vector_len(&self) -> Option<u64> {
+        match *self {
+            Basis::Pca { n, .. } => grid_texels(n),
+            _ => Some(0),
         }
     }
 
@@ -55,17 +83,43 @@ impl Basis {
             Basis::IsoHaar { n } => (0, n),
             Basis::CubeHaar { n } => (1, n),
             Basis::Sh { order } => (2, order),
+            Basis::Pca { grid: PcaGrid::Isocube, n, .. } => (3, n),
+            Basis::Pca { grid: PcaGrid::Cubemap, n, .. } => (4, n),
         }
     }
 
-    pub(super) fn from_code(kind: u32, param: u32) -> Option<Basis> {
+    /// The basis of a stored kind and parameter; `lightmap_count` is the rank of a PCA basis (checked against
+    /// the other bases' counts by the caller).
+    pub(super) fn from_code(kind: u32, param: u32, lightmap_count: u64) -> Option<Basis> {
+        let pca = |grid| {
+            let rank = u32::try_from(lightmap_count).ok()?;
+            let basis = Basis::Pca { grid, n: param, rank };
+            basis.is_valid_pca().then_some(basis)
+        };
         match kind {
             0 if param.is_power_of_two() => Some(Basis::IsoHaar { n: param }),
             1 if param.is_power_of_two() => Some(Basis::CubeHaar { n: param }),
             2 => Some(Basis::Sh { order: param }),
+            3 => pca(PcaGrid::Isocube),
+            4 => pca(PcaGrid::Cubemap),
             _ => None,
         }
     }
+
+    /// A PCA basis with n ≥ 1 and 1 ≤ rank ≤ 6n².
+    fn is_valid_pca(&self) -> bool {
+        match *self {
+            Basis::Pca { n, rank, .. } => {
+                n >= 1 && rank >= 1 && grid_texels(n).is_some_and(|g| rank as u64 <= g)
+            }
+            _ => false,
+        }
+    }
+}
+
+/// 6n², or `None` on overflow.
+fn grid_texels(n: u32) -> Option<u64> {
+    (n as u64).checked_mul(n as u64)?.checked_mul(6)
 }
 
 /// Everything about a lightmap set except the lightmaps.
@@ -85,8 +139,11 @@ pub struct LmapHeader {
     /// sparse indices. Typical: 256–4096, so a block's accumulator stays in L1/L2.
     pub block_pixels: u32,
     /// The support solid angle A_k of each basis function in steradians, M values (selection priority
-    /// |μ_k|·A_k). Use 4π for global functions such as SH.
+    /// |μ_k|·A_k). Use 4π for global functions such as SH and PCA.
     pub support_solid_angles: Vec<f32>,
+    /// The light vectors of a [`Basis::Pca`]: K × G finite f32, row-major (value `k·G + t` is v_k at grid texel
+    /// t, G = [`Basis::light_vector_len`]); empty for the other bases.
+    pub light_vectors: Vec<f32>,
     /// Free-form metadata.
     pub metadata: Metadata,
 }
@@ -109,6 +166,7 @@ impl LmapHeader {
             mask: None,
             block_pixels,
             support_solid_angles,
+            light_vectors: Vec::new(),
             metadata: Metadata::new(),
         }
     }
@@ -166,7 +224,23 @@ impl LmapHeader {
             Basis::IsoHaar { n } | Basis::CubeHaar { n } if !n.is_power_of_two() => {
                 return arg(format!("Haar resolution {n} is not a power of two"));
             }
+            Basis::Pca { n, rank, .. } if !self.basis.is_valid_pca() => {
+                return arg(format!("PCA rank {rank} not in 1..=6n² for n = {n}"));
+            }
             _ => {}
+        }
+        let vector_values =
+            self.basis.light_vector_len().and_then(|g| g.checked_mul(self.lightmap_count() as u64));
+        if vector_values != Some(self.light_vectors.len() as u64) {
+            return arg(format!(
+                "{} light-vector values for {:?}, which needs {:?}",
+                self.light_vectors.len(),
+                self.basis,
+                vector_values
+            ));
+        }
+        if let Some(i) = self.light_vectors.iter().position(|v| !v.is_finite()) {
+            return arg(format!("light-vector value {i} is {}", self.light_vectors[i]));
         }
         if self.basis.coefficient_count() != Some(self.support_solid_angles.len() as u64) {
             return arg(format!(
@@ -344,9 +418,13 @@ pub(super) struct Layout {
     pub(super) mask_len: u64,
     pub(super) coeff_offset: u64,
     pub(super) index_offset: u64,
+    /// The light-vector section (PCA), `vectors_len` bytes; 0 and 0 for the other bases.
+    pub(super) vectors_offset: u64,
+    pub(super) vectors_len: u64,
     pub(super) data_offset: u64,
 }
 
+/// The canonical layout; `g` is the light-vector length ([`Basis::light_vector_len`], 0 but for PCA).
 pub(super) fn layout(
     width: u32,
     height: u32,
@@ -354,6 +432,7 @@ pub(super) fn layout(
     m: u64,
     nb: u64,
     meta_len: u64,
+    g: u64,
 ) -> Option<Layout> {
     let mut pos = (FIXED_LEN as u64).checked_add(meta_len)?;
     let (mut mask_offset, mut mask_len) = (0, 0);
@@ -365,9 +444,23 @@ pub(super) fn layout(
     }
     let coeff_offset = wire::align_up(pos, 64)?;
     let index_offset = coeff_offset.checked_add(m.checked_mul(64)?)?;
-    let data_offset =
-        wire::align_up(index_offset.checked_add(m.checked_mul(nb)?.checked_mul(32)?)?, 64)?;
-    Some(Layout { mask_offset, mask_len, coeff_offset, index_offset, data_offset })
+    let index_end = index_offset.checked_add(m.checked_mul(nb)?.checked_mul(32)?)?;
+    let vectors_len = m.checked_mul(g)?.checked_mul(4)?;
+    let (vectors_offset, data_offset) = if vectors_len == 0 {
+        (0, wire::align_up(index_end, 64)?)
+    } else {
+        let o = wire::align_up(index_end, 64)?;
+        (o, wire::align_up(o.checked_add(vectors_len)?, 64)?)
+    };
+    Some(Layout {
+        mask_offset,
+        mask_len,
+        coeff_offset,
+        index_offset,
+        vectors_offset,
+        vectors_len,
+        data_offset,
+    })
 }
 
 /// Payload length of a sparse block.

@@ -346,12 +346,16 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     }
     let channels = Channels::try_from_count(fx.channels as usize)
         .ok_or_else(|| bad("channels 1 or 3", fx.channels.to_string()))?;
-    let basis = Basis::from_code(fx.basis_kind, fx.basis_param).ok_or_else(|| {
-        bad(
-            "basis 0 or 1 with a power-of-two n, or 2",
-            format!("kind {} parameter {}", fx.basis_kind, fx.basis_param),
-        )
-    })?;
+    let basis =
+        Basis::from_code(fx.basis_kind, fx.basis_param, fx.lightmap_count).ok_or_else(|| {
+            bad(
+                "basis 0 or 1 with a power-of-two n, 2, or 3 or 4 with n ≥ 1 and 1 ≤ M ≤ 6n²",
+                format!(
+                    "kind {} parameter {} with M = {}",
+                    fx.basis_kind, fx.basis_param, fx.lightmap_count
+                ),
+            )
+        })?;
     if basis.coefficient_count() != Some(fx.lightmap_count) {
         return Err(bad("the basis's coefficient count", fx.lightmap_count.to_string()));
     }
@@ -385,6 +389,7 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
         fx.lightmap_count,
         fx.block_count,
         fx.meta_len,
+        basis.light_vector_len().ok_or_else(|| wire::overflow(file, "light-vector size"))?,
     )
     .ok_or_else(|| wire::overflow(file, "index size"))?;
     let stored = (fx.mask_offset, fx.coeff_offset, fx.index_offset, fx.data_offset);
@@ -462,12 +467,28 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     let meta_end = FIXED_LEN + fx.meta_len as usize;
     let mask_bytes = lay.mask_offset as usize..(lay.mask_offset + lay.mask_len) as usize;
     let tables = coeff_offset..lay.index_offset as usize + 32 * m * nb;
+    let vectors = lay.vectors_offset as usize..(lay.vectors_offset + lay.vectors_len) as usize;
     wire::check_zero_padding(
         file,
         Part::FixedHeader,
         &bytes[..data_offset],
-        &[0..meta_end, mask_bytes, tables],
+        &[0..meta_end, mask_bytes, tables, vectors.clone()],
     )?;
+    // The section lies inside `[0, data_offset)`, which the file was checked to hold, so this allocates at most
+    // what the file holds.
+    let light_vectors: Vec<f32> = bytes[vectors]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    if let Some(i) = light_vectors.iter().position(|v| !v.is_finite()) {
+        let g = basis.light_vector_len().unwrap_or(1).max(1) as usize;
+        return Err(Error::invalid(
+            file,
+            Part::LightVectors { vector: Some(i / g) },
+            "finite values",
+            format!("{} at texel {}", light_vectors[i], i % g),
+        ));
+    }
     let coeffs: &[CoefficientRecord] =
         bytemuck::cast_slice(&bytes[coeff_offset..coeff_offset + 64 * m]);
     let mut support_solid_angles = Vec::with_capacity(m);
@@ -510,6 +531,7 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
         mask,
         block_pixels: fx.block_pixels,
         support_solid_angles,
+        light_vectors,
         metadata,
     };
     let index_offset = lay.index_offset as usize;

@@ -65,6 +65,8 @@ pub(super) fn header(
         LmapHeader::new(m_basis, w, h, c, bp, (0..m).map(|k| 0.01 * (k + 1) as f32).collect());
     hd.mask = mask;
     hd.metadata.insert("scene".into(), "test".into());
+    let g = m_basis.light_vector_len().unwrap() as usize;
+    hd.light_vectors = (0..m * g).map(|i| ((i * 37 % 101) as f32 - 50.0) / 64.0).collect();
     hd
 }
 
@@ -228,7 +230,13 @@ proptest! {
         codec in arb_codec(),
         sparsity in prop_oneof![Just(Sparsity::Dense), Just(Sparsity::Sparse), Just(Sparsity::Auto)],
         threshold in prop_oneof![Just(0.0f32), 0.0f32..1.0],
-        basis in prop_oneof![Just(Basis::Sh { order: 2 }), Just(Basis::IsoHaar { n: 1 }), Just(Basis::CubeHaar { n: 2 })],
+        basis in prop_oneof![
+            Just(Basis::Sh { order: 2 }),
+            Just(Basis::IsoHaar { n: 1 }),
+            Just(Basis::CubeHaar { n: 2 }),
+            Just(Basis::Pca { grid: PcaGrid::Isocube, n: 3, rank: 5 }),
+            Just(Basis::Pca { grid: PcaGrid::Cubemap, n: 1, rank: 6 }),
+        ],
     ) {
         let (_d, path) = scratch("p.lmap");
         let mut r = rng(seed);
@@ -261,6 +269,69 @@ pub(super) fn small_file() -> (LmapHeader, Maps, Vec<u8>) {
     write(&path, &hd, &LmapWriteOptions::default(), &maps);
     let bytes = std::fs::read(&path).unwrap();
     (hd, maps, bytes)
+}
+
+/// A PCA set (isocube n = 2, K = 3: G = 24 values per light vector) over a masked 9×3 RGB image.
+pub(super) fn pca_file() -> (LmapHeader, Vec<u8>) {
+    let (_d, path) = scratch("pca.lmap");
+    let hd = header(
+        Basis::Pca { grid: PcaGrid::Isocube, n: 2, rank: 3 },
+        9,
+        3,
+        Channels::Rgb,
+        8,
+        Some(Mask::from_fn(9, 3, |x, _| x != 4)),
+    );
+    let maps = random_maps(7, 3, hd.covered_pixels(), 3, 0.6);
+    write(&path, &hd, &LmapWriteOptions::default(), &maps);
+    (hd, std::fs::read(&path).unwrap())
+}
+
+/// The PCA section: after the index table at the next multiple of 64, K·G f32 values, the payload after it;
+/// other bases keep the layout they always had.
+#[test]
+fn pca_light_vectors_sit_between_the_index_and_the_payload() {
+    let (hd, bytes) = pca_file();
+    let (coeff, index, data) =
+        (field_u64(&bytes, 88), field_u64(&bytes, 96), field_u64(&bytes, 104));
+    assert_eq!(&bytes[28..36], &[3, 0, 0, 0, 2, 0, 0, 0]);
+    assert_eq!(index, coeff + 64 * 3);
+    let vectors = (index + 32 * 3 * hd.block_count() as u64).next_multiple_of(64);
+    assert_eq!(data, (vectors + 4 * 3 * 24).next_multiple_of(64));
+    let v = vectors as usize;
+    assert_eq!(&bytes[v..v + 4], &hd.light_vectors[0].to_le_bytes());
+    let r = LmapReader::from_bytes(&bytes).unwrap();
+    assert_eq!(r.header(), &hd);
+    assert_eq!(r.header().light_vectors.len(), 72);
+    // The same set without vectors (SH, M = 1 … 4) has no such section.
+    let sh = header(Basis::Sh { order: 0 }, 3, 1, Channels::Mono, 2, None);
+    assert!(sh.light_vectors.is_empty());
+}
+
+/// The writer refuses PCA headers whose vectors do not fit the basis, are not finite, or whose rank is not in
+/// 1..=6n², and vectors on a basis that has none.
+#[test]
+fn pca_headers_are_validated_by_the_writer() {
+    let (_d, path) = scratch("bad.lmap");
+    let good =
+        header(Basis::Pca { grid: PcaGrid::Cubemap, n: 1, rank: 2 }, 4, 1, Channels::Mono, 4, None);
+    let mut short = good.clone();
+    short.light_vectors.pop();
+    let mut nan = good.clone();
+    nan.light_vectors[5] = f32::NAN;
+    let mut rank = good.clone();
+    rank.basis = Basis::Pca { grid: PcaGrid::Cubemap, n: 1, rank: 7 };
+    let mut zero = good.clone();
+    zero.basis = Basis::Pca { grid: PcaGrid::Cubemap, n: 0, rank: 2 };
+    let mut extra = header(Basis::Sh { order: 0 }, 4, 1, Channels::Mono, 4, None);
+    extra.light_vectors = vec![1.0];
+    for (what, hd) in
+        [("short", short), ("nan", nan), ("rank", rank), ("n = 0", zero), ("extra", extra)]
+    {
+        let err = LmapWriter::create(&path, &hd, &LmapWriteOptions::default()).err();
+        assert!(matches!(err, Some(crate::Error::Argument { .. })), "{what}: {err:?}");
+    }
+    LmapWriter::create(&path, &good, &LmapWriteOptions::default()).unwrap();
 }
 
 pub(super) fn field_u64(b: &[u8], at: usize) -> u64 {

@@ -213,6 +213,7 @@ impl LmapWriter {
             m as u64,
             nb as u64,
             meta.len() as u64,
+            header.basis.light_vector_len().unwrap_or(0),
         )
         .ok_or_else(|| Error::argument(path, "the index size overflows 64 bits"))?;
         let mut w = LmapWriter {
@@ -592,7 +593,8 @@ fn encode_prefix(
     let meta = wire::encode_metadata(&h.metadata);
     let m = h.lightmap_count() as u64;
     let nb = h.block_count() as u64;
-    let lay = layout(h.width, h.height, h.mask.is_some(), m, nb, meta.len() as u64)
+    let g = h.basis.light_vector_len().expect("validated header");
+    let lay = layout(h.width, h.height, h.mask.is_some(), m, nb, meta.len() as u64, g)
         .expect("validated header");
     let (basis_kind, basis_param) = h.basis.code();
     let fixed = LmapFixed {
@@ -630,6 +632,10 @@ fn encode_prefix(
     out[o..o + coeffs.len() * 64].copy_from_slice(bytemuck::cast_slice(coeffs));
     let o = lay.index_offset as usize;
     out[o..o + index.len() * 32].copy_from_slice(bytemuck::cast_slice(index));
+    let o = lay.vectors_offset as usize;
+    for (dst, v) in out[o..o + lay.vectors_len as usize].chunks_exact_mut(4).zip(&h.light_vectors) {
+        dst.copy_from_slice(&v.to_le_bytes());
+    }
     let crc = wire::header_crc(&out);
     out[wire::CRC_FIELD..wire::CRC_FIELD + 4].copy_from_slice(&crc.to_le_bytes());
     out

@@ -6,14 +6,16 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use iai_io::{Codec, LmapWriteOptions, QuantScale, Quantization, Sparsity};
-use relight::{BuildOptions, DEFAULT_BLOCK_PIXELS, Grid, Weighting};
+use relight::{BuildOptions, DEFAULT_BLOCK_PIXELS, Grid, PcaOptions, Weighting};
 
 use super::common::{GridArgs, Progress, check_folder, open_iai};
 
 /// Build the lightmaps of an `.iai` once; `relight render` and `relight sequence` then relight from them.
 ///
 /// Each covered pixel's transport over the M light directions is transformed (Haar on each of the six faces of
-/// the grid, or projected on SH) and coefficient k goes into lightmap k. An `.iai` already on the basis's grid is
+/// the grid, or projected on SH) and coefficient k goes into lightmap k; or the whole transport is factored into
+/// its K principal components (pca:K: lightmap k is the eigen-image σ_k·u_k, and its light vector v_k is stored
+/// beside it). An `.iai` already on the basis's grid is
 /// used as is; one with explicit directions (a light stage, an RTI dome) or on another grid is resampled onto the
 /// grid by nearest direction, leaving dark the texels farther than --max-angle-deg from every capture.
 #[derive(Debug, Args)]
@@ -39,6 +41,10 @@ pub(crate) struct BuildArgs {
     /// Covered pixels per block, 1..=65536 (≤ 256 gives one-byte sparse indices).
     #[arg(long, default_value_t = DEFAULT_BLOCK_PIXELS, value_name = "PIXELS")]
     block_pixels: u32,
+    /// Power iterations q of PCA's randomized range finder (q + 2 passes over the .iai; more is more exact for
+    /// a slowly decaying spectrum). Unused when K + 10 ≥ M, where the exact eigendecomposition is used.
+    #[arg(long, default_value_t = PcaOptions::default().power_iterations, value_name = "Q")]
+    pca_power_iterations: usize,
     /// Do not verify the .iai's reference images (checksums and finite samples) before reading them. They are
     /// verified by default, one extra pass over the file, so that a damaged capture is an error, not an output.
     #[arg(long)]
@@ -86,6 +92,7 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
         write: LmapWriteOptions { codec, sparsity: Sparsity::Auto, zero_threshold: 0.0 },
         block_pixels: a.block_pixels,
         resample,
+        pca: PcaOptions { power_iterations: a.pca_power_iterations, ..PcaOptions::default() },
     };
     let start = Instant::now();
     let mut bar = Bar(progress.bar(iai.covered_pixels() as u64, "building"));
@@ -112,6 +119,19 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
         100.0 * report.dropped_entries as f64 / report.entries.max(1) as f64,
         s.max_abs_error
     );
+    if let Some(p) = &report.pca {
+        let kept: f64 = p.singular_values.iter().map(|s| s * s).sum();
+        eprintln!(
+            "  PCA ({}, {} passes over the .iai and one for the lightmaps): σ_0 = {:.4e}, σ_{} = {:.4e}; the \
+             components hold {:.4} % of the transport's energy ‖T‖²",
+            if p.exact { "exact eigendecomposition of TᵀT" } else { "randomized range finder" },
+            p.passes,
+            p.singular_values.first().copied().unwrap_or(0.0),
+            p.singular_values.len().saturating_sub(1),
+            p.singular_values.last().copied().unwrap_or(0.0),
+            100.0 * kept / p.energy.max(f64::MIN_POSITIVE)
+        );
+    }
     if let Some(r) = &report.resample {
         eprintln!(
             "  resampled {} captures onto {} texels: {} texels dark (farther than {:.1}° from every capture), \

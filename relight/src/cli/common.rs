@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use iai_io::picture::{ExrPrecision, PngOptions};
-use iai_io::{Basis, EnvLayout, EnvMap, Image, LmapReader, PictureOptions, SamplePolicy};
+use iai_io::{Basis, EnvLayout, EnvMap, Image, LmapReader, PcaGrid, PictureOptions, SamplePolicy};
 use relight::{Grid, ResampleOptions, Sampling, SphereGrid};
 
 /// Whether long work draws progress bars on stderr.
@@ -219,13 +219,15 @@ pub(crate) fn parse_sampling_arg(s: &str) -> Result<Sampling, String> {
 /// The grid options `build` and `brute` share: the basis, its grid size and the resampling of captures.
 #[derive(Debug, Args)]
 pub(crate) struct GridArgs {
-    /// The basis: `isohaar` (Haar wavelets on the equal-area isocube), `cubehaar` (on the cube map) or
-    /// `sh:ORDER` (real spherical harmonics of degree 0..=ORDER) [default: Haar on the .iai's own grid; isohaar
-    /// for explicit directions].
+    /// The basis: `isohaar` (Haar wavelets on the equal-area isocube), `cubehaar` (on the cube map),
+    /// `sh:ORDER` (real spherical harmonics of degree 0..=ORDER) or `pca:K` (the K principal components, or
+    /// eigen-images, of the transport on the .iai's grid kind; the isocube for explicit directions) [default:
+    /// Haar on the .iai's own grid; isohaar for explicit directions].
     #[arg(long, value_parser = parse_basis, value_name = "BASIS")]
     basis: Option<BasisArg>,
-    /// Texels per face edge N of the Haar grid (M = 6N², a power of two) [default: the .iai's N; 32 for explicit
-    /// directions]. For SH, the quadrature grid of explicit-direction captures.
+    /// Texels per face edge N of the Haar grid (M = 6N², a power of two) or of the PCA grid (any N ≥ 1)
+    /// [default: the .iai's N; 32 for explicit directions]. For SH, the quadrature grid of explicit-direction
+    /// captures.
     #[arg(long, value_name = "N")]
     n: Option<u32>,
     /// Resampling of explicit directions: texels farther than this from every capture stay dark [default: 1.5 ×
@@ -251,6 +253,14 @@ impl GridArgs {
             Some(BasisArg::IsoHaar) => Some(Basis::IsoHaar { n }),
             Some(BasisArg::CubeHaar) => Some(Basis::CubeHaar { n }),
             Some(BasisArg::Sh(order)) => Some(Basis::Sh { order }),
+            Some(BasisArg::Pca(rank)) => Some(Basis::Pca {
+                grid: match own {
+                    Some(Grid::Cubemap(_)) => PcaGrid::Cubemap,
+                    _ => PcaGrid::Isocube,
+                },
+                n,
+                rank,
+            }),
         };
         let quadrature = match (self.basis, own) {
             (Some(BasisArg::Sh(_)), None) => {
@@ -269,15 +279,20 @@ enum BasisArg {
     IsoHaar,
     CubeHaar,
     Sh(u32),
+    Pca(u32),
 }
 
 fn parse_basis(s: &str) -> Result<BasisArg, String> {
     match s.to_ascii_lowercase().as_str() {
         "isohaar" => Ok(BasisArg::IsoHaar),
         "cubehaar" => Ok(BasisArg::CubeHaar),
-        other => match other.strip_prefix("sh:").map(str::parse::<u32>) {
-            Some(Ok(order)) => Ok(BasisArg::Sh(order)),
-            _ => Err(format!("expected isohaar, cubehaar or sh:ORDER, found {s:?}")),
+        other => match (
+            other.strip_prefix("sh:").map(str::parse::<u32>),
+            other.strip_prefix("pca:").map(str::parse::<u32>),
+        ) {
+            (Some(Ok(order)), _) => Ok(BasisArg::Sh(order)),
+            (_, Some(Ok(rank))) if rank >= 1 => Ok(BasisArg::Pca(rank)),
+            _ => Err(format!("expected isohaar, cubehaar, sh:ORDER or pca:K (K ≥ 1), found {s:?}")),
         },
     }
 }

@@ -121,8 +121,32 @@ fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String>
         Basis::IsoHaar { n } => format!("Haar wavelets on the isocube, N = {n}"),
         Basis::CubeHaar { n } => format!("Haar wavelets on the cube map, N = {n}"),
         Basis::Sh { order } => format!("real spherical harmonics up to degree {order}"),
+        Basis::Pca { grid, n, rank } => format!(
+            "principal components (eigen-images) on the {} grid, N = {n}: {rank} of {}",
+            match grid {
+                iai_io::PcaGrid::Isocube => "isocube",
+                iai_io::PcaGrid::Cubemap => "cube-map",
+            },
+            6 * n as u64 * n as u64
+        ),
     };
     let _ = writeln!(s, "basis:       {basis} (M = {m} lightmaps)");
+    if let Basis::Pca { .. } = h.basis {
+        // ‖λ_k‖ = σ_k: the records' per-channel norms.
+        let sigma: Vec<f64> = lmap
+            .coefficients()
+            .iter()
+            .map(|r| r.l2.iter().map(|&x| x as f64 * x as f64).sum::<f64>().sqrt())
+            .collect();
+        let _ = writeln!(
+            s,
+            "components:  singular values σ_0 = {:.4e}, σ_{} = {:.4e}; light vectors {}",
+            sigma.first().copied().unwrap_or(0.0),
+            m.saturating_sub(1),
+            sigma.last().copied().unwrap_or(0.0),
+            bytes(4 * h.light_vectors.len() as u64)
+        );
+    }
     let _ = writeln!(
         s,
         "image:       {} x {} pixels, {}",

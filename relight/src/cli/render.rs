@@ -18,13 +18,14 @@ use super::common::{
 pub(crate) struct FrameArgs {
     #[command(flatten)]
     env: EnvArgs,
-    /// The term budget M′: how many lighting coefficients (and so lightmaps) each frame uses.
-    #[arg(long, default_value_t = 100, value_name = "M'")]
-    coeffs: usize,
+    /// The term budget M′: how many lighting coefficients (and so lightmaps) each frame uses [default: 100;
+    /// every component of a PCA set].
+    #[arg(long, value_name = "M'")]
+    coeffs: Option<usize>,
     /// The selection priority: area (|μ_k|·A_k, the paper's area-weighted scheme), magnitude (|μ_k|) or
-    /// transport (|μ_k|·‖λ_k‖).
-    #[arg(long, value_enum, default_value_t = SelectArg::Area)]
-    select: SelectArg,
+    /// transport (|μ_k|·‖λ_k‖) [default: area; transport for a PCA set, whose A_k are all 4π].
+    #[arg(long, value_enum, value_name = "SELECT")]
+    select: Option<SelectArg>,
     /// How the environment is sampled on the grid: area (the average over each texel: no aliasing of a small
     /// sun), point (at texel centres, as the paper does) or supersample:S (S×S samples per texel).
     #[arg(long, value_parser = parse_sampling_arg, default_value = "area", value_name = "SAMPLING")]
@@ -163,10 +164,24 @@ fn resolve_background(
     })
 }
 
+impl FrameArgs {
+    /// `--coeffs`, or its default for `lmap`.
+    fn coeffs(&self, lmap: &LmapReader) -> usize {
+        let pca = matches!(lmap.header().basis, iai_io::Basis::Pca { .. });
+        self.coeffs.unwrap_or(if pca { lmap.lightmap_count() } else { 100 })
+    }
+
+    /// `--select`, or its default for `lmap`.
+    fn select(&self, lmap: &LmapReader) -> SelectArg {
+        let pca = matches!(lmap.header().basis, iai_io::Basis::Pca { .. });
+        self.select.unwrap_or(if pca { SelectArg::Transport } else { SelectArg::Area })
+    }
+}
+
 fn relighter<'a>(lmap: &'a LmapReader, a: &FrameArgs) -> anyhow::Result<Relighter<'a>> {
     Relighter::builder()
-        .terms(a.coeffs)
-        .select(a.select.into())
+        .terms(a.coeffs(lmap))
+        .select(a.select(lmap).into())
         .sampling(a.sampling)
         .build(lmap)
         .with_context(|| format!("preparing {}", lmap.path().display()))
@@ -178,24 +193,25 @@ fn relighter<'a>(lmap: &'a LmapReader, a: &FrameArgs) -> anyhow::Result<Relighte
 fn check_terms(lmap: &LmapReader, relighter: &Relighter<'_>, a: &FrameArgs) -> anyhow::Result<()> {
     let used = relighter.terms().len();
     let lit = relighter.lighting().coefficients().iter().any(|c| c.iter().any(|&v| v != 0.0));
-    if used == 0 && lit && a.coeffs > 0 {
+    let coeffs = a.coeffs(lmap);
+    if used == 0 && lit && coeffs > 0 {
         let no_area = lmap.header().support_solid_angles.iter().all(|&a| a == 0.0);
         bail!(
             "{}: the selection is empty under a lighting that is not black{}",
             lmap.path().display(),
-            if no_area && a.select == SelectArg::Area {
+            if no_area && a.select(lmap) == SelectArg::Area {
                 " (every basis area A_k in the file is 0, so --select area gives every term priority 0)"
             } else {
                 " (every lightmap the lighting reaches is all zero)"
             }
         );
     }
-    if used < a.coeffs {
+    if used < coeffs {
         eprintln!(
             "{}: {used} of the {} terms asked for are usable (the others have zero lighting, priority or \
              lightmap)",
             lmap.path().display(),
-            a.coeffs
+            coeffs
         );
     }
     Ok(())
@@ -234,7 +250,11 @@ pub(crate) fn run_render(a: &RenderArgs) -> anyhow::Result<()> {
         a.output.display(),
         relighter.terms().len(),
         lmap.lightmap_count(),
-        a.frame.select.to_possible_value().map(|v| v.get_name().to_owned()).unwrap_or_default(),
+        a.frame
+            .select(&lmap)
+            .to_possible_value()
+            .map(|v| v.get_name().to_owned())
+            .unwrap_or_default(),
         cost.bytes_read() as f64 / 1e6,
         ms(prepare),
         ms(timings.projection),

@@ -3,7 +3,7 @@
 
 use rand::RngExt;
 
-use super::super::tests::{Maps, field_u64, header, patch, small_file, write};
+use super::super::tests::{Maps, field_u64, header, patch, pca_file, small_file, write};
 use super::*;
 use crate::lmap::{Codec, LmapWriteOptions, QuantScale, Quantization, Sparsity};
 use crate::testutil::{rng, scratch};
@@ -94,6 +94,43 @@ fn damaged_files_name_what_is_wrong() {
         LmapReader::from_bytes(&x),
         Err(Error::Invalid { part: Part::CoefficientTable { lightmap: Some(2) }, .. })
     ));
+}
+
+/// A PCA file: every truncation is an error; a NaN light vector (re-sealed), padding after the vectors, a rank
+/// beyond 6n², a zero n and a bit flip in the vectors (caught by the header checksum) are rejected, naming the
+/// part.
+#[test]
+fn damaged_pca_files_are_rejected() {
+    let (_, good) = pca_file();
+    LmapReader::from_bytes(&good).unwrap();
+    for len in (0..good.len()).step_by(7) {
+        assert!(LmapReader::from_bytes(&good[..len]).is_err(), "{len}");
+    }
+    let data = field_u64(&good, 104) as usize;
+    let vectors = data - (4 * 3 * 24usize).next_multiple_of(64);
+    let mut x = good.clone();
+    patch(&mut x, vectors + 4 * 30, &f32::NAN.to_le_bytes());
+    let err = LmapReader::from_bytes(&x).unwrap_err();
+    assert!(
+        matches!(err, Error::Invalid { part: Part::LightVectors { vector: Some(1) }, .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("light vector 1"), "{err}");
+    let mut x = good.clone();
+    patch(&mut x, vectors + 4 * 72, &[1]);
+    rejected(&x, "padding");
+    let mut x = good.clone();
+    x[vectors + 8] ^= 4;
+    assert!(matches!(LmapReader::from_bytes(&x), Err(Error::Checksum { .. })));
+    for (at, value) in [(32usize, 0u32), (28, 5)] {
+        let mut x = good.clone();
+        patch(&mut x, at, &value.to_le_bytes());
+        rejected(&x, "basis");
+    }
+    // Rank 25 > 6·2² (the counts and layout then disagree too, but the basis is what is named).
+    let mut x = good.clone();
+    patch(&mut x, 40, &25u64.to_le_bytes());
+    rejected(&x, "basis");
 }
 
 #[test]
