@@ -396,3 +396,151 @@ fn nan_in_an_iai_is_reported_and_nothing_is_written() {
     ));
     assert!(!path.exists());
 }
+
+/// Builds PCA lightmaps of rank `rank` on `grid`; returns the reader, the `.iai` and the report.
+fn pca_build(
+    dir: &Path,
+    grid: Grid,
+    rank: u32,
+    weighting: Weighting,
+    channels: Channels,
+) -> (LmapReader, IaiReader, BuildReport) {
+    let (iai_path, lmap_path) = (dir.join("s.iai"), dir.join(format!("s{rank}.lmap")));
+    if !iai_path.exists() {
+        write_iai(&iai_path, &Scene { channels, ..Scene::new(grid.direction_source()) }, 31);
+    }
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let basis = LightingBasis::Pca { grid, rank, weighting }.basis();
+    let options =
+        BuildOptions { basis: Some(basis), weighting, block_pixels: 7, ..BuildOptions::default() };
+    let report = build_lightmaps(&iai, &lmap_path, &options, &mut NoProgress).unwrap();
+    assert_eq!((report.basis, report.grid, report.lightmaps), (basis, grid, rank as usize));
+    (LmapReader::open(&lmap_path).unwrap(), iai, report)
+}
+
+/// The relight of every PCA component under the HDR sky (sun 1e6 × the sky), against eq. 3.
+fn pca_error(lmap: &LmapReader, iai: &IaiReader, rotation: f64) -> f64 {
+    let env = hdr_env(512, [0.5, 0.2, 0.6], 0.03);
+    let lighting = Projector::for_lmap(lmap.header(), &env, Sampling::Area)
+        .unwrap()
+        .project(rotation)
+        .unwrap();
+    let relit = naive_relight(lmap, &lighting.all_terms());
+    rel_l2(&relit, &f64s(&brute_force_env(iai, &env, rotation, Sampling::Area).unwrap()))
+}
+
+#[test]
+fn full_rank_pca_reproduces_eq3_on_both_grids_and_weightings() {
+    for kind in GridKind::ALL {
+        for n in [2, 4] {
+            for weighting in [Weighting::Lighting, Weighting::Transport] {
+                for channels in [Channels::Rgb, Channels::Mono] {
+                    let dir = tempfile::tempdir().unwrap();
+                    let grid = Grid::new(kind, n).unwrap();
+                    let m = grid.texel_count() as u32;
+                    let (lmap, iai, report) = pca_build(dir.path(), grid, m, weighting, channels);
+                    let pca = report.pca.as_ref().unwrap();
+                    assert!(pca.exact && pca.passes == 1);
+                    assert_eq!(lmap.header().light_vectors.len(), (m * m) as usize);
+                    assert_eq!(lmap.header().metadata["weighting"], weighting.as_str());
+                    let e = pca_error(&lmap, &iai, 0.3);
+                    assert!(e <= 1e-5, "{grid} {weighting} {channels:?}: relative L2 {e:e}");
+                }
+            }
+        }
+    }
+}
+
+/// ‖λ_k‖ = σ_k (the records' norms), Σ_k σ_k² + the tail = ‖T‖_F², and the relit error under a fixed lighting
+/// never grows with K: it is Σ_{k≥K} σ_k² (v_kᵀ(L∘ΔΩ))², a sum that loses terms as K grows.
+#[test]
+fn truncated_pca_error_falls_with_rank_and_norms_are_the_singular_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = Grid::isocube(4).unwrap();
+    let mut last = f64::INFINITY;
+    let full = pca_build(dir.path(), grid, 96, Weighting::Lighting, Channels::Rgb).2;
+    let sigma = full.pca.unwrap().singular_values;
+    for rank in [1, 4, 16, 40, 96] {
+        let (lmap, iai, report) =
+            pca_build(dir.path(), grid, rank, Weighting::Lighting, Channels::Rgb);
+        let pca = report.pca.unwrap();
+        for (k, r) in lmap.coefficients().iter().enumerate() {
+            let norm = r.l2.iter().map(|&x| x as f64 * x as f64).sum::<f64>().sqrt();
+            assert!((norm - pca.singular_values[k]).abs() <= 1e-4 * sigma[0], "‖λ_{k}‖ {norm}");
+            assert!((pca.singular_values[k] - sigma[k]).abs() <= 1e-3 * sigma[k] + 1e-6 * sigma[0]);
+        }
+        let kept: f64 = pca.singular_values.iter().map(|s| s * s).sum();
+        let tail: f64 = sigma[rank as usize..].iter().map(|s| s * s).sum();
+        assert!((pca.energy - kept - tail).abs() <= 1e-4 * pca.energy, "rank {rank}");
+        let e = pca_error(&lmap, &iai, 0.3);
+        assert!(e <= last * (1.0 + 1e-6) + 1e-7, "rank {rank}: {e:e} after {last:e}");
+        last = e;
+    }
+    assert!(last <= 1e-5);
+}
+
+#[test]
+fn pca_construction_is_deterministic_across_thread_counts() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Cubemap { n: 4 }), 32);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let basis = Basis::Pca { grid: PcaGrid::Cubemap, n: 4, rank: 6 };
+    let options = BuildOptions { basis: Some(basis), block_pixels: 3, ..BuildOptions::default() };
+    let mut files = Vec::new();
+    for threads in [1, 2, 3] {
+        let path = dir.path().join(format!("t{threads}.lmap"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut progress = CountingProgress::default();
+        let report =
+            pool.install(|| build_lightmaps(&iai, &path, &options, &mut progress)).unwrap();
+        let pca = report.pca.unwrap();
+        assert!(!pca.exact && pca.passes == 4);
+        // The factorisation's passes and the lightmaps' one.
+        assert_eq!(progress.total, 5 * iai.covered_pixels() as u64);
+        assert_eq!(progress.done, progress.total);
+        files.push(std::fs::read(&path).unwrap());
+    }
+    assert!(files.iter().all(|f| f == &files[0]), "the file depends on the thread count");
+}
+
+#[test]
+fn pca_on_explicit_directions_resamples_and_relights_as_brute_force_on_the_grid() {
+    let (dir, iai_path) = scratch("s.iai");
+    let scene = Scene::new(DirectionSource::Explicit(
+        crate::testutil::light_dirs(&DirectionSource::Isocube { n: 3 })
+            .iter()
+            .map(|d| [d.x as f32, d.y as f32, d.z as f32])
+            .collect(),
+    ));
+    write_iai(&iai_path, &scene, 5);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let basis = Basis::Pca { grid: PcaGrid::Isocube, n: 2, rank: 24 };
+    let options = BuildOptions { basis: Some(basis), ..BuildOptions::default() };
+    let lmap_path = dir.path().join("s.lmap");
+    let report = build_lightmaps(&iai, &lmap_path, &options, &mut NoProgress).unwrap();
+    assert!(report.resample.is_some());
+    let lmap = LmapReader::open(&lmap_path).unwrap();
+    let env = hdr_env(256, [0.1, 0.8, 0.5], 0.05);
+    let lighting =
+        Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.2).unwrap();
+    let relit = naive_relight(&lmap, &lighting.all_terms());
+    let on = crate::brute::BruteGrid::like_lmap(&iai, lmap.header()).unwrap();
+    let brute = crate::brute::brute_force_env_on(&iai, &env, 0.2, Sampling::Area, &on).unwrap();
+    let e = rel_l2(&relit, &f64s(&brute));
+    assert!(e <= 1e-5, "{e:e}");
+}
+
+#[test]
+fn bad_pca_ranks_are_errors() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 2 }), 1);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    for rank in [0, 25] {
+        let basis = Basis::Pca { grid: PcaGrid::Isocube, n: 2, rank };
+        let options = BuildOptions { basis: Some(basis), ..BuildOptions::default() };
+        let path = dir.path().join("bad.lmap");
+        let err = build_lightmaps(&iai, &path, &options, &mut NoProgress).unwrap_err();
+        assert!(matches!(err, Error::Argument { .. }), "{err}");
+        assert!(!path.exists());
+    }
+}

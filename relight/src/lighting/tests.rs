@@ -2,7 +2,7 @@
 
 use std::f64::consts::PI;
 
-use iai_io::{Channels, EnvLayout, Orientation};
+use iai_io::{Channels, EnvLayout, Orientation, PcaGrid};
 
 use super::*;
 use crate::dense::DenseSet;
@@ -193,6 +193,52 @@ fn bases_come_from_lmap_headers() {
     assert_eq!(b, LightingBasis::Sh { order: 3, quadrature: Grid::cubemap(8).unwrap() });
     assert_eq!(b.coefficient_count(), 16);
     assert_eq!(b.basis(), Basis::Sh { order: 3 });
+}
+
+/// A PCA header with light vectors that are an orthonormal rotation of the texel basis: the transform reads
+/// them, μ_k = Σᵢ v_k[i] Lᵢ wᵢ, and all K = M terms reconstruct the sampled radiance; the transform cannot be
+/// made without the vectors.
+#[test]
+fn pca_transforms_come_from_lmap_headers_and_reconstruct_with_every_term() {
+    let grid = Grid::cubemap(1).unwrap();
+    let basis = Basis::Pca { grid: PcaGrid::Cubemap, n: 1, rank: 6 };
+    let mut h = LmapHeader::new(basis, 2, 2, Channels::Rgb, 16, vec![4.0 * PI as f32; 6]);
+    // Pairs of texels (2j, 2j + 1) rotated by 45°.
+    let r = std::f32::consts::FRAC_1_SQRT_2;
+    h.light_vectors = vec![0.0; 36];
+    for j in 0..3 {
+        let (a, b) = (2 * j, 2 * j + 1);
+        h.light_vectors[a * 6 + a] = r;
+        h.light_vectors[a * 6 + b] = r;
+        h.light_vectors[b * 6 + a] = r;
+        h.light_vectors[b * 6 + b] = -r;
+    }
+    let env = hdr_env(128, [0.3, 0.4, 0.8], 0.1);
+    for weighting in [Weighting::Lighting, Weighting::Transport] {
+        h.metadata.insert("weighting".into(), weighting.as_str().into());
+        let b = LightingBasis::from_lmap(&h).unwrap();
+        assert_eq!(b, LightingBasis::Pca { grid, rank: 6, weighting });
+        assert_eq!((b.basis(), b.grid(), b.coefficient_count()), (basis, grid, 6));
+        assert!(matches!(LightingTransform::new(&b), Err(Error::Argument { .. })));
+        let p = Projector::for_lmap(&h, &env, Sampling::Area).unwrap();
+        assert_eq!(p.transform().areas(), &[4.0 * PI; 6]);
+        let l = p.project(0.4).unwrap();
+        let w = |i: usize| if weighting == Weighting::Lighting { grid.solid_angles()[i] } else { 1.0 };
+        let l0 = l.radiance();
+        let mu0 = r as f64 * (l0[0][0] * w(0) + l0[1][0] * w(1));
+        assert!((l.coefficients()[0][0] as f64 - mu0).abs() <= 1e-6 * mu0.abs());
+        let mut back = vec![[0.0; 3]; 6];
+        p.transform().reconstruct(&l.all_terms(), &mut back).unwrap();
+        // μ is stored as f32: the sun's share of each μ_k rounds at 2⁻²⁴ of the brightest texel.
+        let peak = l.radiance().iter().flatten().fold(0.0f64, |a, &b| a.max(b.abs()));
+        for (a, b) in back.iter().zip(l.radiance()) {
+            for c in 0..3 {
+                assert!((a[c] - b[c]).abs() <= 1e-6 * peak, "{a:?} {b:?}");
+            }
+        }
+    }
+    h.light_vectors.pop();
+    assert!(LightingTransform::for_lmap(&h).is_err());
 }
 
 #[test]
