@@ -7,7 +7,7 @@ use std::path::Path;
 use arbitrary::{Result as AResult, Unstructured};
 use iai_io::{
     Basis, BlockEncoding, Codec, Error, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter,
-    QuantScale, Quantization, ReadOptions, Sparsity, f16,
+    PcaGrid, QuantScale, Quantization, ReadOptions, Sparsity, f16,
 };
 
 use super::common::{
@@ -190,10 +190,15 @@ pub fn lmap_file(data: &[u8]) {
 }
 
 fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, Vec<Vec<f32>>)> {
-    let basis = match u.int_in_range(0..=2u8)? {
+    let basis = match u.int_in_range(0..=3u8)? {
         0 => Basis::IsoHaar { n: *u.choose(&[1, 2])? },
         1 => Basis::CubeHaar { n: *u.choose(&[1, 2])? },
-        _ => Basis::Sh { order: u.int_in_range(0..=3)? },
+        2 => Basis::Sh { order: u.int_in_range(0..=3)? },
+        _ => {
+            let grid = *u.choose(&[PcaGrid::Isocube, PcaGrid::Cubemap])?;
+            let n = *u.choose(&[1, 2, 3])?;
+            Basis::Pca { grid, n, rank: u.int_in_range(1..=8.min(6 * n * n))? }
+        }
     };
     let m = basis.coefficient_count().unwrap_or(1) as usize;
     let (w, h) = (u.int_in_range(1..=24)?, u.int_in_range(1..=12)?);
@@ -204,6 +209,11 @@ fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, 
     let angles: Vec<f32> =
         (0..m).map(|_| Ok(f32::from(u.arbitrary::<u16>()?) / 1000.0)).collect::<AResult<_>>()?;
     let mut header = LmapHeader::new(basis, w, h, arb_channels(u)?, block_pixels, angles);
+    // A PCA basis's light vectors: finite values (the section the reader checks for NaN and ±∞).
+    let g = basis.light_vector_len().unwrap_or(0) as usize;
+    header.light_vectors = (0..m * g)
+        .map(|_| Ok(f32::from(u.arbitrary::<i16>()?) / 4096.0))
+        .collect::<AResult<_>>()?;
     header.mask = arb_mask(u, w, h)?;
     header.metadata = arb_metadata(u)?;
     let n = header.covered_pixels() * header.channels.count();

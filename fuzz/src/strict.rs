@@ -140,10 +140,17 @@ fn break_lmap(bytes: &mut Vec<u8>, rule: u8, position: usize, value: u8) -> Opti
     let iw = u32_at(bytes, 64)? as usize;
     let entries: Vec<(usize, usize, iai_io::BlockEntry)> =
         (0..m * nb).map(|i| (i / nb, i % nb, *r.entry(i / nb, i % nb))).collect();
+    // A PCA file's light vectors (M·G f32 from the first multiple of 64 after the index) are data, not padding.
+    let vectors_len = 4 * m * r.header().basis.light_vector_len()? as usize;
     drop(r);
     match rule {
         0 => {
-            let mut assigned = vec![(0, 128 + meta), (coeff, index + 32 * m * nb)];
+            let vectors = (index + 32 * m * nb).next_multiple_of(64);
+            let mut assigned = vec![
+                (0, 128 + meta),
+                (coeff, index + 32 * m * nb),
+                (vectors, vectors + vectors_len),
+            ];
             if u32_at(bytes, 68)? == 1 {
                 assigned.push((mask, mask + (w * h).div_ceil(8)));
             }

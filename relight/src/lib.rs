@@ -22,8 +22,11 @@
 //! - [`Selector`], [`select_top`]: the top M′ coefficients by [`Priority`] (area, magnitude, transport) as
 //!   [`Term`]s, the hand-off to the renderer.
 //! - [`ShBasis`]: real spherical harmonics, the low-frequency baseline, relit by the same renderer.
-//! - [`build_lightmaps`]: `.iai` → `.lmap` (Haar or SH), streamed and parallel; [`Resampling`] puts
-//!   explicit-direction captures on a grid.
+//! - [`build_lightmaps`]: `.iai` → `.lmap` (Haar, SH or PCA eigen-images, [`PcaOptions`]), streamed and
+//!   parallel; [`Resampling`] puts explicit-direction captures on a grid.
+//! - PCA ([`LightingBasis::Pca`]): the transport's truncated SVD T ≈ Σₖ σₖ uₖ vₖᵀ; lightmap k is σₖuₖ, the
+//!   light vector vₖ is stored in the `.lmap`, and μₖ = vₖᵀ(L ∘ ΔΩ) exactly, so a frame's only error is the
+//!   transport's truncation.
 //! - [`brute_force`]: eq. 3 straight from the `.iai`, the reference.
 //! - [`metrics`]: eq. 15 (on the grid and on a common dense direction set), eq. 16 and the H1 image error.
 //!

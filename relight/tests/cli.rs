@@ -8,8 +8,8 @@ use std::process::{Command, Output};
 use expect_test::{ExpectFile, expect, expect_file};
 use iai_io::{
     Basis, Channels, Codec, DirectionSource, EnvLayout, EnvMap, EnvMapOptions, IaiHeader,
-    IaiReader, IaiWriter, Image, LmapReader, LmapWriteOptions, Mask, Orientation, PictureOptions,
-    QuantScale, Quantization, SamplePolicy, SampleType,
+    IaiReader, IaiWriter, Image, LmapReader, LmapWriteOptions, Mask, Orientation, PcaGrid,
+    PictureOptions, QuantScale, Quantization, SamplePolicy, SampleType,
 };
 use relight::{BuildOptions, NoProgress, Priority, Relighter, Sampling, build_lightmaps};
 
@@ -759,7 +759,7 @@ fn bad_input_exits_non_zero_names_the_file_and_writes_nothing() {
     fails(
         d,
         &["build", "scene.iai", "-o", "a.lmap", "--basis", "wavelets"],
-        &["isohaar, cubehaar or sh:ORDER"],
+        &["isohaar, cubehaar, sh:ORDER or pca:K"],
     );
     fails(
         d,
@@ -1064,4 +1064,68 @@ fn brute_force_matches_any_build() {
         ],
         &["--like", "--n"],
     );
+}
+
+/// `--basis pca:K`: with K = M (the exact path) the render of every component (the default for a PCA set)
+/// equals brute force on both grids; with K < M (the randomized path) the file is the library's and the frame
+/// the library's (transport priority, the default for PCA); `info` names the basis and the singular values.
+#[test]
+fn pca_builds_the_librarys_lightmaps_and_renders_all_components_as_brute_force() {
+    let dir = workspace();
+    let d = dir.path();
+    let env = read_env(&d.join("sky.exr"), None);
+    for iai in ["scene.iai", "cube.iai"] {
+        succeeds(
+            d,
+            &["build", iai, "-o", "full.lmap", "--basis", "pca:96", "--precision", "f32", "-q"],
+        );
+        succeeds(
+            d,
+            &["render", "full.lmap", "--env", "sky.exr", "--rotate", "30", "-o", "all.exr"],
+        );
+        succeeds(
+            d,
+            &[
+                "brute",
+                iai,
+                "--env",
+                "sky.exr",
+                "--like",
+                "full.lmap",
+                "--rotate",
+                "30",
+                "-o",
+                "b.exr",
+            ],
+        );
+        let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("b.exr")));
+        let err = relative_l2(all.pixels(), brute.pixels());
+        assert!(err < 1e-5, "{iai}: {err:e}");
+
+        succeeds(d, &["build", iai, "-o", "pca8.lmap", "--basis", "pca:8", "-q"]);
+        let own = IaiReader::open(d.join(iai)).unwrap().header().directions.clone();
+        let grid = match own {
+            DirectionSource::Cubemap { .. } => PcaGrid::Cubemap,
+            _ => PcaGrid::Isocube,
+        };
+        let write = LmapWriteOptions { codec: Codec::F16, ..LmapWriteOptions::default() };
+        let basis = Basis::Pca { grid, n: 4, rank: 8 };
+        let options = BuildOptions { basis: Some(basis), write, ..BuildOptions::default() };
+        assert!(
+            std::fs::read(d.join("pca8.lmap")).unwrap() == library_build(d, iai, &options),
+            "{iai}: pca:8 is not the library's file"
+        );
+        succeeds(d, &["render", "pca8.lmap", "--env", "sky.exr", "-o", "pca8.exr"]);
+        let cli = read_rgb(&d.join("pca8.exr")).pixels().to_vec();
+        let library =
+            library_frame(&d.join("pca8.lmap"), &env, 8, Priority::Transport, Sampling::Area);
+        assert_same_frame(&cli, &library, &format!("{iai}, pca:8"));
+        let info = succeeds(d, &["info", "pca8.lmap"]);
+        assert!(info.contains("principal components (eigen-images) on the"), "{info}");
+        assert!(info.contains("N = 4: 8 of 96 (M = 8 lightmaps)"), "{info}");
+        assert!(info.contains("components:  singular values σ_0 = "), "{info}");
+    }
+    fails(d, &["build", "scene.iai", "-o", "bad.lmap", "--basis", "pca:0"], &["pca:K (K ≥ 1)"]);
+    fails(d, &["build", "scene.iai", "-o", "bad.lmap", "--basis", "pca:97"], &["PCA rank 97"]);
+    assert!(!d.join("bad.lmap").exists());
 }

@@ -223,7 +223,8 @@ fn pca_transforms_come_from_lmap_headers_and_reconstruct_with_every_term() {
         let p = Projector::for_lmap(&h, &env, Sampling::Area).unwrap();
         assert_eq!(p.transform().areas(), &[4.0 * PI; 6]);
         let l = p.project(0.4).unwrap();
-        let w = |i: usize| if weighting == Weighting::Lighting { grid.solid_angles()[i] } else { 1.0 };
+        let w =
+            |i: usize| if weighting == Weighting::Lighting { grid.solid_angles()[i] } else { 1.0 };
         let l0 = l.radiance();
         let mu0 = r as f64 * (l0[0][0] * w(0) + l0[1][0] * w(1));
         assert!((l.coefficients()[0][0] as f64 - mu0).abs() <= 1e-6 * mu0.abs());
