@@ -5,7 +5,7 @@
 //! `cargo run --release -p relight --example pca -- SCENE.iai MAP.exr [K …]` (default K = 50 100 200). For each
 //! K it builds `pca:K` (all K terms per frame, transport priority) and reads the error; it builds the Haar
 //! lightmaps of the `.iai`'s own grid once and reads the error at M′ = K coefficients (area priority, the
-//! paper's scheme). Lightmaps are f16 (the `relight build` default) and written to a temporary folder.
+//! paper's scheme). Lightmaps are f32 (`BuildOptions::default()`, lossless) and written to a temporary folder.
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;
