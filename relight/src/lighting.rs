@@ -558,8 +558,8 @@ impl LightingTransform {
                             }
                             _ => vw,
                         };
-                        for c in 0..3 {
-                            o[c] += t.weight[c] as f64 * scale;
+                        for (o, &w) in o.iter_mut().zip(&t.weight) {
+                            *o += w as f64 * scale;
                         }
                     }
                 }
