@@ -145,7 +145,7 @@ enum Transform {
         basis: WaveletBasis,
         weighting: Weighting,
     },
-    /// Lightmaps = T · YW for an M × K matrix YW (f32, M rows of K): SH (Yᵢₖ·ΔΩᵢ) and PCA (vₖ[i], ×ΔΩᵢ under
+    /// Lightmaps = T · YW for an M × K matrix YW (f32, M rows of K): SH (Yᵢₖ·ΔΩᵢ) and PCA (vₖ,ᵢ, ×ΔΩᵢ under
     /// [`Weighting::Transport`]).
     Matrix {
         k: usize,

@@ -96,7 +96,7 @@ pub enum LightingBasis {
         /// The grid whose texel centres and solid angles are the quadrature (the `.iai`'s grid).
         quadrature: Grid,
     },
-    /// The K principal components of the transport on `grid` (`iai_io::Basis::Pca`): μₖ = Σᵢ vₖ[i] Lᵢ ΔΩᵢ
+    /// The K principal components of the transport on `grid` (`iai_io::Basis::Pca`): μₖ = Σᵢ vₖ,ᵢ Lᵢ ΔΩᵢ
     /// (ΔΩᵢ under [`Weighting::Lighting`], 1 under [`Weighting::Transport`]) with the light vectors vₖ of the
     /// `.lmap`.
     Pca {
@@ -264,8 +264,8 @@ const MAX_SH_MATRIX: usize = 8 << 20;
 /// The linear map between grid radiance and coefficients of one basis: forward (eq. 9) and reconstruction.
 ///
 /// Haar, weighting [`Weighting::Lighting`]: μ = H(L·ΔΩ), L̂ = H⁻¹(μ̂)/ΔΩ; [`Weighting::Transport`]: μ = H(L),
-/// L̂ = H⁻¹(μ̂). SH: μₖ = Σᵢ Lᵢ Yₖ(ωᵢ) ΔΩᵢ, L̂(ω) = Σₖ μ̂ₖ Yₖ(ω). PCA: μₖ = Σᵢ vₖ[i] Lᵢ wᵢ,
-/// L̂ᵢ = Σₖ μ̂ₖ vₖ[i] / wᵢ (the lighting's projection on the light vectors' span), wᵢ = ΔΩᵢ or 1. All in f64.
+/// L̂ = H⁻¹(μ̂). SH: μₖ = Σᵢ Lᵢ Yₖ(ωᵢ) ΔΩᵢ, L̂(ω) = Σₖ μ̂ₖ Yₖ(ω). PCA: μₖ = Σᵢ vₖ,ᵢ Lᵢ wᵢ,
+/// L̂ᵢ = Σₖ μ̂ₖ vₖ,ᵢ / wᵢ (the lighting's projection on the light vectors' span), wᵢ = ΔΩᵢ or 1. All in f64.
 #[derive(Clone)]
 pub struct LightingTransform {
     basis: LightingBasis,
