@@ -171,13 +171,31 @@ impl Image {
     }
 
     /// Writes a PNG, atomically: each colour sample v becomes `transfer(clamp(v · 2^exposure_ev, 0, 1))`
-    /// quantized to 8 or 16 bits (round to nearest); alpha is stored linearly without exposure.
+    /// quantized to 8 or 16 bits (round to nearest); alpha is stored linearly without exposure. The file holds
+    /// the bytes [`encode_png`](Image::encode_png) returns.
     ///
     /// # Errors
     /// `Error::Image`, `Error::Io`.
     pub fn write_png(&self, path: impl AsRef<Path>, options: &PngOptions) -> Result<()> {
-        use image::ImageEncoder;
+        use std::io::Write;
         let path = path.as_ref();
+        let bytes = self.png_bytes(options, path)?;
+        let mut file = AtomicFile::create(path)?;
+        file.writer()?.write_all(&bytes).map_err(|e| Error::io(path, e))?;
+        file.commit()
+    }
+
+    /// The PNG file [`write_png`](Image::write_png) writes, in memory (for a picture sent rather than stored).
+    ///
+    /// # Errors
+    /// `Error::Image` (naming the file `(in memory)`).
+    pub fn encode_png(&self, options: &PngOptions) -> Result<Vec<u8>> {
+        self.png_bytes(options, Path::new("(in memory)"))
+    }
+
+    /// The PNG encoding of both, errors naming `file`.
+    fn png_bytes(&self, options: &PngOptions, file: &Path) -> Result<Vec<u8>> {
+        use image::ImageEncoder;
         let gain = (options.exposure_ev as f64).exp2() as f32;
         let c = self.channels;
         let encode = |i: usize, v: f32| -> f32 {
@@ -221,11 +239,11 @@ impl Image {
             3 => 1,
             _ => 2,
         }];
-        let mut file = AtomicFile::create(path)?;
-        image::codecs::png::PngEncoder::new(file.writer()?)
+        let mut png = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut png)
             .write_image(&bytes, self.width, self.height, color)
-            .map_err(|source| Error::Image { file: path.into(), source })?;
-        file.commit()
+            .map_err(|source| Error::Image { file: file.into(), source })?;
+        Ok(png)
     }
 
     /// Writes a little-endian PFM (`Pf` for 1 channel, `PF` for 3; 4 channels are written as RGB), atomically.

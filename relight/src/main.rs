@@ -1,6 +1,7 @@
 //! The `relight` command: import captured data, build lightmaps, relight under HDR environment maps, render
-//! sequences, inspect files, and compute the brute-force reference. A thin layer over the `relight` and `iai-io`
-//! libraries; `relight --help` and `relight <command> --help` describe every option.
+//! sequences, inspect files, compute the brute-force reference, and view relit frames in a web browser. A thin
+//! layer over the `relight` and `iai-io` libraries; `relight --help` and `relight <command> --help` describe
+//! every option.
 //!
 //! The only `unsafe` code is the memory map of `.lmap`/`.iai` files (`cli::common::open_lmap`, `cli::common::open_iai`), which
 //! iai-io offers as an `unsafe fn` because no library can stop another program from changing a mapped file.

@@ -837,6 +837,7 @@ fn help_of_every_command() {
     check_help(&["sequence", "--help"], expect_file!["snapshots/help-sequence.txt"]);
     check_help(&["info", "--help"], expect_file!["snapshots/help-info.txt"]);
     check_help(&["brute", "--help"], expect_file!["snapshots/help-brute.txt"]);
+    check_help(&["view", "--help"], expect_file!["snapshots/help-view.txt"]);
 }
 
 #[test]

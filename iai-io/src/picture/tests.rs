@@ -54,6 +54,19 @@ fn png_round_trips_with_exposure_and_transfer() {
 }
 
 #[test]
+fn encoded_png_is_the_written_file() {
+    let (_d, path) = scratch("a.png");
+    for bits in [PngBits::Eight, PngBits::Sixteen] {
+        for c in [1, 3, 4] {
+            let im = image(8, 6, 5, c, -0.5, 3.0);
+            let options = PngOptions { bits, exposure_ev: -1.5, transfer: Response::Srgb };
+            im.write_png(&path, &options).unwrap();
+            assert_eq!(im.encode_png(&options).unwrap(), std::fs::read(&path).unwrap());
+        }
+    }
+}
+
+#[test]
 fn pfm_and_hdr_round_trip() {
     let (_d, path) = scratch("a.pfm");
     for c in [1, 3] {

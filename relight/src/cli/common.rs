@@ -190,13 +190,16 @@ fn write_picture(
 ) -> anyhow::Result<()> {
     let r = match kind {
         PictureKind::Exr => image.write_exr(path, ExrPrecision::F32),
-        PictureKind::Png => {
-            image.write_png(path, &PngOptions { exposure_ev, ..PngOptions::default() })
-        }
+        PictureKind::Png => image.write_png(path, &png_options(exposure_ev)),
         PictureKind::Hdr => image.write_hdr(path),
         PictureKind::Pfm => image.write_pfm(path),
     };
     r.with_context(|| format!("writing {}", path.display()))
+}
+
+/// How PNG frames are written (`render`, `sequence`) and sent (`view`): 8-bit sRGB at `exposure_ev` stops.
+pub(crate) fn png_options(exposure_ev: f32) -> PngOptions {
+    PngOptions { exposure_ev, ..PngOptions::default() }
 }
 
 /// Fails unless the folder `path` would be written into exists.

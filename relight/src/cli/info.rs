@@ -108,6 +108,15 @@ fn describe_iai(path: &Path, size: u64, verify: bool) -> anyhow::Result<String> 
     Ok(s)
 }
 
+/// A lightmap basis in words (`info`, and the panels of `view`).
+pub(crate) fn describe_basis(basis: Basis) -> String {
+    match basis {
+        Basis::IsoHaar { n } => format!("Haar wavelets on the isocube, N = {n}"),
+        Basis::CubeHaar { n } => format!("Haar wavelets on the cube map, N = {n}"),
+        Basis::Sh { order } => format!("real spherical harmonics up to degree {order}"),
+    }
+}
+
 fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String> {
     let lmap = open_lmap(path)?;
     if verify {
@@ -117,11 +126,7 @@ fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String>
     let m = lmap.lightmap_count();
     let mut s = String::new();
     let _ = writeln!(s, "{}: lightmap set (.lmap), {}", path.display(), bytes(size));
-    let basis = match h.basis {
-        Basis::IsoHaar { n } => format!("Haar wavelets on the isocube, N = {n}"),
-        Basis::CubeHaar { n } => format!("Haar wavelets on the cube map, N = {n}"),
-        Basis::Sh { order } => format!("real spherical harmonics up to degree {order}"),
-    };
+    let basis = describe_basis(h.basis);
     let _ = writeln!(s, "basis:       {basis} (M = {m} lightmaps)");
     let _ = writeln!(
         s,

@@ -8,6 +8,7 @@ mod common;
 mod import;
 mod info;
 mod render;
+mod view;
 
 use std::ffi::OsString;
 
@@ -19,7 +20,8 @@ use common::Progress;
 /// the isocube (IsoSW) or the cube map (CSW), or with spherical harmonics.
 ///
 /// A typical session: `relight import` (captured pictures) or a rendered `.iai`, then `relight build` once,
-/// then `relight render` or `relight sequence` as often as you like. `relight info` tells what a file holds.
+/// then `relight render` or `relight sequence` as often as you like, or `relight view` to turn the
+/// environment by dragging in a web browser. `relight info` tells what a file holds.
 #[derive(Debug, Parser)]
 #[command(name = "relight", version, max_term_width = 100)]
 pub(crate) struct Cli {
@@ -38,6 +40,7 @@ enum Command {
     Sequence(render::SequenceArgs),
     Info(info::InfoArgs),
     Brute(brute::BruteArgs),
+    View(view::ViewArgs),
 }
 
 /// Runs the command line `args` (the program name first).
@@ -51,6 +54,7 @@ pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> anyhow::Result<()
         Command::Sequence(a) => render::run_sequence(&a, progress),
         Command::Info(a) => info::run(&a),
         Command::Brute(a) => brute::run(&a, progress),
+        Command::View(a) => view::run(&a),
     }
 }
 

@@ -39,7 +39,7 @@ pub(crate) struct FrameArgs {
 }
 
 /// The `--select` values.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, ValueEnum)]
 pub(crate) enum SelectArg {
     Area,
     Magnitude,
@@ -144,8 +144,9 @@ impl FrameFormat {
     }
 }
 
-/// What background pixels show, resolved against the file's metadata.
-fn resolve_background(
+/// What background pixels show, resolved against the file's metadata: `None` is the environment along the
+/// camera rays, `Some(c)` a flat colour.
+pub(crate) fn resolve_background(
     lmap: &LmapReader,
     arg: Option<BackgroundArg>,
 ) -> anyhow::Result<Option<[f32; 3]>> {
@@ -163,40 +164,73 @@ fn resolve_background(
     })
 }
 
-fn relighter<'a>(lmap: &'a LmapReader, a: &FrameArgs) -> anyhow::Result<Relighter<'a>> {
+/// The relighter of `render`, `sequence` and `view`: M′ = `coeffs` terms chosen by `select`, the environment
+/// sampled by `sampling`.
+pub(crate) fn relighter(
+    lmap: &LmapReader,
+    coeffs: usize,
+    select: SelectArg,
+    sampling: Sampling,
+) -> anyhow::Result<Relighter<'_>> {
     Relighter::builder()
-        .terms(a.coeffs)
-        .select(a.select.into())
-        .sampling(a.sampling)
+        .terms(coeffs)
+        .select(select.into())
+        .sampling(sampling)
         .build(lmap)
         .with_context(|| format!("preparing {}", lmap.path().display()))
 }
 
+/// One frame as `render` and `view` compose it: the environment turned by `rotate_deg` degrees about +z, the
+/// background pixels `flat` or the environment ([`resolve_background`]).
+pub(crate) fn frame(
+    relighter: &mut Relighter<'_>,
+    env: &relight::Environment<'_>,
+    rotate_deg: f64,
+    flat: Option<[f32; 3]>,
+) -> relight::Result<(Image, FrameTimings)> {
+    relighter.relight(env, rotate_deg.to_radians(), flat)
+}
+
 /// After the first frame: an empty selection under a lighting that is not black is an error (a file whose every
-/// A_k is 0 selects nothing by area, and its black frame would look like a result); fewer usable terms than
-/// `--coeffs` asked for is said on stderr.
-fn check_terms(lmap: &LmapReader, relighter: &Relighter<'_>, a: &FrameArgs) -> anyhow::Result<()> {
+/// A_k is 0 selects nothing by area, and its black frame would look like a result); fewer usable terms than the
+/// `coeffs` asked for is the note returned (`render` prints it on stderr, `view` on the page).
+pub(crate) fn check_terms(
+    lmap: &LmapReader,
+    relighter: &Relighter<'_>,
+    coeffs: usize,
+    select: SelectArg,
+) -> anyhow::Result<Option<String>> {
     let used = relighter.terms().len();
     let lit = relighter.lighting().coefficients().iter().any(|c| c.iter().any(|&v| v != 0.0));
-    if used == 0 && lit && a.coeffs > 0 {
+    if used == 0 && lit && coeffs > 0 {
         let no_area = lmap.header().support_solid_angles.iter().all(|&a| a == 0.0);
         bail!(
             "{}: the selection is empty under a lighting that is not black{}",
             lmap.path().display(),
-            if no_area && a.select == SelectArg::Area {
+            if no_area && select == SelectArg::Area {
                 " (every basis area A_k in the file is 0, so --select area gives every term priority 0)"
             } else {
                 " (every lightmap the lighting reaches is all zero)"
             }
         );
     }
-    if used < a.coeffs {
-        eprintln!(
-            "{}: {used} of the {} terms asked for are usable (the others have zero lighting, priority or \
+    Ok((used < coeffs).then(|| {
+        format!(
+            "{}: {used} of the {coeffs} terms asked for are usable (the others have zero lighting, priority or \
              lightmap)",
             lmap.path().display(),
-            a.coeffs
-        );
+        )
+    }))
+}
+
+/// [`check_terms`] with the note on stderr.
+fn check_terms_noted(
+    lmap: &LmapReader,
+    relighter: &Relighter<'_>,
+    a: &FrameArgs,
+) -> anyhow::Result<()> {
+    if let Some(note) = check_terms(lmap, relighter, a.coeffs, a.select)? {
+        eprintln!("{note}");
     }
     Ok(())
 }
@@ -209,17 +243,16 @@ pub(crate) fn run_render(a: &RenderArgs) -> anyhow::Result<()> {
     let lmap = open_lmap(&a.lmap)?;
     let flat = resolve_background(&lmap, a.frame.background)?;
     let env_map = a.frame.env.read()?;
-    let mut relighter = relighter(&lmap, &a.frame)?;
+    let mut relighter = relighter(&lmap, a.frame.coeffs, a.frame.select, a.frame.sampling)?;
     let t0 = Instant::now();
     let env = relighter
         .environment(&env_map)
         .with_context(|| format!("preparing the environment map {}", a.frame.env.env.display()))?;
     let prepare = t0.elapsed();
     let rotation = a.rotate.to_radians();
-    let (image, timings) = relighter
-        .relight(&env, rotation, flat)
+    let (image, timings) = frame(&mut relighter, &env, a.rotate, flat)
         .with_context(|| format!("rendering {}", a.lmap.display()))?;
-    check_terms(&lmap, &relighter, &a.frame)?;
+    check_terms_noted(&lmap, &relighter, &a.frame)?;
     let compared = match &a.compare_brute {
         Some(path) => {
             Some(compare_brute(path, &lmap, &env_map, rotation, &mut relighter, &env, a)?)
@@ -282,7 +315,7 @@ pub(crate) fn run_sequence(a: &SequenceArgs, progress: Progress) -> anyhow::Resu
     let lmap = open_lmap(&a.lmap)?;
     let flat = resolve_background(&lmap, a.frame.background)?;
     let env_map = a.frame.env.read()?;
-    let mut relighter = relighter(&lmap, &a.frame)?;
+    let mut relighter = relighter(&lmap, a.frame.coeffs, a.frame.select, a.frame.sampling)?;
     let env = relighter
         .environment(&env_map)
         .with_context(|| format!("preparing the environment map {}", a.frame.env.env.display()))?;
@@ -309,7 +342,7 @@ pub(crate) fn run_sequence(a: &SequenceArgs, progress: Progress) -> anyhow::Resu
             .relight_into(&env, rotation, &mut covered)
             .with_context(|| format!("rendering frame {t} of {}", a.lmap.display()))?;
         if t == frames.start {
-            check_terms(&lmap, &relighter, &a.frame)?;
+            check_terms_noted(&lmap, &relighter, &a.frame)?;
         }
         let t_write = Instant::now();
         let background = match flat {
