@@ -574,7 +574,7 @@ fn screenshot() {
     let chromium = cdp::find_chromium().expect("no chromium");
     let args: Vec<&str> = args.split_whitespace().collect();
     let server = serve(Path::new("."), &args);
-    let mut browser = cdp::Browser::start(&chromium, 1280, 640);
+    let mut browser = cdp::Browser::start(&chromium, 1280, 624);
     browser.navigate(&server.url);
     let ready = "window.relightView !== undefined && window.relightView.loaded() && \
          window.relightView.status().every(p => !p.inflight && p.status === 'ok' && p.shown === p.requested)";

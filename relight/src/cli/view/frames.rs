@@ -87,7 +87,7 @@ impl FrameRequest {
         }
         let rotate_deg: f64 =
             if query.contains_key("rotate") { number(query, "rotate")? } else { 0.0 };
-        if !(rotate_deg.abs() <= MAX_ROTATION_DEG) {
+        if !rotate_deg.is_finite() || rotate_deg.abs() > MAX_ROTATION_DEG {
             return Err(format!(
                 "rotate={rotate_deg}: expected a finite angle of at most 1e9 degrees"
             ));

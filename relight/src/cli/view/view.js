@@ -74,7 +74,7 @@ function request(p) {
 }
 
 function update() {
-  $("rotate-out").textContent = String(state.rotate);
+  $("rotate-out").textContent = String(state.rotate) + "°";
   $("exposure-out").textContent = (state.exposure > 0 ? "+" : "") + state.exposure + " EV";
   for (const p of panels) { request(p); }
 }
@@ -99,6 +99,7 @@ function makePanel(info) {
   img.draggable = false;
   img.width = Math.max(384, info.width);
   img.style.width = img.width + "px";
+  fig.style.width = img.width + "px";
   const stats = document.createElement("div");
   stats.className = "stats";
   const note = document.createElement("div");
