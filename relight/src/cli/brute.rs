@@ -1,11 +1,11 @@
 //! `relight brute`: the reference relight by the direct sum over every light (eq. 3).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use iai_io::{Camera, Orientation};
+use iai_io::{Camera, EnvMap, IaiReader, Image, Orientation};
 use relight::{Background, BruteGrid, BuildOptions, FrameLayout, Grid, Sampling};
 
 use super::common::{
@@ -64,20 +64,7 @@ pub(crate) fn run(a: &BruteArgs, progress: Progress) -> anyhow::Result<()> {
         iai.assume_verified();
     }
     let h = iai.header();
-    let camera = Camera::from_metadata(&h.metadata, &a.iai)?;
     let env_map = a.env.read()?;
-    let rotation = a.rotate.to_radians();
-    let background = match (a.background, camera) {
-        (Some(BackgroundArg::Color(c)), _) => Background::Color(c),
-        (Some(BackgroundArg::Env), None) if h.mask.is_some() => bail!(
-            "{}: --background env needs the camera, and the file has no `camera` metadata",
-            a.iai.display()
-        ),
-        (Some(BackgroundArg::Env), _) | (None, Some(_)) => {
-            Background::Environment { env: &env_map, rotation: Orientation::rotation_z(rotation) }
-        }
-        (None, None) => Background::Color([0.0; 3]),
-    };
     let on = match &a.like {
         Some(path) => {
             let lmap = open_lmap(path)?;
@@ -95,11 +82,9 @@ pub(crate) fn run(a: &BruteArgs, progress: Progress) -> anyhow::Result<()> {
     let bar = progress.bar(iai.direction_count() as u64, "summing");
     bar.set_message("reference images");
     let start = Instant::now();
-    let covered = relight::brute_force_env_on(&iai, &env_map, rotation, a.sampling, &on)
-        .with_context(|| format!("relighting {} by brute force", a.iai.display()))?;
+    let (_, image) = frame(&iai, &a.iai, &env_map, a.rotate, a.sampling, &on, a.background)?;
     bar.finish_and_clear();
     let elapsed = start.elapsed();
-    let image = FrameLayout::of_iai(&iai).compose(&covered, &background)?;
     out.write(&image, a.exposure)?;
     eprintln!(
         "{}: the sum over all {} lights in {:.1} ms, lighting sampled on {}",
@@ -109,4 +94,36 @@ pub(crate) fn run(a: &BruteArgs, progress: Progress) -> anyhow::Result<()> {
         on.grid.name()
     );
     Ok(())
+}
+
+/// The frame `relight brute` writes, and its covered pixels' values: the sum over `iai` (at `path`) on `on` under
+/// `env_map` turned by `rotate_deg` degrees about +z, the background pixels as `background` asks (resolved against
+/// the `.iai`'s camera). `view` shows the same frame.
+pub(crate) fn frame(
+    iai: &IaiReader,
+    path: &Path,
+    env_map: &EnvMap,
+    rotate_deg: f64,
+    sampling: Sampling,
+    on: &BruteGrid,
+    background: Option<BackgroundArg>,
+) -> anyhow::Result<(Vec<f32>, Image)> {
+    let h = iai.header();
+    let camera = Camera::from_metadata(&h.metadata, path)?;
+    let rotation = rotate_deg.to_radians();
+    let background = match (background, camera) {
+        (Some(BackgroundArg::Color(c)), _) => Background::Color(c),
+        (Some(BackgroundArg::Env), None) if h.mask.is_some() => bail!(
+            "{}: --background env needs the camera, and the file has no `camera` metadata",
+            path.display()
+        ),
+        (Some(BackgroundArg::Env), _) | (None, Some(_)) => {
+            Background::Environment { env: env_map, rotation: Orientation::rotation_z(rotation) }
+        }
+        (None, None) => Background::Color([0.0; 3]),
+    };
+    let covered = relight::brute_force_env_on(iai, env_map, rotation, sampling, on)
+        .with_context(|| format!("relighting {} by brute force", path.display()))?;
+    let image = FrameLayout::of_iai(iai).compose(&covered, &background)?;
+    Ok((covered, image))
 }

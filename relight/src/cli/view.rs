@@ -4,10 +4,13 @@
 //! command, as for `render`); the page then chooses among them by index only, so no request names a path. Frames
 //! are composed by `render`'s own functions (`render::frame`, `render::check_terms`) on one render thread of their
 //! own (`frames`), which keeps a relighter and a prepared environment per (lightmap set, environment, sampling)
-//! between requests; the async runtime only parses requests and passes bytes. The page (`view/index.html`,
-//! `view/view.js`, `view/view.css`) is compiled into the binary; nothing else is served.
+//! between requests; the async runtime only parses requests and passes bytes. With `--iai`, brute force and the
+//! error heat maps of still frames are made on a second thread (`reference`), so they never hold up a drag. The
+//! page (`view/index.html`, `view/view.js`, `view/view.css`) is compiled into the binary; nothing else is
+//! served.
 
 mod frames;
+mod reference;
 
 use std::collections::HashMap;
 use std::io::Write;
@@ -22,12 +25,14 @@ use axum::http::{HeaderMap, HeaderName, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use clap::{Args, ValueEnum};
+use iai_io::EnvMap;
 use relight::Sampling;
 
-use super::common::{BackgroundArg, EnvArgs, EnvFormat, open_lmap, parse_background};
+use super::common::{BackgroundArg, EnvArgs, EnvFormat, open_iai, open_lmap, parse_background};
 use super::info::describe_basis;
 use super::render::{SelectArg, resolve_background};
 use frames::{FrameRequest, Frames, Panel};
+use reference::{Kind, References};
 
 /// Show relit frames in a web browser: drag to turn the environment about the up axis.
 ///
@@ -41,7 +46,7 @@ use frames::{FrameRequest, Frames, Panel};
 /// on. The server reads only the files named here and serves only its own page: `/`, `/view.js`, `/view.css`,
 /// `/api/scene` (the panels and maps, JSON) and `/frame.png` (query keys `panel` and `env`, indices into the
 /// LMAP and --env lists, and `rotate`, `coeffs`, `select`, `sampling`, `exposure` as for `render`; the time and
-/// terms in its `x-relight-*` headers).
+/// terms in its `x-relight-*` headers); with --iai also `/brute.png` and `/error.png` (the same query).
 #[derive(Debug, Args)]
 pub(crate) struct ViewArgs {
     /// The lightmap sets (.lmap, from `relight build`), one panel each, left to right.
@@ -81,6 +86,11 @@ pub(crate) struct ViewArgs {
     /// The port to listen on (0: any free port; the printed URL tells which).
     #[arg(long, default_value_t = 0)]
     port: u16,
+    /// The .iai the lightmaps were built from: the page then offers, for a still frame, brute force on each
+    /// panel's grid (what `relight brute --like PANEL.lmap` writes) and a heat map of the panel's error against
+    /// it, with the relative L2 error `render --compare-brute` prints. Brute force reads every reference image.
+    #[arg(long, value_name = "SCENE.iai")]
+    iai: Option<PathBuf>,
 }
 
 /// The samplings the page offers (`render --sampling` also takes `supersample:S`).
@@ -115,6 +125,8 @@ struct Shared {
     envs: usize,
     /// The render thread.
     frames: Frames,
+    /// The brute-force thread (`--iai`).
+    references: Option<References>,
 }
 
 /// The short name of a basis on a panel: the paper's method names.
@@ -178,6 +190,15 @@ pub(crate) fn run(a: &ViewArgs) -> anyhow::Result<()> {
         exposure: a.exposure,
     };
     let (panel_count, env_count) = (panels.len(), envs.len());
+    let (panels, envs): (Arc<[Panel]>, Arc<[EnvMap]>) = (panels.into(), envs.into());
+    let references = match &a.iai {
+        Some(path) => {
+            let iai = open_iai(path)?;
+            let panels = Arc::clone(&panels);
+            Some(References::start(path.clone(), iai, panels, Arc::clone(&envs), a.background)?)
+        }
+        None => None,
+    };
     // Every panel under every map is prepared (and so checked) before the server starts.
     let frames = Frames::start(panels, envs, first)?;
     let scene = serde_json::json!({
@@ -192,9 +213,11 @@ pub(crate) fn run(a: &ViewArgs) -> anyhow::Result<()> {
             "sampling": value_name(a.sampling),
             "exposure": a.exposure,
         },
+        "brute": references.is_some(),
     })
     .to_string();
-    let shared = Arc::new(Shared { scene, panels: panel_count, envs: env_count, frames });
+    let shared =
+        Arc::new(Shared { scene, panels: panel_count, envs: env_count, frames, references });
 
     let listener = std::net::TcpListener::bind((a.bind, a.port))
         .with_context(|| format!("listening on {}:{}", a.bind, a.port))?;
@@ -237,6 +260,8 @@ fn router(shared: Arc<Shared>) -> Router {
     router
         .route("/api/scene", get(scene))
         .route("/frame.png", get(frame_png))
+        .route("/brute.png", get(brute_png))
+        .route("/error.png", get(error_png))
         .fallback(not_found)
         .with_state(shared)
 }
@@ -310,4 +335,50 @@ async fn frame_png(
         stat("x-relight-note", note);
     }
     (StatusCode::OK, headers, frame.png).into_response()
+}
+
+/// `/brute.png?…` (the query of `/frame.png`): the brute-force frame of `relight brute --like PANEL.lmap`.
+async fn brute_png(
+    State(shared): State<Arc<Shared>>,
+    Query(query): Query<HashMap<String, String>>,
+) -> Response {
+    reference_png(&shared, &query, Kind::Brute).await
+}
+
+/// `/error.png?…` (the query of `/frame.png`): the heat map of the frame's error against brute force, the relative
+/// L2 error in `x-relight-error`.
+async fn error_png(
+    State(shared): State<Arc<Shared>>,
+    Query(query): Query<HashMap<String, String>>,
+) -> Response {
+    reference_png(&shared, &query, Kind::Error).await
+}
+
+async fn reference_png(shared: &Shared, query: &HashMap<String, String>, kind: Kind) -> Response {
+    let Some(references) = &shared.references else {
+        return error_reply(
+            StatusCode::NOT_FOUND,
+            "brute force needs the scene's .iai: start relight view with --iai SCENE.iai"
+                .to_owned(),
+        );
+    };
+    let request = match FrameRequest::parse(query, shared.panels, shared.envs) {
+        Ok(r) => r,
+        Err(message) => return error_reply(StatusCode::BAD_REQUEST, message),
+    };
+    let reply = match references.answer(kind, request).await {
+        Ok(reply) => reply,
+        Err(message) => return error_reply(StatusCode::INTERNAL_SERVER_ERROR, message),
+    };
+    let mut headers = common_headers("image/png");
+    let ms = format!("{:.3}", reply.brute.as_secs_f64() * 1e3);
+    if let Ok(v) = HeaderValue::from_str(&ms) {
+        headers.insert(HeaderName::from_static("x-relight-brute-ms"), v);
+    }
+    if let Some(error) = reply.error
+        && let Ok(v) = HeaderValue::from_str(&format!("{error:.4e}"))
+    {
+        headers.insert(HeaderName::from_static("x-relight-error"), v);
+    }
+    (StatusCode::OK, headers, reply.png).into_response()
 }

@@ -1,7 +1,8 @@
 //! `relight view` end to end on a tiny synthetic scene (16×16 RGB, isocube and cube map N = 4, SH of degree 3):
 //! the server over HTTP (frames equal `relight render`'s PNG after decoding, bad requests are 4xx with a message
 //! and the server goes on, paths outside its page are refused), start-up errors, and the page in a real headless
-//! Chromium (drag → the frame changes and equals `relight render` at the rotation the page reports).
+//! Chromium (drag → the frame changes and equals `relight render` at the rotation the page reports); with
+//! `--iai`, brute force equals `relight brute --like` and the error `render --compare-brute` prints.
 
 mod cdp;
 mod http;
@@ -154,6 +155,7 @@ fn serve_scene(dir: &Path) -> Server {
     for e in ENVS {
         args.extend(["--env", e]);
     }
+    args.extend(["--iai", "scene.iai"]);
     serve(dir, &args)
 }
 
@@ -344,6 +346,92 @@ fn frames_over_http_equal_relight_render() {
     assert!(pngs[0] == pngs[7], "the same settings give the same frame");
 }
 
+/// `relight brute scene.iai --like LMAP` of `s`'s environment, rotation, sampling and exposure, to a PNG.
+fn brute_png(dir: &Path, s: &Settings<'_>) -> Vec<u8> {
+    let out = dir.join("brute.png");
+    let args = [
+        "brute",
+        "scene.iai",
+        "--like",
+        LMAPS[s.panel],
+        "--env",
+        ENVS[s.env],
+        "--rotate",
+        s.rotate,
+        "--sampling",
+        s.sampling,
+        "--exposure",
+        s.exposure,
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    succeeds(dir, &args);
+    std::fs::read(out).unwrap()
+}
+
+/// The relative L2 error `relight render --compare-brute scene.iai` prints for `s`.
+fn compare_brute(dir: &Path, s: &Settings<'_>) -> String {
+    let coeffs = s.coeffs.to_string();
+    let args = [
+        "render",
+        LMAPS[s.panel],
+        "--env",
+        ENVS[s.env],
+        "--rotate",
+        s.rotate,
+        "--coeffs",
+        &coeffs,
+        "--select",
+        s.select,
+        "--sampling",
+        s.sampling,
+        "--compare-brute",
+        "scene.iai",
+        "-o",
+        "compared.exr",
+    ];
+    let stderr = String::from_utf8(succeeds(dir, &args).stderr).unwrap();
+    let line = stderr.lines().find(|l| l.contains("against brute force")).expect(&stderr);
+    line.rsplit(": ").next().unwrap().trim().to_owned()
+}
+
+#[test]
+fn brute_force_and_its_error_over_http_are_relight_brute_and_compare_brute() {
+    let dir = workspace();
+    let d = dir.path();
+    let server = serve_scene(d);
+    for s in [
+        Settings { rotate: "30", coeffs: 12, exposure: "0.5", ..BASE },
+        Settings { panel: 2, env: 1, rotate: "-75.5", coeffs: 9, sampling: "point", ..BASE },
+        Settings { coeffs: 96, ..BASE },
+    ] {
+        let brute = http::get(&server.addr, &s.query().replace("/frame.png", "/brute.png"));
+        assert_eq!(brute.status, 200, "{s:?}: {}", brute.text());
+        let want = brute_png(d, &s);
+        assert!(decode(&brute.body) == decode(&want), "{s:?}: not `relight brute --like`'s frame");
+        assert!(brute.body == want, "{s:?}: the same pixels in other PNG bytes");
+        let heat = http::get(&server.addr, &s.query().replace("/frame.png", "/error.png"));
+        assert_eq!(heat.status, 200, "{s:?}: {}", heat.text());
+        assert_eq!(decode(&heat.body).dimensions(), (W, H));
+        let error = heat.header("x-relight-error").expect("the error");
+        assert_eq!(error, compare_brute(d, &s), "{s:?}");
+        let e: f64 = error.parse().unwrap();
+        // All 96 terms differ from brute force by the lightmaps' f16 rounding only.
+        if s.coeffs == 96 {
+            assert!(e < 1e-3, "all terms: {e}");
+        } else {
+            assert!(e > 1e-2, "{} terms: {e}", s.coeffs);
+        }
+    }
+    // Without --iai there is no brute force, and the frames are served all the same.
+    let frames_only = serve(d, &["iso.lmap", "--env", "sky.exr"]);
+    let reply = http::get(&frames_only.addr, &BASE.query().replace("/frame.png", "/brute.png"));
+    assert_eq!(reply.status, 404);
+    assert!(reply.text().contains("--iai"), "{}", reply.text());
+    assert_eq!(http::get(&frames_only.addr, &BASE.query()).status, 200);
+}
+
 #[test]
 fn bad_requests_and_failing_frames_are_errors_and_the_server_goes_on() {
     let dir = workspace();
@@ -439,6 +527,25 @@ fn bad_files_on_the_command_line_stop_the_command_at_start() {
     fails_to_start(d, &["iso.lmap", "--env", "missing.exr"], &["missing.exr"]);
     fails_to_start(d, &["iso.lmap"], &["--env"]);
     fails_to_start(d, &["iso.lmap", "--env", "sky.exr", "--bind", "example.org"], &["--bind"]);
+    fails_to_start(d, &["iso.lmap", "--env", "sky.exr", "--iai", "missing.iai"], &["missing.iai"]);
+    // An .iai of another scene (other pixels) than the lightmaps'.
+    let other = IaiHeader::new(
+        4,
+        4,
+        Channels::Rgb,
+        iai_io::SampleType::F32,
+        DirectionSource::Isocube { n: 2 },
+    );
+    let mut w = IaiWriter::create(d.join("other.iai"), &other).unwrap();
+    for _ in 0..24 {
+        w.write_image(&[0.5; 48]).unwrap();
+    }
+    w.finish().unwrap();
+    fails_to_start(
+        d,
+        &["iso.lmap", "--env", "sky.exr", "--iai", "other.iai"],
+        &["other.iai", "iso.lmap"],
+    );
 }
 
 /// What the page reports, for failure messages.
@@ -559,6 +666,36 @@ fn the_page_in_a_real_browser_turns_the_environment_when_dragged() {
         assert_eq!((s.coeffs, s.select, s.rotate), (7, "transport", "40"), "{url}");
         assert_render_equals(d, &s, &png);
     }
+
+    // Brute force of the still frame, by a real click on the button: each good panel shows the reference and
+    // the error `render --compare-brute` prints.
+    let button = browser.eval(
+        "(() => { const r = document.getElementById('brute').getBoundingClientRect(); \
+         return [r.left + r.width / 2, r.top + r.height / 2]; })()",
+    );
+    let (bx, by) = (button[0].as_f64().unwrap(), button[1].as_f64().unwrap());
+    browser.mouse("mouseMoved", bx, by, false);
+    browser.mouse("mousePressed", bx, by, true);
+    browser.mouse("mouseReleased", bx, by, false);
+    browser.wait_for(
+        "window.relightView.status().slice(0, 3).every(p => p.reference === 'ok')",
+        STATUS,
+        "brute force and the error heat maps",
+    );
+    for i in 0..3 {
+        let url = shown_url(&mut browser, i);
+        let s = Settings::from_url(&url);
+        let shown = browser.eval(&format!("window.relightView.status()[{i}].referenceText"));
+        let error = compare_brute(d, &s);
+        assert!(shown.as_str().unwrap().contains(&error), "panel {i}: {shown} lacks {error}");
+    }
+    // Any change hides them: they belong to one frame.
+    browser.eval(
+        "(() => { const s = document.getElementById('sampling'); s.value = 'point'; \
+         s.dispatchEvent(new Event('change')); return true; })()",
+    );
+    let hidden = browser.eval("window.relightView.status().every(p => p.reference === 'none')");
+    assert_eq!(hidden, true);
     drop(server);
 }
 

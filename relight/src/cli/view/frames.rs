@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
 use std::panic::AssertUnwindSafe;
-use std::sync::mpsc;
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -139,8 +139,8 @@ impl Frames {
     /// # Errors
     /// The first panel and map that cannot be prepared, or a thread that cannot start.
     pub(super) fn start(
-        panels: Vec<Panel>,
-        envs: Vec<EnvMap>,
+        panels: Arc<[Panel]>,
+        envs: Arc<[EnvMap]>,
         first: FrameRequest,
     ) -> anyhow::Result<Frames> {
         let (jobs, queue) = mpsc::channel::<Job>();

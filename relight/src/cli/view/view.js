@@ -73,7 +73,50 @@ function request(p) {
   });
 }
 
+// Brute force and the error heat map of the still frame each panel shows (`--iai`); any change of the
+// settings hides them, since they belong to one frame.
+function hideReferences() {
+  for (const p of panels) {
+    p.reference.box.hidden = true;
+    p.reference.status = "none";
+    p.reference.seq += 1;
+  }
+}
+
+async function showReference(p) {
+  const r = p.reference;
+  const seq = ++r.seq;
+  const query = frameUrl(p.index).slice("/frame.png".length);
+  r.status = "loading";
+  r.box.hidden = false;
+  r.caption.textContent = "brute force over every light…";
+  r.brute.removeAttribute("src");
+  r.error.removeAttribute("src");
+  try {
+    const get = async (path) => {
+      const reply = await fetch(path + query);
+      if (!reply.ok) { throw new Error(`HTTP ${reply.status}: ${await reply.text()}`); }
+      return reply;
+    };
+    const brute = await get("/brute.png");
+    const heat = await get("/error.png");
+    if (seq !== r.seq) { return; }
+    r.brute.src = URL.createObjectURL(await brute.blob());
+    r.error.src = URL.createObjectURL(await heat.blob());
+    r.value = heat.headers.get("x-relight-error");
+    r.caption.textContent = `left: brute force (${Number(brute.headers.get("x-relight-brute-ms")).toFixed(1)} ms); ` +
+      `right: |error| / RMS, log scale 10⁻³ (black) to 1 (yellow); relative L2 error ${r.value}`;
+    r.status = "ok";
+  } catch (e) {
+    if (seq !== r.seq) { return; }
+    r.status = "error";
+    r.caption.textContent = e.message;
+    console.error(e);
+  }
+}
+
 function update() {
+  hideReferences();
   $("rotate-out").textContent = String(state.rotate) + "°";
   $("exposure-out").textContent = (state.exposure > 0 ? "+" : "") + state.exposure + " EV";
   for (const p of panels) { request(p); }
@@ -108,11 +151,25 @@ function makePanel(info) {
   error.className = "panel-error";
   error.setAttribute("role", "alert");
   error.hidden = true;
-  fig.append(cap, img, stats, note, error);
+  const box = document.createElement("div");
+  box.className = "reference";
+  box.hidden = true;
+  const pictures = document.createElement("div");
+  pictures.className = "pictures";
+  const bruteImg = document.createElement("img");
+  bruteImg.alt = "brute force";
+  const errorImg = document.createElement("img");
+  errorImg.alt = "error heat map";
+  pictures.append(bruteImg, errorImg);
+  const caption = document.createElement("div");
+  caption.className = "caption";
+  box.append(pictures, caption);
+  fig.append(cap, img, stats, note, error, box);
   $("panels").append(fig);
   const p = {
     index: info.index, img, stats, note, error, inflight: false, requested: null, shown: null, frames: 0,
     status: "idle", errorText: "",
+    reference: { box, brute: bruteImg, error: errorImg, caption, status: "none", value: null, seq: 0 },
   };
   img.addEventListener("mousedown", (e) => startDrag(e, p));
   return p;
@@ -171,6 +228,12 @@ function bindControls(scene) {
   }
   env.addEventListener("change", () => { state.env = Number(env.value); update(); });
   $("reset").addEventListener("click", () => { state.rotate = 0; update(); });
+  $("brute").hidden = !scene.brute;
+  $("brute").addEventListener("click", () => {
+    for (const p of panels) {
+      if (p.status === "ok") { showReference(p); }
+    }
+  });
   coeffs.value = String(state.coeffs);
   coeffsNumber.value = String(state.coeffs);
 }
@@ -204,7 +267,8 @@ window.relightView = {
   loaded: () => loaded,
   status: () => panels.map((p) => ({
     status: p.status, inflight: p.inflight, shown: p.shown, requested: p.requested, frames: p.frames,
-    error: p.errorText,
+    error: p.errorText, reference: p.reference.status, referenceError: p.reference.value,
+    referenceText: p.reference.caption.textContent,
   })),
 };
 
