@@ -86,11 +86,12 @@ pub(crate) struct ViewArgs {
     /// The port to listen on (0: any free port; the printed URL tells which).
     #[arg(long, default_value_t = 0)]
     port: u16,
-    /// The .iai the lightmaps were built from: the page then offers, for a still frame, brute force on each
-    /// panel's grid (what `relight brute --like PANEL.lmap` writes) and a heat map of the panel's error against
-    /// it, with the relative L2 error `render --compare-brute` prints. Brute force reads every reference image.
+    /// The .iai the lightmaps were built from: once for every panel, or once per panel in their order. The page
+    /// then offers, for a still frame, brute force on each panel's grid (what `relight brute --like PANEL.lmap`
+    /// writes) and a heat map of the panel's error against it, with the relative L2 error `render
+    /// --compare-brute` prints. Brute force reads every reference image.
     #[arg(long, value_name = "SCENE.iai")]
-    iai: Option<PathBuf>,
+    iai: Vec<PathBuf>,
 }
 
 /// The samplings the page offers (`render --sampling` also takes `supersample:S`).
@@ -191,13 +192,21 @@ pub(crate) fn run(a: &ViewArgs) -> anyhow::Result<()> {
     };
     let (panel_count, env_count) = (panels.len(), envs.len());
     let (panels, envs): (Arc<[Panel]>, Arc<[EnvMap]>) = (panels.into(), envs.into());
-    let references = match &a.iai {
-        Some(path) => {
-            let iai = open_iai(path)?;
+    let references = match a.iai.len() {
+        0 => None,
+        n if n == 1 || n == panel_count => {
+            let scenes = (0..panel_count)
+                .map(|p| {
+                    let path = &a.iai[p.min(n - 1)];
+                    Ok((path.clone(), open_iai(path)?))
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
             let panels = Arc::clone(&panels);
-            Some(References::start(path.clone(), iai, panels, Arc::clone(&envs), a.background)?)
+            Some(References::start(scenes, panels, Arc::clone(&envs), a.background)?)
         }
-        None => None,
+        n => bail!(
+            "--iai is given {n} times for {panel_count} lightmap sets: give it once, or once per set"
+        ),
     };
     // Every panel under every map is prepared (and so checked) before the server starts.
     let frames = Frames::start(panels, envs, first)?;

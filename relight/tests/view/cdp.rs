@@ -187,14 +187,26 @@ impl Browser {
     /// Polls `expression` until it is `true`, failing with `what` (and the last `report` value) at the deadline.
     #[track_caller]
     pub(crate) fn wait_for(&mut self, expression: &str, report: &str, what: &str) {
-        let deadline = Instant::now() + TIMEOUT;
+        self.wait_for_within(expression, report, what, TIMEOUT);
+    }
+
+    /// [`wait_for`](Browser::wait_for) with another deadline.
+    #[track_caller]
+    pub(crate) fn wait_for_within(
+        &mut self,
+        expression: &str,
+        report: &str,
+        what: &str,
+        timeout: Duration,
+    ) {
+        let deadline = Instant::now() + timeout;
         loop {
             if self.eval(expression) == json!(true) {
                 return;
             }
             if Instant::now() >= deadline {
                 let state = self.eval(report);
-                panic!("{what}: not within {TIMEOUT:?}; the page reports {state}");
+                panic!("{what}: not within {timeout:?}; the page reports {state}");
             }
             std::thread::park_timeout(Duration::from_millis(20));
         }

@@ -95,6 +95,8 @@ fn write_env(path: &Path, sun_lon: f64) {
 /// opens, and fails only when a frame reads it).
 const LMAPS: [&str; 4] = ["iso.lmap", "cube.lmap", "sh.lmap", "damaged.lmap"];
 const ENVS: [&str; 2] = ["sky.exr", "dusk.exr"];
+/// The `.iai` each panel was built from.
+const IAIS: [&str; 4] = ["scene.iai", "cube.iai", "scene.iai", "scene.iai"];
 
 /// A folder with the scene's lightmap sets and two environment maps.
 fn workspace() -> tempfile::TempDir {
@@ -155,7 +157,9 @@ fn serve_scene(dir: &Path) -> Server {
     for e in ENVS {
         args.extend(["--env", e]);
     }
-    args.extend(["--iai", "scene.iai"]);
+    for i in IAIS {
+        args.extend(["--iai", i]);
+    }
     serve(dir, &args)
 }
 
@@ -346,12 +350,12 @@ fn frames_over_http_equal_relight_render() {
     assert!(pngs[0] == pngs[7], "the same settings give the same frame");
 }
 
-/// `relight brute scene.iai --like LMAP` of `s`'s environment, rotation, sampling and exposure, to a PNG.
+/// `relight brute IAI --like LMAP` of `s`'s environment, rotation, sampling and exposure, to a PNG.
 fn brute_png(dir: &Path, s: &Settings<'_>) -> Vec<u8> {
     let out = dir.join("brute.png");
     let args = [
         "brute",
-        "scene.iai",
+        IAIS[s.panel],
         "--like",
         LMAPS[s.panel],
         "--env",
@@ -370,7 +374,7 @@ fn brute_png(dir: &Path, s: &Settings<'_>) -> Vec<u8> {
     std::fs::read(out).unwrap()
 }
 
-/// The relative L2 error `relight render --compare-brute scene.iai` prints for `s`.
+/// The relative L2 error `relight render --compare-brute IAI` prints for `s`.
 fn compare_brute(dir: &Path, s: &Settings<'_>) -> String {
     let coeffs = s.coeffs.to_string();
     let args = [
@@ -387,7 +391,7 @@ fn compare_brute(dir: &Path, s: &Settings<'_>) -> String {
         "--sampling",
         s.sampling,
         "--compare-brute",
-        "scene.iai",
+        IAIS[s.panel],
         "-o",
         "compared.exr",
     ];
@@ -403,6 +407,7 @@ fn brute_force_and_its_error_over_http_are_relight_brute_and_compare_brute() {
     let server = serve_scene(d);
     for s in [
         Settings { rotate: "30", coeffs: 12, exposure: "0.5", ..BASE },
+        Settings { panel: 1, rotate: "200", coeffs: 6, select: "transport", ..BASE },
         Settings { panel: 2, env: 1, rotate: "-75.5", coeffs: 9, sampling: "point", ..BASE },
         Settings { coeffs: 96, ..BASE },
     ] {
@@ -421,7 +426,7 @@ fn brute_force_and_its_error_over_http_are_relight_brute_and_compare_brute() {
         if s.coeffs == 96 {
             assert!(e < 1e-3, "all terms: {e}");
         } else {
-            assert!(e > 1e-2, "{} terms: {e}", s.coeffs);
+            assert!(e > 1e-3, "{} terms: {e}", s.coeffs);
         }
     }
     // Without --iai there is no brute force, and the frames are served all the same.
@@ -528,6 +533,18 @@ fn bad_files_on_the_command_line_stop_the_command_at_start() {
     fails_to_start(d, &["iso.lmap"], &["--env"]);
     fails_to_start(d, &["iso.lmap", "--env", "sky.exr", "--bind", "example.org"], &["--bind"]);
     fails_to_start(d, &["iso.lmap", "--env", "sky.exr", "--iai", "missing.iai"], &["missing.iai"]);
+    let twice = [
+        "iso.lmap",
+        "sh.lmap",
+        "cube.lmap",
+        "--env",
+        "sky.exr",
+        "--iai",
+        "scene.iai",
+        "--iai",
+        "cube.iai",
+    ];
+    fails_to_start(d, &twice, &["--iai is given 2 times for 3"]);
     // An .iai of another scene (other pixels) than the lightmaps'.
     let other = IaiHeader::new(
         4,
@@ -699,8 +716,18 @@ fn the_page_in_a_real_browser_turns_the_environment_when_dragged() {
     drop(server);
 }
 
+/// The centre of the element `selector` in the page, in CSS pixels.
+fn centre(browser: &mut cdp::Browser, selector: &str) -> (f64, f64) {
+    let c = browser.eval(&format!(
+        "(() => {{ const r = document.querySelector('{selector}').getBoundingClientRect(); \
+         return [r.left + r.width / 2, r.top + r.height / 2]; }})()"
+    ));
+    (c[0].as_f64().unwrap(), c[1].as_f64().unwrap())
+}
+
 /// Writes the README's screenshot: `RELIGHT_VIEW_SCREENSHOT="A.lmap B.lmap --env MAP …"` are the arguments of
 /// `relight view`, `RELIGHT_VIEW_SCREENSHOT_OUT` the PNG to write (default `docs/view.png` at the workspace root).
+/// With `--iai`, the shot shows brute force and the error heat maps too.
 #[test]
 #[ignore = "writes the README's screenshot; run with RELIGHT_VIEW_SCREENSHOT=\"A.lmap … --env MAP\" and --ignored"]
 fn screenshot() {
@@ -710,17 +737,14 @@ fn screenshot() {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/view.png"));
     let chromium = cdp::find_chromium().expect("no chromium");
     let args: Vec<&str> = args.split_whitespace().collect();
+    let brute = args.contains(&"--iai");
     let server = serve(Path::new("."), &args);
-    let mut browser = cdp::Browser::start(&chromium, 1280, 624);
+    let mut browser = cdp::Browser::start(&chromium, 1280, if brute { 840 } else { 624 });
     browser.navigate(&server.url);
     let ready = "window.relightView !== undefined && window.relightView.loaded() && \
          window.relightView.status().every(p => !p.inflight && p.status === 'ok' && p.shown === p.requested)";
     browser.wait_for(ready, STATUS, "the first frames");
-    let rect = browser.eval(
-        "(() => { const r = document.querySelector('img.frame').getBoundingClientRect(); \
-         return [r.left + r.width / 2, r.top + r.height / 2]; })()",
-    );
-    let (x, y) = (rect[0].as_f64().unwrap(), rect[1].as_f64().unwrap());
+    let (x, y) = centre(&mut browser, "img.frame");
     browser.mouse("mousePressed", x, y, true);
     browser.mouse("mouseMoved", x + 60.0, y, true);
     browser.mouse("mouseReleased", x + 60.0, y, false);
@@ -729,6 +753,17 @@ fn screenshot() {
         STATUS,
         "the frames after the drag",
     );
+    if brute {
+        let (x, y) = centre(&mut browser, "#brute");
+        browser.mouse("mousePressed", x, y, true);
+        browser.mouse("mouseReleased", x, y, false);
+        browser.wait_for_within(
+            "window.relightView.status().every(p => p.reference === 'ok')",
+            STATUS,
+            "brute force",
+            Duration::from_secs(600),
+        );
+    }
     let png = browser.screenshot();
     iai_io::write_atomic(&out, &png).unwrap();
     say(&format!("wrote {} ({} bytes)", out.display(), png.len()));

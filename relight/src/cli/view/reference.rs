@@ -48,28 +48,28 @@ pub(super) struct References {
 }
 
 /// The heat map's scale: per-pixel errors from 10^LOG_MIN (black) to 1 (yellow) of the reference's RMS.
-const LOG_MIN: f64 = -3.0;
+const LOG_MIN: f64 = -4.0;
 
 /// How many brute-force frames are kept.
 const KEEP: usize = 8;
 
 impl References {
-    /// Opens `path` and checks that it is the scene of every panel (the grid each panel's lightmaps were built on,
-    /// `BruteGrid::like_lmap`), then starts the thread.
+    /// Checks that `scenes[p]` (a path and its reader) is the scene of panel p (the grid its lightmaps were built
+    /// on, `BruteGrid::like_lmap`), then starts the thread.
     ///
     /// # Errors
-    /// A file that does not open or does not match a panel.
+    /// A scene that does not match its panel, or a thread that cannot start.
     pub(super) fn start(
-        path: PathBuf,
-        iai: IaiReader,
+        scenes: Vec<(PathBuf, IaiReader)>,
         panels: Arc<[Panel]>,
         envs: Arc<[EnvMap]>,
         background: Option<BackgroundArg>,
     ) -> anyhow::Result<References> {
         let grids = panels
             .iter()
-            .map(|p| {
-                BruteGrid::like_lmap(&iai, p.lmap.header()).with_context(|| {
+            .zip(&scenes)
+            .map(|(p, (path, iai))| {
+                BruteGrid::like_lmap(iai, p.lmap.header()).with_context(|| {
                     format!("--iai {} for {}", path.display(), p.lmap.path().display())
                 })
             })
@@ -78,7 +78,7 @@ impl References {
         std::thread::Builder::new()
             .name("relight-view-brute".into())
             .spawn(move || {
-                let scene = Scene { path, iai, grids, panels, envs, background };
+                let scene = Scene { scenes, grids, panels, envs, background };
                 let mut kept = HashMap::new();
                 for job in queue {
                     let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
@@ -110,8 +110,8 @@ impl References {
 
 /// What the thread owns.
 struct Scene {
-    path: PathBuf,
-    iai: IaiReader,
+    /// Per panel, its `.iai` and path.
+    scenes: Vec<(PathBuf, IaiReader)>,
     /// Per panel, the grid its lightmaps were built on.
     grids: Vec<BruteGrid>,
     panels: Arc<[Panel]>,
@@ -132,9 +132,10 @@ impl Scene {
                 kept.clear();
             }
             let t = Instant::now();
+            let (path, iai) = &self.scenes[r.panel];
             let frame = brute::frame(
-                &self.iai,
-                &self.path,
+                iai,
+                path,
                 &self.envs[r.env],
                 r.rotate_deg,
                 sampling,

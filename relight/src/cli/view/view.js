@@ -105,7 +105,7 @@ async function showReference(p) {
     r.error.src = URL.createObjectURL(await heat.blob());
     r.value = heat.headers.get("x-relight-error");
     r.caption.textContent = `left: brute force (${Number(brute.headers.get("x-relight-brute-ms")).toFixed(1)} ms); ` +
-      `right: |error| / RMS, log scale 10⁻³ (black) to 1 (yellow); relative L2 error ${r.value}`;
+      `right: |error| / RMS, log scale 10⁻⁴ (black) to 1 (yellow); relative L2 error ${r.value}`;
     r.status = "ok";
   } catch (e) {
     if (seq !== r.seq) { return; }
