@@ -122,6 +122,15 @@ struct Server {
     /// `127.0.0.1:PORT`.
     addr: String,
     url: String,
+    /// Where its stderr goes.
+    log: PathBuf,
+}
+
+impl Server {
+    /// What the server has logged on stderr so far.
+    fn log(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap()
+    }
 }
 
 impl Drop for Server {
@@ -131,15 +140,18 @@ impl Drop for Server {
     }
 }
 
-/// Starts `relight view ARGS` in `dir` and reads the URL it prints.
+/// Starts `relight view ARGS` in `dir` and reads the URL it prints; its stderr goes to a log file in `dir`.
 fn serve(dir: &Path, args: &[&str]) -> Server {
+    static SERVERS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = SERVERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let log = dir.join(format!("relight-view-{n}.log"));
     let mut child = Command::new(relight_exe())
         .arg("view")
         .args(args)
         .current_dir(dir)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
+        .stderr(std::fs::File::create(&log).unwrap())
         .spawn()
         .unwrap();
     let mut line = String::new();
@@ -147,9 +159,13 @@ fn serve(dir: &Path, args: &[&str]) -> Server {
     let url = line.trim().to_owned();
     let Some(addr) = url.strip_prefix("http://").and_then(|u| u.strip_suffix('/')) else {
         let _ = child.kill();
-        panic!("relight view printed {line:?}, not its URL");
+        let _ = child.wait();
+        panic!(
+            "relight view printed {line:?}, not its URL: {}",
+            std::fs::read_to_string(&log).unwrap()
+        );
     };
-    Server { addr: addr.to_owned(), url: url.clone(), child }
+    Server { addr: addr.to_owned(), url: url.clone(), child, log }
 }
 
 fn serve_scene(dir: &Path) -> Server {
@@ -488,6 +504,13 @@ fn bad_requests_and_failing_frames_are_errors_and_the_server_goes_on() {
         assert_render_equals(d, &BASE, &png);
     }
     assert_eq!(http::request(&server.addr, "POST", &good).status, 405);
+    // Each error is logged on stderr with its status.
+    let log = server.log();
+    for needle in
+        ["400: panel=9", "400: unknown parameter", "500: rendering damaged.lmap", "checksum"]
+    {
+        assert!(log.contains(needle), "{needle:?} not in the log: {log}");
+    }
 }
 
 #[test]
