@@ -108,16 +108,9 @@ fn describe_iai(path: &Path, size: u64, verify: bool) -> anyhow::Result<String> 
     Ok(s)
 }
 
-fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String> {
-    let lmap = open_lmap(path)?;
-    if verify {
-        lmap.verify().with_context(|| format!("verifying {}", path.display()))?;
-    }
-    let h = lmap.header();
-    let m = lmap.lightmap_count();
-    let mut s = String::new();
-    let _ = writeln!(s, "{}: lightmap set (.lmap), {}", path.display(), bytes(size));
-    let basis = match h.basis {
+/// A lightmap basis in words (`info`, and the panels of `view`).
+pub(crate) fn describe_basis(basis: Basis) -> String {
+    match basis {
         Basis::IsoHaar { n } => format!("Haar wavelets on the isocube, N = {n}"),
         Basis::CubeHaar { n } => format!("Haar wavelets on the cube map, N = {n}"),
         Basis::Sh { order } => format!("real spherical harmonics up to degree {order}"),
@@ -129,7 +122,19 @@ fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String>
             },
             6 * n as u64 * n as u64
         ),
-    };
+    }
+}
+
+fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String> {
+    let lmap = open_lmap(path)?;
+    if verify {
+        lmap.verify().with_context(|| format!("verifying {}", path.display()))?;
+    }
+    let h = lmap.header();
+    let m = lmap.lightmap_count();
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: lightmap set (.lmap), {}", path.display(), bytes(size));
+    let basis = describe_basis(h.basis);
     let _ = writeln!(s, "basis:       {basis} (M = {m} lightmaps)");
     if let Basis::Pca { .. } = h.basis {
         // ‖λ_k‖ = σ_k: the records' per-channel norms.
