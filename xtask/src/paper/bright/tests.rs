@@ -133,3 +133,56 @@ fn the_bright_sentence_follows_the_data() {
     let table = bright_table(&cfg, &results(&cfg, 1e-3, 2e-4, 1e-3, 1e-4)).to_string();
     assert!(table.contains("| isocube") && table.contains("| cube map"), "{table}");
 }
+
+/// The centroid reads the map in the projector's orientation: each bright texel's supersampled energy (the
+/// map read through the sequence's orientation) matches its area-sampled weight from the projector.
+#[test]
+fn the_centroid_sees_the_projectors_lighting() {
+    use relight::{LightingBasis, Projector, Sampling, Weighting};
+    let map = capture::read_map(&crate::repo_root().join("data/env/studio.exr")).unwrap();
+    let seq = capture::Sequence {
+        name: "grace".into(),
+        env: capture::EnvSpec::Shipped { name: "studio".into() },
+        frames: 120,
+        step_deg: 3.0,
+    };
+    let grid = Grid::isocube(32).unwrap();
+    let basis = LightingBasis::Haar { grid, weighting: Weighting::Lighting };
+    let projector = Projector::new(&basis, &map, Sampling::Area).unwrap();
+    let mut lighting = projector.new_lighting();
+    for t in [0, 17, 50] {
+        projector.project_into(seq.angle_rad(t), &mut lighting).unwrap();
+        let omega = grid.solid_angles();
+        let weights: Vec<[f64; 3]> = lighting
+            .radiance()
+            .iter()
+            .zip(&omega)
+            .map(|(l, &w)| [l[0] * w, l[1] * w, l[2] * w])
+            .collect();
+        let bright = bright_texels(&weights);
+        assert!(!bright.is_empty());
+        let orientation = seq.orientation(t);
+        for &i in &bright {
+            let n = grid.n() as usize;
+            let (face, col, row) = (i / (n * n), i % n, (i / n) % n);
+            let s = 16;
+            let mut sum = 0.0;
+            for a in 0..s {
+                for b in 0..s {
+                    let uv = glam::DVec2::new(
+                        (col as f64 + (a as f64 + 0.5) / s as f64) / n as f64,
+                        (row as f64 + (b as f64 + 0.5) / s as f64) / n as f64,
+                    );
+                    let l = map.radiance(orientation.to_map(grid.dir(face as u8, uv).to_array()));
+                    sum += luminance([f64::from(l[0]), f64::from(l[1]), f64::from(l[2])]);
+                }
+            }
+            let supersampled = sum / (s * s) as f64 * omega[i];
+            let area = luminance(weights[i]);
+            assert!(
+                (supersampled / area - 1.0).abs() < 0.25,
+                "frame {t} texel {i}: supersampled {supersampled:e} vs area-sampled {area:e}"
+            );
+        }
+    }
+}
