@@ -38,6 +38,20 @@ pub(crate) enum Metric {
 }
 
 impl Metric {
+    /// Every metric (what `results.csv` can hold).
+    pub(crate) const ALL: [Metric; 10] = [
+        Metric::LightingGrid,
+        Metric::LightingDense,
+        Metric::Image,
+        Metric::ImagePoint,
+        Metric::ControlByGrids,
+        Metric::ControlByResolution,
+        Metric::ControlConvergence,
+        Metric::ImageBright,
+        Metric::ImageBrightPlain,
+        Metric::BrightTexels,
+    ];
+
     /// The CSV name.
     pub(crate) fn label(self) -> &'static str {
         match self {
@@ -298,15 +312,7 @@ impl Results {
             Choice::Degree,
             Choice::All,
         ];
-        let metrics = [
-            Metric::LightingGrid,
-            Metric::LightingDense,
-            Metric::Image,
-            Metric::ImagePoint,
-            Metric::ControlByGrids,
-            Metric::ControlByResolution,
-            Metric::ControlConvergence,
-        ];
+        let metrics = Metric::ALL;
         let mut samples = Vec::new();
         for (i, line) in text.lines().enumerate().skip(1) {
             let f: Vec<&str> = line.split(',').collect();
@@ -423,6 +429,12 @@ mod tests {
                 value: 0.1,
             },
         ];
+        let mut samples = samples;
+        // Every metric reads back (a new one missing from the reader broke `cargo xtask publish` once).
+        for (i, metric) in Metric::ALL.into_iter().enumerate() {
+            let key = key(Method::BruteForce, Choice::All, metric);
+            samples.push(Sample { key, count: 7 + i, frame: i, value: 0.5 + i as f64 });
+        }
         let r = Results { samples, timings: Vec::new() };
         assert_eq!(Results::from_csv(&r.to_csv()).unwrap(), r);
         assert!(
