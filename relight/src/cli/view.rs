@@ -257,8 +257,48 @@ pub(crate) fn run(a: &ViewArgs) -> anyhow::Result<()> {
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::from_std(listener)
             .context("setting up the listening socket")?;
-        axum::serve(listener, router(shared)).await.context("serving")
+        let hosts = Arc::new(allowed_hosts(address));
+        let app = router(shared).layer(axum::middleware::from_fn_with_state(hosts, check_host));
+        axum::serve(listener, app).await.context("serving")
     })
+}
+
+/// The `Host` values a request may carry: on a loopback address, the address and `localhost` at the port (a
+/// page of another site that rebinds its own name to 127.0.0.1 sends its own name, and is refused, so it cannot
+/// read frames); on any other address, `None` (every name of the machine is legitimate there; that bind warns
+/// that the server has no authentication).
+fn allowed_hosts(address: std::net::SocketAddr) -> Option<Vec<String>> {
+    if !address.ip().is_loopback() {
+        return None;
+    }
+    let port = address.port();
+    let own = match address {
+        std::net::SocketAddr::V6(v6) => format!("[{}]:{port}", v6.ip()),
+        std::net::SocketAddr::V4(v4) => v4.to_string(),
+    };
+    Some(vec![own, format!("localhost:{port}")])
+}
+
+/// Refuses (421 Misdirected Request) a request whose `Host` is not one of `allowed` ([`allowed_hosts`]).
+async fn check_host(
+    State(allowed): State<Arc<Option<Vec<String>>>>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    if let Some(allowed) = allowed.as_ref() {
+        let host = request.headers().get(header::HOST).and_then(|h| h.to_str().ok());
+        if !host.is_some_and(|h| allowed.iter().any(|a| a.eq_ignore_ascii_case(h))) {
+            return error_reply(
+                StatusCode::MISDIRECTED_REQUEST,
+                format!(
+                    "Host {:?} is not this server (expected one of {allowed:?}): refused, so that pages of other \
+                     sites cannot read frames",
+                    host.unwrap_or("")
+                ),
+            );
+        }
+    }
+    next.run(request).await
 }
 
 /// The routes: the page's three files, the scene description and the frames; everything else is 404.

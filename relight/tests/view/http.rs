@@ -27,9 +27,14 @@ impl Reply {
 /// Sends `METHOD TARGET HTTP/1.1` to `addr` (`127.0.0.1:PORT`) with `Connection: close` and reads the whole
 /// reply (the server sends a Content-Length; the connection's end ends the body).
 pub(crate) fn request(addr: &str, method: &str, target: &str) -> Reply {
+    request_as(addr, addr, method, target)
+}
+
+/// [`request`] with `host` as the `Host` header.
+pub(crate) fn request_as(addr: &str, host: &str, method: &str, target: &str) -> Reply {
     let mut s = TcpStream::connect(addr).expect("connecting to the viewer");
     s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
-    write!(s, "{method} {target} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").unwrap();
+    write!(s, "{method} {target} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n").unwrap();
     let mut raw = Vec::new();
     s.read_to_end(&mut raw).expect("reading the viewer's reply");
     let end = raw.windows(4).position(|w| w == b"\r\n\r\n").expect("a reply without a header end");

@@ -542,6 +542,25 @@ fn paths_outside_the_page_are_refused() {
     assert_eq!(http::get(&server.addr, "/").status, 200, "the page is still served");
 }
 
+/// DNS rebinding: a page of another site whose name resolves to 127.0.0.1 sends its own name as `Host`; the
+/// server answers only its own address and `localhost` at its port.
+#[test]
+fn requests_for_other_hosts_are_refused() {
+    let dir = workspace();
+    let server = serve_scene(dir.path());
+    let port = server.addr.rsplit(':').next().unwrap().to_owned();
+    for host in ["evil.example", &format!("evil.example:{port}"), "127.0.0.1:1", ""] {
+        for target in ["/", "/api/scene", "/frame.png?panel=0&env=0"] {
+            let reply = http::request_as(&server.addr, host, "GET", target);
+            assert_eq!(reply.status, 421, "Host {host:?} {target}: {}", reply.text());
+            assert!(!reply.text().contains("panels"), "{host:?} {target}");
+        }
+    }
+    for host in [server.addr.clone(), format!("localhost:{port}"), format!("LOCALHOST:{port}")] {
+        assert_eq!(http::request_as(&server.addr, &host, "GET", "/").status, 200, "{host}");
+    }
+}
+
 #[test]
 fn bad_files_on_the_command_line_stop_the_command_at_start() {
     let dir = workspace();
