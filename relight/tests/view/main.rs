@@ -266,10 +266,10 @@ fn decode(png: &[u8]) -> image::RgbImage {
         .to_rgb8()
 }
 
-/// `relight render` of `s` to a PNG, as bytes.
-fn render_png(dir: &Path, s: &Settings<'_>) -> Vec<u8> {
-    let (coeffs, out) = (s.coeffs.to_string(), dir.join("render.png"));
-    let args = [
+/// The `relight render` arguments of `s`'s panel, map, rotation, count, priority and sampling, then `extra`.
+fn render_args(s: &Settings<'_>, extra: &[&str]) -> Vec<String> {
+    let coeffs = s.coeffs.to_string();
+    let common = [
         "render",
         LMAPS[s.panel],
         "--env",
@@ -282,12 +282,15 @@ fn render_png(dir: &Path, s: &Settings<'_>) -> Vec<u8> {
         s.select,
         "--sampling",
         s.sampling,
-        "--exposure",
-        s.exposure,
-        "-o",
-        out.to_str().unwrap(),
     ];
-    succeeds(dir, &args);
+    common.iter().chain(extra).map(|a| (*a).to_owned()).collect()
+}
+
+/// `relight render` of `s` to a PNG, as bytes.
+fn render_png(dir: &Path, s: &Settings<'_>) -> Vec<u8> {
+    let out = dir.join("render.png");
+    let args = render_args(s, &["--exposure", s.exposure, "-o", out.to_str().unwrap()]);
+    succeeds(dir, &args.iter().map(String::as_str).collect::<Vec<_>>());
     std::fs::read(out).unwrap()
 }
 
@@ -392,25 +395,8 @@ fn brute_png(dir: &Path, s: &Settings<'_>) -> Vec<u8> {
 
 /// The relative L2 error `relight render --compare-brute IAI` prints for `s`.
 fn compare_brute(dir: &Path, s: &Settings<'_>) -> String {
-    let coeffs = s.coeffs.to_string();
-    let args = [
-        "render",
-        LMAPS[s.panel],
-        "--env",
-        ENVS[s.env],
-        "--rotate",
-        s.rotate,
-        "--coeffs",
-        &coeffs,
-        "--select",
-        s.select,
-        "--sampling",
-        s.sampling,
-        "--compare-brute",
-        IAIS[s.panel],
-        "-o",
-        "compared.exr",
-    ];
+    let args = render_args(s, &["--compare-brute", IAIS[s.panel], "-o", "compared.exr"]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let stderr = String::from_utf8(succeeds(dir, &args).stderr).unwrap();
     let line = stderr.lines().find(|l| l.contains("against brute force")).expect(&stderr);
     line.rsplit(": ").next().unwrap().trim().to_owned()

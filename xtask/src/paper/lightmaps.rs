@@ -96,8 +96,10 @@ pub(crate) fn ensure_lmap(
     }
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let start = Instant::now();
-    let reader =
-        IaiReader::open(&iai.path).with_context(|| format!("reading {}", iai.path.display()))?;
+    // Streamed by positioned reads (verified on open): memory is the build's tiles, not the file, so the full
+    // scale's 13.6 GB N = 64 captures build too; the `.lmap` is byte-identical to an in-memory read's.
+    let reader = IaiReader::open_streaming(&iai.path, &iai_io::ReadOptions::default())
+        .with_context(|| format!("reading {}", iai.path.display()))?;
     let mut bar = bars.stage(&format!("lmap {scene} {}-n{n}", basis_label(basis)), "pixels");
     build_lightmaps(&reader, &path, &options, &mut bar)
         .with_context(|| format!("building {}", path.display()))?;
