@@ -19,8 +19,8 @@ use glam::{DVec2, DVec3};
 use iai_io::{IaiReader, LmapReader};
 use relight::metrics::image_error;
 use relight::{
-    Grid, Lighting, LightingBasis, LightingTransform, Priority, Progress, Projector, Renderer,
-    Selector, SphereGrid,
+    Grid, LUMINANCE, Lighting, LightingBasis, LightingTransform, Priority, Progress, Projector,
+    Renderer, Selector, SphereGrid,
 };
 
 use std::fmt::Write as _;
@@ -45,9 +45,9 @@ pub(crate) fn main_count(cfg: &PaperConfig, m: usize) -> usize {
     cfg.counts_below(m).into_iter().filter(|&c| c <= 200).max().unwrap_or(1)
 }
 
-/// Rec. 709 luminance.
+/// Rec. 709 luminance ([`relight::LUMINANCE`], the selection priorities' weights).
 fn luminance(c: [f64; 3]) -> f64 {
-    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+    LUMINANCE[0] * c[0] + LUMINANCE[1] * c[1] + LUMINANCE[2] * c[2]
 }
 
 /// The texels holding at least [`BRIGHT_SHARE`] of the energy of the quadrature weights `weights`
@@ -161,6 +161,11 @@ pub(crate) fn bright_errors(
     let solid_angles = grid.solid_angles();
     let renderer = Renderer::new(lmap);
     let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
+    // The selector depends only on the set: one for every frame.
+    let mut selector = Selector::for_lmap(Priority::Area, lmap);
+    if cfg.skip_zero_lightmaps {
+        selector = selector.skipping(&zero);
+    }
     let mut image = vec![0.0f32; covered * channels];
     let mut rendered = vec![0.0f32; renderer.output_len()];
     let mut out = Vec::new();
@@ -170,11 +175,10 @@ pub(crate) fn bright_errors(
         let projector = Projector::for_lmap(lmap.header(), &seq.map, cfg.sampling)?;
         let mut lighting = projector.new_lighting();
         let mut rest = Lighting::new(&transform);
-        for (name, t, floor_image) in brute.iter().filter(|b| b.0 == seq.name()) {
+        for (_, t, floor_image) in brute.iter().filter(|b| b.0 == seq.name()) {
             let Some(control) = ctrl.frames.iter().find(|f| f.0 == *t).map(|f| &f.1) else {
                 continue;
             };
-            debug_assert_eq!(name, seq.name());
             projector.project_into(seq.data.angle_rad(*t), &mut lighting)?;
             let weights: Vec<[f64; 3]> = lighting
                 .radiance()
@@ -230,10 +234,6 @@ pub(crate) fn bright_errors(
                 rest_radiance[i] = [0.0; 3];
             }
             transform.forward(&rest_radiance, &mut rest)?;
-            let mut selector = Selector::for_lmap(Priority::Area, lmap);
-            if cfg.skip_zero_lightmaps {
-                selector = selector.skipping(&zero);
-            }
             let terms = selector.select(rest.coefficients(), count)?;
             renderer.render_into(&terms, &mut rendered)?;
             let with_bright: Vec<f32> = rendered

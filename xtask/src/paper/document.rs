@@ -128,7 +128,7 @@ pub(crate) fn report_text(
     for scene in SCENES {
         for seq in SEQUENCES {
             let control = control_error(cfg, r, scene, seq);
-            for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
+            for (method, grid) in [Method::IsoSw, Method::Csw].map(|m| (m, m.grid_name())) {
                 for (n, mm) in [(cfg.n, m), (cfg.n_fine, m_fine)] {
                     let Some(f) = r.floor(scene, seq, method, n, mm) else { continue };
                     let key = Key::image(scene, seq, method, n, AREA);
@@ -830,7 +830,7 @@ pub(super) fn floor_rule_sentence(cfg: &PaperConfig, r: &Results) -> String {
     for scene in SCENES {
         for seq in SEQUENCES {
             let control = control_error(cfg, r, scene, seq);
-            for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
+            for (method, grid) in [Method::IsoSw, Method::Csw].map(|m| (m, m.grid_name())) {
                 for n in [cfg.n, cfg.n_fine] {
                     let Some(f) = r.floor(scene, seq, method, n, 6 * (n as usize).pow(2)) else {
                         continue;

@@ -102,7 +102,7 @@ pub(crate) fn control_estimates(
         if let Some(v) = r.mean(&grids, m) {
             out.push((format!("isocube vs cube map at N = {n}"), v));
         }
-        for (method, grid) in [(Method::IsoSw, "isocube"), (Method::Csw, "cube map")] {
+        for (method, grid) in [Method::IsoSw, Method::Csw].map(|m| (m, m.grid_name())) {
             let res = Key::new(scene, seq, method, n, Choice::All, Metric::ControlByResolution);
             if let Some(v) = r.mean(&res, m) {
                 out.push((format!("{grid} at N = {n} vs {}", 2 * n), v));
