@@ -6,8 +6,8 @@ use std::path::Path;
 
 use arbitrary::{Result as AResult, Unstructured};
 use iai_io::{
-    Basis, BlockEncoding, Codec, Error, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter,
-    PcaGrid, QuantScale, Quantization, ReadOptions, Sparsity, f16,
+    Basis, BlockEncoding, BlockSum, Codec, Error, LmapHeader, LmapReader, LmapWriteOptions,
+    LmapWriter, PcaGrid, QuantScale, Quantization, ReadOptions, Simd, Sparsity, f16,
 };
 
 use super::common::{
@@ -57,6 +57,7 @@ fn exercise_lmap(r: &LmapReader) -> (Vec<Vec<f32>>, bool) {
     assert_eq!(r.header().block_count(), nb);
     let mut all_ok = true;
     let mut maps = Vec::with_capacity(m);
+    let mut sum = BlockSum::new(r.header().block_pixels as usize, Simd::Best);
     for k in 0..m {
         let mut map = vec![0.0; p * c];
         let mut lightmap_ok = true;
@@ -67,15 +68,17 @@ fn exercise_lmap(r: &LmapReader) -> (Vec<Vec<f32>>, bool) {
             assert_eq!(view.channels(), c);
             assert!(view.stored_pixels() <= view.pixels());
             let dense = view.to_dense();
-            let mut acc = vec![0.0; dense.len()];
-            view.accumulate_into([1.0; 3], &mut acc);
+            // The renderer's kernels on the unverified block (they must not panic), weight 1 in every channel.
+            let mut rgb = vec![0.0; 3 * view.pixels()];
+            sum.sum_into(&[view], &[[1.0; 3]], &mut rgb);
             let verified = r.verify_block(k, b);
             if verified.is_ok() {
-                // With valid indices, accumulating with weight 1 into zeros is decoding.
-                for (i, (&a, &d)) in acc.iter().zip(&dense).enumerate() {
+                // With valid indices, summing one block with weight 1 is decoding (grey blocks in all three).
+                for (i, &a) in rgb.iter().enumerate() {
+                    let d = dense[(i / 3) * c + if c == 3 { i % 3 } else { 0 }];
                     assert!(
-                        same(a, d),
-                        "lightmap {k} block {b} value {i}: accumulated {a}, decoded {d}"
+                        same(a, 0.0 + d),
+                        "lightmap {k} block {b} value {i}: summed {a}, decoded {d}"
                     );
                 }
             } else {
@@ -173,7 +176,7 @@ fn write_lmap(
 /// Fuzz target `lmap_file`: a flag byte, then an `.lmap` file (checksums optionally recomputed).
 ///
 /// Checks: no panic, including every block view of a structurally valid file whose payload is not verified
-/// (`decode_into`, `accumulate_into`); the full reader fails exactly when some block fails `verify_block`;
+/// (`decode_into`, the kernels of `BlockSum`); the full reader fails exactly when some block fails `verify_block`;
 /// accumulation equals decoding for verified blocks; a valid file re-written losslessly reads back equal.
 pub fn lmap_file(data: &[u8]) {
     let Some(bytes) = prepare(data, fix_lmap_block_crcs, LMAP_DATA_OFFSET_FIELD) else { return };

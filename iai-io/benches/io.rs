@@ -8,8 +8,8 @@ use std::path::Path;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use iai_io::{
-    Basis, Channels, Codec, DirectionSource, IaiHeader, IaiReader, IaiWriter, LmapHeader,
-    LmapReader, LmapWriteOptions, LmapWriter, SampleType, Sparsity,
+    Basis, BlockSum, Channels, Codec, DirectionSource, IaiHeader, IaiReader, IaiWriter, LmapHeader,
+    LmapReader, LmapWriteOptions, LmapWriter, SampleType, Simd, Sparsity,
 };
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -118,14 +118,16 @@ fn write_lmap(
     w.finish().unwrap();
 }
 
-/// The renderer's loop: for each block, accumulate the `selected` lightmaps into a per-block accumulator.
+/// The renderer's loop: for each block, sum the `selected` lightmaps' blocks with the block kernels.
 fn render(reader: &LmapReader, selected: &[usize], acc: &mut [f32]) {
+    let mut sum = BlockSum::new(reader.header().block_pixels as usize, Simd::Best);
+    let weights = vec![[0.5, 0.25, 0.125]; selected.len()];
+    let mut views = Vec::with_capacity(selected.len());
     for b in 0..reader.block_count() {
         let range = reader.block_range(b);
-        let a = &mut acc[range.start * 3..range.end * 3];
-        for &k in selected {
-            reader.block(k, b).accumulate_into([0.5, 0.25, 0.125], a);
-        }
+        views.clear();
+        views.extend(selected.iter().map(|&k| reader.block(k, b)));
+        sum.sum_into(&views, &weights, &mut acc[range.start * 3..range.end * 3]);
     }
 }
 

@@ -1,7 +1,11 @@
-//! Zero-copy views of `.lmap` pixel blocks, their decoding and the reference accumulation kernel.
+//! Zero-copy views of `.lmap` pixel blocks, their decoding, and (in `kernel`) the weighted-sum kernels the
+//! renderer runs on them.
 
 use half::f16;
 use half::slice::HalfFloatSliceExt;
+
+mod kernel;
+pub use kernel::{BlockSum, Simd};
 
 /// The in-block pixel indices of a sparse block: strictly increasing, each `< pixels`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,8 +100,8 @@ pub enum BlockData<'a> {
 
 /// A zero-copy view of one pixel block of one lightmap: `pixels` covered pixels × `channels`.
 ///
-/// Obtained from `LmapReader::block`; the renderer's hot loop calls
-/// [`accumulate_into`](BlockView::accumulate_into) (or its own kernel on [`data`](BlockView::data)).
+/// Obtained from `LmapReader::block`; the renderer's hot loop sums views with [`BlockSum`] (or its own kernel on
+/// [`data`](BlockView::data)).
 /// A view never panics on corrupt data: sparse indices outside the block are skipped (run `verify_*` on the reader
 /// to detect them).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -219,21 +223,16 @@ impl<'a> BlockView<'a> {
         out
     }
 
-    /// Adds `weight[c] · value` to `acc[p · channels + c]` for every stored value: the renderer's inner product,
-    /// as a reference kernel: one f32 multiply and one add per stored value (quantized blocks multiply q by
-    /// `weight[c] · scale`), vectorised for dense blocks. For one channel only `weight[0]` is used.
-    ///
-    /// # Panics
-    /// If `acc.len() != pixels · channels`.
-    pub fn accumulate_into(&self, weight: [f32; 3], acc: &mut [f32]) {
-        assert_eq!(
-            acc.len(),
-            self.pixels * self.channels,
-            "accumulator length is pixels × channels"
-        );
-        match self.channels {
-            1 => accumulate::<1>(&self.data, weight, acc),
-            _ => accumulate::<3>(&self.data, weight, acc),
+    /// Whether any stored value is NaN or infinite (quantized values never are).
+    pub fn has_non_finite(&self) -> bool {
+        match self.data {
+            BlockData::Zero | BlockData::Quantized { .. } => false,
+            BlockData::DenseF32(v) | BlockData::SparseF32 { value: v, .. } => {
+                v.iter().any(|x| !x.is_finite())
+            }
+            BlockData::DenseF16(v) | BlockData::SparseF16 { value: v, .. } => {
+                v.iter().any(|x: &f16| !x.is_finite())
+            }
         }
     }
 }
@@ -243,103 +242,6 @@ fn for_each_stored(index: PixelIndex<'_>, mut f: impl FnMut(usize, usize)) {
     match index {
         PixelIndex::U8(ix) => ix.iter().enumerate().for_each(|(j, &i)| f(j, i as usize)),
         PixelIndex::U16(ix) => ix.iter().enumerate().for_each(|(j, &i)| f(j, i as usize)),
-    }
-}
-
-/// Values per dense chunk: a multiple of both channel counts and of the SIMD width.
-const LANES: usize = 48;
-
-fn accumulate<const C: usize>(data: &BlockData<'_>, w: [f32; 3], acc: &mut [f32]) {
-    let w: [f32; C] = std::array::from_fn(|c| w[c]);
-    match *data {
-        BlockData::Zero => {}
-        BlockData::DenseF32(v) => dense_f32::<C>(w, v, acc),
-        BlockData::DenseF16(v) => {
-            let mut buf = [0f32; 8 * LANES];
-            for (a, x) in acc.chunks_mut(buf.len()).zip(v.chunks(buf.len())) {
-                let b = &mut buf[..x.len()];
-                x.convert_to_f32_slice(b);
-                dense_f32::<C>(w, b, a);
-            }
-        }
-        BlockData::SparseF32 { index, value } => sparse::<C>(index, w, value, acc),
-        BlockData::SparseF16 { index, value } => {
-            const PIX: usize = 32;
-            let mut buf = [0f32; PIX * 3];
-            for start in (0..index.len()).step_by(PIX) {
-                let end = (start + PIX).min(index.len());
-                let b = &mut buf[..(end - start) * C];
-                value[start * C..end * C].convert_to_f32_slice(b);
-                let sub = match index {
-                    PixelIndex::U8(i) => PixelIndex::U8(&i[start..end]),
-                    PixelIndex::U16(i) => PixelIndex::U16(&i[start..end]),
-                };
-                sparse::<C>(sub, w, b, acc);
-            }
-        }
-        BlockData::Quantized { index, value, scale } => {
-            let ws: [f32; C] = std::array::from_fn(|c| w[c] * scale);
-            match index {
-                PixelIndex::U8(ix) => sparse_q::<C, u8>(ix, ws, value, acc),
-                PixelIndex::U16(ix) => sparse_q::<C, u16>(ix, ws, value, acc),
-            }
-        }
-    }
-}
-
-#[inline]
-fn dense_f32<const C: usize>(w: [f32; C], v: &[f32], acc: &mut [f32]) {
-    let wp: [f32; LANES] = std::array::from_fn(|i| w[i % C]);
-    let mut ac = acc.chunks_exact_mut(LANES);
-    let mut vc = v.chunks_exact(LANES);
-    for (a, x) in (&mut ac).zip(&mut vc) {
-        for i in 0..LANES {
-            a[i] += wp[i] * x[i];
-        }
-    }
-    // Remainders start at a multiple of LANES, hence of C.
-    for (i, (a, x)) in ac.into_remainder().iter_mut().zip(vc.remainder()).enumerate() {
-        *a += w[i % C] * x;
-    }
-}
-
-#[inline]
-fn sparse<const C: usize>(index: PixelIndex<'_>, w: [f32; C], value: &[f32], acc: &mut [f32]) {
-    fn go<const C: usize, I: Copy + Into<usize>>(
-        ix: &[I],
-        w: [f32; C],
-        value: &[f32],
-        acc: &mut [f32],
-    ) {
-        for (&i, x) in ix.iter().zip(value.chunks_exact(C)) {
-            let i: usize = i.into();
-            if let Some(a) = acc.get_mut(i * C..i * C + C) {
-                for c in 0..C {
-                    a[c] += w[c] * x[c];
-                }
-            }
-        }
-    }
-    match index {
-        PixelIndex::U8(ix) => go::<C, u8>(ix, w, value, acc),
-        PixelIndex::U16(ix) => go::<C, u16>(ix, w, value, acc),
-    }
-}
-
-#[inline]
-fn sparse_q<const C: usize, I: Copy + Into<usize>>(
-    ix: &[I],
-    w: [f32; C],
-    value: &[i8],
-    acc: &mut [f32],
-) {
-    for (&i, x) in ix.iter().zip(value.chunks_exact(C)) {
-        let i: usize = i.into();
-        if let Some(a) = acc.get_mut(i * C..i * C + C) {
-            for c in 0..C {
-                a[c] += w[c] * x[c] as f32;
-            }
-        }
     }
 }
 

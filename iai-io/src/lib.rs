@@ -41,20 +41,24 @@
 //! for &(k, _) in &selected {
 //!     lmap.verify_lightmap(k)?; // once per newly selected lightmap, off the hot path
 //! }
-//! let mut frame = vec![0.0; lmap.covered_pixels() * lmap.channels()];
+//! let weights: Vec<[f32; 3]> = selected.iter().map(|&(_, mu)| mu).collect();
+//! let mut sum = iai_io::BlockSum::new(lmap.header().block_pixels as usize, iai_io::Simd::Best);
+//! let mut frame = vec![0.0; lmap.covered_pixels() * 3]; // RGB
+//! let mut blocks = Vec::new();
 //! for b in 0..lmap.block_count() {
 //!     let r = lmap.block_range(b);
-//!     let acc = &mut frame[r.start * lmap.channels()..r.end * lmap.channels()];
-//!     for &(k, mu) in &selected {
-//!         lmap.block(k, b).accumulate_into(mu, acc);
-//!     }
+//!     blocks.clear();
+//!     blocks.extend(selected.iter().map(|&(k, _)| lmap.block(k, b)));
+//!     sum.sum_into(&blocks, &weights, &mut frame[3 * r.start..3 * r.end]);
 //! }
 //! # Ok(()) }
 //! ```
 //!
 //! # Safety
-//! The only `unsafe` code is the memory map behind [`IaiReader::open_mmap`] and [`LmapReader::open_mmap`]; see
-//! their `# Safety` sections. Every other path is safe and validates everything.
+//! The `unsafe` code is the memory map behind [`IaiReader::open_mmap`] and [`LmapReader::open_mmap`] (see their
+//! `# Safety` sections) and, inside [`BlockSum`], the calls of the kernels compiled for AVX2 + FMA + F16C and of the
+//! F16C conversion, each made only after the running CPU was found to have those features. Every other path is
+//! safe and validates everything.
 //!
 //! # Crate features
 //! None.
@@ -86,7 +90,7 @@ mod types;
 mod wire;
 
 pub use atomic::write_atomic;
-pub use block::{BlockData, BlockView, PixelIndex};
+pub use block::{BlockData, BlockSum, BlockView, PixelIndex, Simd};
 pub use camera::{Camera, CameraError, CameraFloat, Pinhole, PinholeFrame};
 pub use envmap::{EnvLayout, EnvMap, EnvMapOptions, Orientation};
 pub use error::{Error, Part, Result};

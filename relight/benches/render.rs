@@ -118,6 +118,9 @@ fn bench(
 mod scene;
 use scene::{Scene, sky};
 
+#[path = "support/plain.rs"]
+mod plain;
+
 // ---------------------------------------------------------------------------------------------------------------
 // The files.
 
@@ -290,13 +293,14 @@ fn sum(v: &[f32]) -> f32 {
     acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
 }
 
-/// iai-io's reference kernel in the loop of its crate docs, parallel over blocks like the renderer.
+/// The candidate kernel the renderer's were chosen against (a plain per-block loop), parallel over blocks like the
+/// renderer.
 fn reference_render(lmap: &LmapReader, terms: &[Term], out: &mut [f32]) {
     let bp = lmap.header().block_pixels as usize;
     out.par_chunks_mut(3 * bp).enumerate().for_each(|(b, acc)| {
         acc.fill(0.0);
         for t in terms {
-            lmap.block(t.k as usize, b).accumulate_into(t.weight, acc);
+            plain::add_plain(lmap.block(t.k as usize, b), t.weight, acc);
         }
     });
 }
@@ -406,7 +410,7 @@ fn main() {
                 error,
             });
             if n == 200 {
-                let case = format!("{}, M'={n}, iai-io accumulate_into", set.name);
+                let case = format!("{}, M'={n}, plain loop", set.name);
                 bench(&mut g, &case, || reference_render(&lmap, black_box(terms), &mut out));
             }
         }
@@ -464,7 +468,7 @@ fn report(rows: &[Row]) {
     );
     eprintln!();
     eprintln!(
-        "| method | M′ | time per frame | CPU per frame | speed-up vs brute force | bytes read | GB/s | % of 2-thread bandwidth | vs iai-io kernel | image error |"
+        "| method | M′ | time per frame | CPU per frame | speed-up vs brute force | bytes read | GB/s | % of 2-thread bandwidth | vs plain loop | image error |"
     );
     eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
@@ -475,7 +479,7 @@ fn report(rows: &[Row]) {
         } else {
             (String::new(), String::new())
         };
-        let vs = medians(&format!("{}, iai-io accumulate_into", r.case))
+        let vs = medians(&format!("{}, plain loop", r.case))
             .map(|t0| format!("{:.2}×", t0.0 / t))
             .unwrap_or_default();
         let error = if r.error.is_nan() { String::new() } else { format!("{:.2e}", r.error) };

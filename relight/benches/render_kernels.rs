@@ -1,25 +1,30 @@
 //! The render kernels on hot data, one thread: time per stored value for every encoding and channel count,
-//! against iai-io's reference kernel (`BlockView::accumulate_into`) in the same run.
+//! against the candidate they were chosen over (a plain per-block loop, `support/plain.rs`) in the same run.
 //!
 //! Run: `cargo bench -p relight --bench render_kernels`. Each set is 64×64 pixels (16 blocks of 256) × 24
 //! lightmaps, small enough to stay in L2, so the numbers measure computation, not memory.
 //!
 //! The renderer is measured with both instruction sets of its kernels ([`Simd::Best`], the run-time choice, and
 //! [`Simd::Baseline`], SSE2 on x86-64); the run ends with a Markdown table on stderr of the two side by side
-//! (median of interleaved calls, ns per stored value), their ratio, and iai-io's reference kernel
-//! (`accumulate_into`, colour sets) interleaved with them. Everything runs on one pool thread.
+//! (median of interleaved calls, ns per stored value), their ratio, and — the comparison that chose the kernels —
+//! `iai_io::BlockSum` (the kernels alone, with `Simd::Best`) against the plain loop over the same blocks, both called
+//! block by block without the renderer around them (colour sets: the plain loop writes grey for grey blocks).
+//! Everything runs on one pool thread.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use iai_io::{
-    Basis, Channels, Codec, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter, QuantScale,
-    Quantization, Sparsity,
+    Basis, BlockSum, Channels, Codec, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter,
+    QuantScale, Quantization, Sparsity,
 };
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use relight::{RenderOptions, Renderer, Simd, Term, Verify};
+
+#[path = "support/plain.rs"]
+mod plain;
 
 /// Interleaved calls per instruction set for the closing table.
 const SIDE_BY_SIDE_CALLS: usize = 101;
@@ -105,21 +110,34 @@ fn kernels(c: &mut Criterion) {
                     b.iter(|| baseline.render_into(black_box(&terms), &mut out).unwrap())
                 })
             });
-            // iai-io's reference kernel over the same blocks (colour only: for grey blocks it writes grey).
-            let reference = |out: &mut [f32]| {
-                let bp = 256;
+            // The kernels alone and the plain candidate over the same blocks, block by block (colour only: for
+            // grey blocks the plain loop writes grey).
+            let bp = 256;
+            let weights: Vec<[f32; 3]> = terms.iter().map(|t| t.weight).collect();
+            let mut sum = BlockSum::new(bp, Simd::Best);
+            let mut views = Vec::with_capacity(terms.len());
+            let mut kernel = |out: &mut [f32]| {
+                for (blk, acc) in out.chunks_mut(3 * bp).enumerate() {
+                    views.clear();
+                    views.extend(terms.iter().map(|t| lmap.block(t.k as usize, blk)));
+                    sum.sum_into(black_box(&views), &weights, acc);
+                }
+            };
+            let candidate = |out: &mut [f32]| {
                 for (blk, acc) in out.chunks_mut(3 * bp).enumerate() {
                     acc.fill(0.0);
                     for t in &terms {
-                        lmap.block(t.k as usize, blk).accumulate_into(black_box(t.weight), acc);
+                        plain::add_plain(lmap.block(t.k as usize, blk), black_box(t.weight), acc);
                     }
                 }
             };
             let rgb = channels == Channels::Rgb;
             if rgb {
-                g.bench_function("iai-io accumulate_into", |b| b.iter(|| reference(&mut out)));
+                g.bench_function("iai-io BlockSum", |b| b.iter(|| kernel(&mut out)));
+                g.bench_function("plain loop", |b| b.iter(|| candidate(&mut out)));
             }
-            let (mut best_t, mut base_t, mut ref_t) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut best_t, mut base_t, mut kernel_t, mut plain_t) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             pool.install(|| {
                 for _ in 0..SIDE_BY_SIDE_CALLS {
                     for (r, t) in [(&renderer, &mut best_t), (&baseline, &mut base_t)] {
@@ -129,27 +147,33 @@ fn kernels(c: &mut Criterion) {
                     }
                     if rgb {
                         let start = Instant::now();
-                        reference(&mut out);
-                        ref_t.push(start.elapsed().as_secs_f64());
+                        kernel(&mut out);
+                        kernel_t.push(start.elapsed().as_secs_f64());
+                        let start = Instant::now();
+                        candidate(&mut out);
+                        plain_t.push(start.elapsed().as_secs_f64());
                     }
                 }
             });
-            let reference = (!ref_t.is_empty()).then(|| median(&mut ref_t));
-            table.push((name.clone(), values, median(&mut base_t), median(&mut best_t), reference));
+            let direct =
+                (!kernel_t.is_empty()).then(|| (median(&mut kernel_t), median(&mut plain_t)));
+            table.push((name.clone(), values, median(&mut base_t), median(&mut best_t), direct));
             g.finish();
         }
     }
     eprintln!();
     eprintln!("kernels: {isa} (Simd::Best) against the baseline build, one thread, hot data");
     eprintln!(
-        "| set | values | baseline ns/value | best ns/value | baseline ÷ best | iai-io accumulate_into ns/value |"
+        "| set | values | renderer, baseline ns/value | renderer, best ns/value | baseline ÷ best | BlockSum ns/value | plain loop ns/value | plain ÷ BlockSum |"
     );
-    eprintln!("|---|---:|---:|---:|---:|---:|");
-    for (name, values, base, best, reference) in table {
+    eprintln!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    for (name, values, base, best, direct) in table {
         let per = |t: f64| 1e9 * t / values as f64;
-        let reference = reference.map(|t| format!("{:.3}", per(t))).unwrap_or_default();
+        let direct = direct
+            .map(|(k, p)| format!("{:.3} | {:.3} | {:.2}×", per(k), per(p), p / k))
+            .unwrap_or_else(|| " | | ".into());
         eprintln!(
-            "| {name} | {values} | {:.3} | {:.3} | {:.2}× | {reference} |",
+            "| {name} | {values} | {:.3} | {:.3} | {:.2}× | {direct} |",
             per(base),
             per(best),
             base / best

@@ -30,18 +30,15 @@
 //! finite terms overflowed). Corrupt files are caught earlier by the checksums, which the renderer verifies once per
 //! lightmap the first time it is selected ([`Verify::OnFirstUse`], the default).
 
-mod kernel;
-
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use iai_io::{
-    BlockData, BlockEncoding, Camera, EnvMap, IaiReader, Image, LmapReader, Mask, Metadata,
-    Orientation,
+    BlockEncoding, BlockSum, BlockView, Camera, EnvMap, IaiReader, Image, LmapReader, Mask,
+    Metadata, Orientation,
 };
 use rayon::prelude::*;
 
-pub use kernel::Simd;
-use kernel::{BlockAccumulator, Isa};
+pub use iai_io::Simd;
 
 use crate::Term;
 
@@ -232,8 +229,8 @@ pub struct Renderer<'a> {
     verified: Vec<AtomicBool>,
     /// Covered pixels before each row (height + 1 values).
     row_start: Vec<usize>,
-    /// The kernels' instruction set, resolved from `options.simd` for this CPU.
-    isa: Isa,
+    /// The kernels' instruction set, as resolved from `options.simd` for this CPU.
+    instruction_set: &'static str,
 }
 
 impl std::fmt::Debug for Renderer<'_> {
@@ -241,7 +238,7 @@ impl std::fmt::Debug for Renderer<'_> {
         f.debug_struct("Renderer")
             .field("lmap", &self.lmap)
             .field("options", &self.options)
-            .field("isa", &self.isa)
+            .field("instruction_set", &self.instruction_set)
             .finish_non_exhaustive()
     }
 }
@@ -257,13 +254,13 @@ impl<'a> Renderer<'a> {
         let h = lmap.header();
         let row_start = row_starts(h.width, h.height, h.mask.as_ref());
         let verified = (0..lmap.lightmap_count()).map(|_| AtomicBool::new(false)).collect();
-        let isa = Isa::resolve(options.simd);
-        Renderer { lmap, options, verified, row_start, isa }
+        let instruction_set = BlockSum::new(1, options.simd).instruction_set();
+        Renderer { lmap, options, verified, row_start, instruction_set }
     }
 
     /// The instruction set the block kernels run with on this CPU: `"AVX2+FMA+F16C"` or `"baseline"`.
     pub fn instruction_set(&self) -> &'static str {
-        self.isa.name()
+        self.instruction_set
     }
 
     /// The lightmap set.
@@ -295,10 +292,11 @@ impl<'a> Renderer<'a> {
         if self.options.verify == Verify::OnFirstUse {
             self.verify(&terms)?;
         }
+        let weights: Vec<[f32; 3]> = terms.iter().map(|&(_, w)| w).collect();
         let bp = self.lmap.header().block_pixels as usize;
         let result = out.par_chunks_mut(3 * bp).enumerate().try_for_each_init(
-            || (BlockAccumulator::new(bp), Vec::with_capacity(terms.len())),
-            |(acc, views), (b, chunk)| self.render_block(&terms, b, acc, views, chunk),
+            || (BlockSum::new(bp, self.options.simd), Vec::with_capacity(terms.len())),
+            |(sum, views), (b, chunk)| self.render_block(&terms, &weights, b, sum, views, chunk),
         );
         match result {
             Ok(()) => Ok(()),
@@ -310,14 +308,15 @@ impl<'a> Renderer<'a> {
     fn render_block<'v>(
         &'v self,
         terms: &[(usize, [f32; 3])],
+        weights: &[[f32; 3]],
         b: usize,
-        acc: &mut BlockAccumulator,
-        views: &mut Vec<BlockData<'v>>,
+        sum: &mut BlockSum,
+        views: &mut Vec<BlockView<'v>>,
         chunk: &mut [f32],
     ) -> Result<(), usize> {
         views.clear();
-        views.extend(terms.iter().map(|&(k, _)| self.lmap.block(k, b).data()));
-        self.isa.sum_terms(acc, views, terms, self.lmap.channels(), chunk);
+        views.extend(terms.iter().map(|&(k, _)| self.lmap.block(k, b)));
+        sum.sum_into(views, weights, chunk);
         // The scan runs while the block is in L1; it is vectorised and costs little next to the sum.
         if chunk.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(b) }
     }
@@ -436,7 +435,7 @@ impl<'a> Renderer<'a> {
     /// The error for a non-finite value in output block `b` (fully written into `out`).
     fn diagnose(&self, terms: &[(usize, [f32; 3])], b: usize, out: &[f32]) -> RenderError {
         for &(k, _) in terms {
-            if kernel::has_non_finite(self.lmap.block(k, b).data()) {
+            if self.lmap.block(k, b).has_non_finite() {
                 return RenderError::NonFiniteLightmap {
                     file: self.lmap.path().to_owned(),
                     k,

@@ -1,32 +1,36 @@
-//! Tests of block views and their kernels against a naive oracle.
+//! Tests of block views, and of the kernels on one block against a naive oracle (several blocks: `kernel/tests.rs`).
 
 use super::*;
 use crate::testutil::{rng, uniform};
 
-/// The naive accumulation: decode, then add weight × value.
-fn naive(view: &BlockView<'_>, w: [f32; 3], acc: &mut [f32]) {
+/// The naive weighted sum of one block: decode, then `out[3p + c] = 0 + w[c] · value(p, c or 0)`.
+fn naive(view: &BlockView<'_>, w: [f32; 3]) -> Vec<f32> {
     let dense = view.to_dense();
-    for (i, (a, d)) in acc.iter_mut().zip(&dense).enumerate() {
-        *a += w[i % view.channels()] * d;
-    }
+    let c = view.channels();
+    (0..3 * view.pixels())
+        .map(|i| {
+            let (p, ch) = (i / 3, i % 3);
+            0.0 + w[ch] * dense[p * c + if c == 3 { ch } else { 0 }]
+        })
+        .collect()
 }
 
 #[track_caller]
 fn check(view: BlockView<'_>) {
-    let n = view.pixels() * view.channels();
-    let mut r = rng(n as u64);
-    let start = uniform(&mut r, n, -1.0, 1.0);
-    let (mut fast, mut slow) = (start.clone(), start);
     let w = [0.5, -2.0, 3.0];
-    view.accumulate_into(w, &mut fast);
-    naive(&view, w, &mut slow);
-    if matches!(view.data(), BlockData::Quantized { .. }) {
-        // The kernel folds the scale into the weight: (w · scale) · q rounds differently from w · (q · scale).
-        for (a, b) in fast.iter().zip(&slow) {
-            assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
+    let slow = naive(&view, w);
+    for simd in [Simd::Best, Simd::Baseline] {
+        let mut sum = BlockSum::new(view.pixels().max(1), simd);
+        let mut fast = vec![f32::NAN; 3 * view.pixels()];
+        sum.sum_into(&[view], &[w], &mut fast);
+        if matches!(view.data(), BlockData::Quantized { .. }) {
+            // The kernel folds the scale into the weight: (w · scale) · q rounds differently from w · (q · scale).
+            for (a, b) in fast.iter().zip(&slow) {
+                assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
+            }
+        } else {
+            assert_eq!(fast, slow, "{:?} {simd:?}", view.data());
         }
-    } else {
-        assert_eq!(fast, slow, "{:?}", view.data());
     }
 }
 

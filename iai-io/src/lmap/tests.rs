@@ -168,12 +168,15 @@ pub(super) fn check(
                 }
             }
             let w = [0.75f32, -1.5, 2.0];
-            let mut acc: Vec<f32> = (0..dense.len()).map(|i| i as f32 * 0.1).collect();
-            let mut want = acc.clone();
-            for (i, (a, d)) in want.iter_mut().zip(&dense).enumerate() {
-                *a += w[i % c] * d;
-            }
-            view.accumulate_into(w, &mut acc);
+            let want: Vec<f32> = (0..3 * view.pixels())
+                .map(|i| w[i % 3] * dense[(i / 3) * c + if c == 3 { i % 3 } else { 0 }])
+                .collect();
+            let mut acc = vec![0.0; want.len()];
+            crate::BlockSum::new(view.pixels().max(1), crate::Simd::Best).sum_into(
+                &[view],
+                &[w],
+                &mut acc,
+            );
             for (a, b2) in acc.iter().zip(&want) {
                 prop_assert!(
                     (a - b2).abs() <= 1e-5 * b2.abs().max(1.0),

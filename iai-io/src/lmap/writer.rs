@@ -101,7 +101,7 @@ pub struct LmapSummary {
 ///
 /// # Examples
 /// ```
-/// use iai_io::{Basis, BlockData, Channels, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter};
+/// use iai_io::{Basis, BlockData, BlockSum, Channels, LmapHeader, LmapReader, LmapWriteOptions, LmapWriter, Simd};
 /// # let dir = tempfile::tempdir()?;
 /// let path = dir.path().join("scene.lmap");
 /// let header = LmapHeader::new(Basis::Sh { order: 1 }, 3, 1, Channels::Mono, 2, vec![4.0 * std::f32::consts::PI; 4]);
@@ -117,9 +117,10 @@ pub struct LmapSummary {
 ///
 /// let lmap = LmapReader::open(&path)?;
 /// assert!(lmap.coefficient(0).is_zero());
-/// let mut acc = vec![0.0; 2];
-/// lmap.block(1, 0).accumulate_into([0.5, 0.0, 0.0], &mut acc);
-/// assert_eq!(acc, [0.0, 0.5]);
+/// let mut sum = BlockSum::new(2, Simd::Best);
+/// let mut rgb = vec![0.0; 6];
+/// sum.sum_into(&[lmap.block(1, 0)], &[[0.5, 0.0, 1.0]], &mut rgb);
+/// assert_eq!(rgb, [0.0, 0.0, 0.0, 0.5, 0.0, 1.0]); // grey lightmaps lit by colour light give colour
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct LmapWriter {

@@ -12,7 +12,6 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
-use super::kernel::{BlockAccumulator, Isa};
 use super::*;
 
 /// A lightmap set on disk and the values it was written from (`values[k][p · C + c]`).
@@ -187,20 +186,6 @@ fn fixed_set(options: &LmapWriteOptions, channels: Channels, seed: u64) -> (Set,
 }
 
 #[test]
-fn the_best_instruction_set_is_the_widest_the_cpu_has() {
-    let r = |simd| Isa::resolve(simd);
-    assert_eq!(r(Simd::Baseline), Isa::Baseline);
-    #[cfg(target_arch = "x86_64")]
-    {
-        let wide = std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma")
-            && std::arch::is_x86_feature_detected!("f16c");
-        let expected = if wide { Isa::Avx2 } else { Isa::Baseline };
-        assert_eq!(r(Simd::Best), expected);
-    }
-}
-
-#[test]
 fn every_encoding_renders_the_same_bits_with_either_instruction_set() {
     // Blocks of 256 (u8 indices) and 1000 (u16 indices, several HALF_CHUNKs of f16), colour and grey.
     for (name, options) in codecs() {
@@ -248,11 +233,12 @@ fn block_order_and_thread_count_change_no_bit() {
         let prepared = r.prepare(&terms).unwrap();
         let bp = lmap.header().block_pixels as usize;
         let mut reversed = vec![0.0; r.output_len()];
-        let mut acc = BlockAccumulator::new(bp);
+        let weights: Vec<[f32; 3]> = prepared.iter().map(|&(_, w)| w).collect();
+        let mut sum = BlockSum::new(bp, Simd::Best);
         let mut views = Vec::new();
         let chunks: Vec<&mut [f32]> = reversed.chunks_mut(3 * bp).collect();
         for (b, chunk) in chunks.into_iter().enumerate().rev() {
-            r.render_block(&prepared, b, &mut acc, &mut views, chunk).unwrap();
+            r.render_block(&prepared, &weights, b, &mut sum, &mut views, chunk).unwrap();
         }
         assert!(parallel.iter().zip(&reversed).all(|(a, b)| a.to_bits() == b.to_bits()), "{name}");
 

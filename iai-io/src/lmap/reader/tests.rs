@@ -159,9 +159,14 @@ fn bad_sparse_indices_are_found_by_verify_and_never_panic() {
         "{err}"
     );
     let lazy = LmapReader::from_bytes_with(&x, &ReadOptions::structure_only()).unwrap();
-    let mut acc = vec![0.0; 64];
-    lazy.block(0, 0).accumulate_into([1.0; 3], &mut acc);
-    assert_eq!(acc.iter().sum::<f32>(), 7.0, "the out-of-block index is skipped");
+    let view = lazy.block(0, 0);
+    let mut acc = vec![0.0; 3 * view.pixels()];
+    crate::BlockSum::new(view.pixels(), crate::Simd::Best).sum_into(
+        &[view],
+        &[[1.0, 0.0, 0.0]],
+        &mut acc,
+    );
+    assert_eq!(acc.iter().sum::<f32>(), 7.0, "the out-of-block index lands nowhere in the output");
     let _ = lazy.block(0, 0).to_dense();
 }
 
@@ -185,8 +190,12 @@ fn random_damage_never_panics() {
                 let _ = l.verify_lightmap(k);
                 for b in 0..l.block_count() {
                     let v = l.block(k, b);
-                    let mut acc = vec![0.0; v.pixels() * v.channels()];
-                    v.accumulate_into([1.0; 3], &mut acc);
+                    let mut acc = vec![0.0; 3 * v.pixels()];
+                    crate::BlockSum::new(v.pixels().max(1), crate::Simd::Best).sum_into(
+                        &[v],
+                        &[[1.0; 3]],
+                        &mut acc,
+                    );
                 }
             }
         }

@@ -1,4 +1,10 @@
 //! The block kernels: one output block's weighted sum over the selected lightmaps, one kernel per stored encoding.
+//! This is the workspace's only implementation of them; the renderer (`relight::Renderer`) calls them through
+//! [`BlockSum`].
+//!
+//! They were chosen by `cargo bench -p relight --bench render_kernels`, which times them against a plain
+//! per-block loop (decode-and-add straight into the output, the earlier reference kernel) on the same blocks;
+//! `docs/results/render_kernels.md` has the measurements.
 //!
 //! An output block has three accumulators, each laid out for the loops that write it, so that every inner loop is
 //! either contiguous (and vectorised by the compiler) or a scatter of whole SIMD registers:
@@ -21,8 +27,10 @@
 //! tests check that on every encoding. This is the crate's only `unsafe`: the call of the AVX2 build, after the
 //! features were detected.
 
+use half::f16;
 use half::slice::HalfFloatSliceExt;
-use iai_io::{BlockData, PixelIndex, f16};
+
+use super::{BlockData, BlockView, PixelIndex};
 
 /// Values per dense chunk: a multiple of 3 (channels) and of 16 (f32 lanes of the widest SIMD register), so the
 /// weight pattern `[w0, w1, w2, w0, …]` lines up with every chunk.
@@ -40,9 +48,10 @@ const _: () = assert!(STAGING >= HALF_CHUNK);
 
 type Staging = [f32; STAGING];
 
-/// Which instruction set a [`Renderer`](crate::Renderer) compiles its block kernels for, chosen when it is made.
+/// Which instruction set a [`BlockSum`] runs its kernels with, chosen when it is made.
 ///
-/// Both give bit-identical frames (see the module docs of `render`); only the speed differs.
+/// Both give bit-identical sums (every loop is element-wise, and Rust neither fuses nor reassociates float
+/// operations); only the speed differs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Simd {
     /// The widest set the running CPU has: AVX2 + FMA + F16C on x86-64 CPUs that have all three (detected at run
@@ -55,7 +64,7 @@ pub enum Simd {
 
 /// An instruction set that is known to be available: only [`Isa::resolve`] makes one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Isa {
+enum Isa {
     /// The target's baseline.
     Baseline,
     /// AVX2, FMA and F16C, all detected on the running CPU.
@@ -65,7 +74,7 @@ pub(crate) enum Isa {
 
 impl Isa {
     /// The instruction set `simd` asks for, as far as the running CPU has it.
-    pub(crate) fn resolve(simd: Simd) -> Isa {
+    fn resolve(simd: Simd) -> Isa {
         match simd {
             Simd::Baseline => Isa::Baseline,
             #[cfg(target_arch = "x86_64")]
@@ -81,7 +90,7 @@ impl Isa {
     }
 
     /// A short name: `"AVX2+FMA+F16C"` or `"baseline"`.
-    pub(crate) fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             Isa::Baseline => "baseline",
             #[cfg(target_arch = "x86_64")]
@@ -90,22 +99,100 @@ impl Isa {
     }
 
     /// Sums one output block with this instruction set: see [`sum_terms`].
-    pub(crate) fn sum_terms(
+    fn sum_terms(
         self,
         acc: &mut BlockAccumulator,
-        views: &[BlockData<'_>],
-        terms: &[(usize, [f32; 3])],
+        views: &[BlockView<'_>],
+        weights: &[[f32; 3]],
         channels: usize,
         out: &mut [f32],
     ) {
         match self {
-            Isa::Baseline => sum_terms(Portable, acc, views, terms, channels, out),
+            Isa::Baseline => sum_terms(Portable, acc, views, weights, channels, out),
             #[cfg(target_arch = "x86_64")]
             #[allow(unsafe_code)]
             // SAFETY: `Isa::Avx2` is only made by `resolve`, after detecting AVX2, FMA and F16C on this CPU,
             // which is all `sum_terms_avx2` requires.
-            Isa::Avx2 => unsafe { sum_terms_avx2(acc, views, terms, channels, out) },
+            Isa::Avx2 => unsafe { sum_terms_avx2(acc, views, weights, channels, out) },
         }
+    }
+}
+
+/// The weighted sum of blocks of one pixel block over several lightmaps, with reusable accumulators: the
+/// renderer's inner kernel.
+///
+/// For blocks `blocks[j]` of `pixels` pixels (all of one block of one lightmap set, so of one shape) and colour
+/// weights `weights[j]`, [`sum_into`](BlockSum::sum_into) writes `out[3p + c] = Σ_j weights[j][c] · value_j(p, c')`
+/// with `c' = c` for colour blocks and `c' = 0` for grey ones (grey lightmaps lit by colour light give colour).
+/// The sum is a fixed sequence of f32 operations for given blocks and weights: dense terms in order, then grey,
+/// then sparse, each group in term order; so the bits do not depend on the instruction set or on threads.
+///
+/// Corrupt data never makes it panic or write outside its buffers: a sparse index beyond the block (the reader's
+/// `verify_*` detects those) lands in scratch entries no output reads.
+///
+/// ```
+/// use iai_io::{BlockData, BlockSum, BlockView, Simd};
+///
+/// let a = [1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2 pixels, RGB
+/// let b = [10.0f32, 20.0]; // 2 pixels, grey
+/// let blocks = [
+///     BlockView::new(2, 3, BlockData::DenseF32(&a)).unwrap(),
+///     BlockView::new(2, 1, BlockData::DenseF32(&b)).unwrap(),
+/// ];
+/// let mut sum = BlockSum::new(256, Simd::Best);
+/// let mut out = [0.0f32; 6];
+/// sum.sum_into(&blocks[..1], &[[1.0, 0.5, 2.0]], &mut out);
+/// assert_eq!(out, [1.0, 1.0, 6.0, 4.0, 2.5, 12.0]);
+/// sum.sum_into(&blocks[1..], &[[0.5, 1.0, 0.0]], &mut out);
+/// assert_eq!(out, [5.0, 10.0, 0.0, 10.0, 20.0, 0.0]);
+/// ```
+pub struct BlockSum {
+    isa: Isa,
+    acc: BlockAccumulator,
+}
+
+impl std::fmt::Debug for BlockSum {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BlockSum")
+            .field("isa", &self.isa)
+            .field("block_pixels", &self.acc.block_pixels)
+            .finish_non_exhaustive()
+    }
+}
+
+impl BlockSum {
+    /// Accumulators for blocks of at most `block_pixels` pixels (clamped to 1..=65536, the format's range), with
+    /// the instruction set `simd` resolves to on this CPU. Its memory is 24 bytes per pixel plus 4 KiB (blocks of
+    /// at most 256 pixels) or 1 MiB (larger ones), allocated zeroed.
+    pub fn new(block_pixels: usize, simd: Simd) -> BlockSum {
+        BlockSum {
+            isa: Isa::resolve(simd),
+            acc: BlockAccumulator::new(block_pixels.clamp(1, 65536)),
+        }
+    }
+
+    /// The instruction set the kernels run with: `"AVX2+FMA+F16C"` or `"baseline"`.
+    pub fn instruction_set(&self) -> &'static str {
+        self.isa.name()
+    }
+
+    /// Writes into `out` (3 values per pixel, RGB interleaved, overwritten) the sum over j of
+    /// `weights[j] · blocks[j]`; see the type's docs.
+    ///
+    /// # Panics
+    /// If `blocks` and `weights` differ in length, the blocks differ in pixels or channels, a block has more
+    /// pixels than [`new`](BlockSum::new) allowed, or `out.len()` is not 3 × the blocks' pixels.
+    pub fn sum_into(&mut self, blocks: &[BlockView<'_>], weights: &[[f32; 3]], out: &mut [f32]) {
+        assert_eq!(blocks.len(), weights.len(), "one weight per block");
+        let (pixels, channels) =
+            blocks.first().map_or((out.len() / 3, 3), |v| (v.pixels(), v.channels()));
+        assert!(
+            blocks.iter().all(|v| v.pixels() == pixels && v.channels() == channels),
+            "blocks of one shape"
+        );
+        assert!(pixels <= self.acc.block_pixels, "block larger than the accumulators");
+        assert_eq!(out.len(), 3 * pixels, "output length is 3 × pixels");
+        self.isa.sum_terms(&mut self.acc, blocks, weights, channels, out);
     }
 }
 
@@ -114,12 +201,12 @@ impl Isa {
 #[target_feature(enable = "avx2,fma,f16c")]
 fn sum_terms_avx2(
     acc: &mut BlockAccumulator,
-    views: &[BlockData<'_>],
-    terms: &[(usize, [f32; 3])],
+    views: &[BlockView<'_>],
+    weights: &[[f32; 3]],
     channels: usize,
     out: &mut [f32],
 ) {
-    sum_terms(F16c(()), acc, views, terms, channels, out)
+    sum_terms(F16c(()), acc, views, weights, channels, out)
 }
 
 /// How a build of the kernels turns f16 values into f32 (exactly: every f16 is an f32).
@@ -181,7 +268,7 @@ unsafe fn f16c_to_f32(src: &[f16], dst: &mut [f32]) {
     }
 }
 
-/// Writes into `out` (3 · pixels values) the sum over `terms` of `weight · view` (`views[j]` is term j's block,
+/// Writes into `out` (3 · pixels values) the sum over j of `weights[j] · views[j]` (`views[j]` is term j's block,
 /// of `channels` channels), through `acc`.
 ///
 /// The selected lightmaps' payloads of one block lie scattered over the file, each in pages of its own, so
@@ -192,22 +279,23 @@ unsafe fn f16c_to_f32(src: &[f16], dst: &mut [f32]) {
 fn sum_terms<H: HalfToF32>(
     half: H,
     acc: &mut BlockAccumulator,
-    views: &[BlockData<'_>],
-    terms: &[(usize, [f32; 3])],
+    views: &[BlockView<'_>],
+    weights: &[[f32; 3]],
     channels: usize,
     out: &mut [f32],
 ) {
     const AHEAD: usize = 2;
     acc.begin(out.len() / 3);
+    out.fill(0.0);
     let mut sink = 0u32;
     for v in views.iter().take(AHEAD) {
-        sink ^= touch(*v);
+        sink ^= touch(v.data());
     }
-    for (j, (&(_, w), v)) in terms.iter().zip(views).enumerate() {
+    for (j, (&w, v)) in weights.iter().zip(views).enumerate() {
         if let Some(next) = views.get(j + AHEAD) {
-            sink ^= touch(*next);
+            sink ^= touch(next.data());
         }
-        acc.add(half, *v, channels, w);
+        acc.add(half, v.data(), channels, w, out);
     }
     std::hint::black_box(sink);
     acc.finish_into(out);
@@ -216,18 +304,16 @@ fn sum_terms<H: HalfToF32>(
 /// Which accumulators hold something.
 #[derive(Clone, Copy, Debug, Default)]
 struct Used {
-    rgb: bool,
     planes: bool,
     sparse: bool,
 }
 
 /// The accumulators of one output block, reused from block to block by one worker.
-pub(crate) struct BlockAccumulator {
+struct BlockAccumulator {
     /// The file's block size B (the last block may be shorter).
     block_pixels: usize,
     /// Pixels of the current block.
     pixels: usize,
-    rgb: Vec<f32>,
     planes: Vec<f32>,
     sparse: Vec<[f32; 4]>,
     /// One chunk of a sparse block's values decoded to f32, with a pad value so each pixel's three values can be
@@ -238,12 +324,11 @@ pub(crate) struct BlockAccumulator {
 
 impl BlockAccumulator {
     /// Accumulators for blocks of at most `block_pixels` pixels (1..=65536).
-    pub(crate) fn new(block_pixels: usize) -> BlockAccumulator {
+    fn new(block_pixels: usize) -> BlockAccumulator {
         let reach = if block_pixels <= 256 { 256 } else { 65536 };
         BlockAccumulator {
             block_pixels,
             pixels: 0,
-            rgb: vec![0.0; 3 * block_pixels],
             planes: vec![0.0; 3 * block_pixels],
             // Zero-initialised, so a large one costs nothing until touched.
             sparse: vec![[0.0; 4]; reach],
@@ -272,28 +357,40 @@ impl BlockAccumulator {
         data: BlockData<'_>,
         channels: usize,
         weight: [f32; 3],
+        rgb: &mut [f32],
     ) {
         let p = self.pixels;
         match data {
             BlockData::Zero => {}
-            BlockData::DenseF32(v) => self.dense_f32(v, channels, weight),
-            BlockData::DenseF16(v) => self.dense_f16(half, v, channels, weight),
+            BlockData::DenseF32(v) => self.dense_f32(v, channels, weight, rgb),
+            BlockData::DenseF16(v) => self.dense_f16(half, v, channels, weight, rgb),
             // A sparse block that stores every pixel has the index 0..n (it is strictly increasing and below n),
             // so it takes the contiguous dense kernels.
             BlockData::SparseF32 { index, value } if index.len() == p => {
-                self.dense_f32(value, channels, weight)
+                self.dense_f32(value, channels, weight, rgb)
             }
             BlockData::SparseF16 { index, value } if index.len() == p => {
-                self.dense_f16(half, value, channels, weight)
+                self.dense_f16(half, value, channels, weight, rgb)
             }
             BlockData::Quantized { index, value, scale } if index.len() == p => {
                 let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
                 if channels == 3 {
-                    self.used.rgb = true;
-                    dense_rgb_i8(w, value, &mut self.rgb[..3 * p]);
+                    dense_rgb_i8(w, value, rgb);
                 } else {
                     self.used.planes = true;
                     dense_grey_i8(w, value, &mut self.planes, self.block_pixels);
+                }
+            }
+            // Colour f32 values need no decoding: they are weighted and added in one pass, without staging.
+            BlockData::SparseF32 { index, value } if channels == 3 => {
+                self.used.sparse = true;
+                match index {
+                    PixelIndex::U8(i) => {
+                        scatter_rgb_f32(i, weight, value, reach::<256>(&mut self.sparse))
+                    }
+                    PixelIndex::U16(i) => {
+                        scatter_rgb_f32(i, weight, value, reach::<65536>(&mut self.sparse))
+                    }
                 }
             }
             BlockData::SparseF32 { index, value } => {
@@ -323,11 +420,9 @@ impl BlockAccumulator {
 
     /// Adds a dense f32 block (`pixels · channels` values).
     #[inline(always)]
-    fn dense_f32(&mut self, v: &[f32], channels: usize, weight: [f32; 3]) {
-        let p = self.pixels;
+    fn dense_f32(&mut self, v: &[f32], channels: usize, weight: [f32; 3], rgb: &mut [f32]) {
         if channels == 3 {
-            self.used.rgb = true;
-            dense_rgb(weight, v, &mut self.rgb[..3 * p]);
+            dense_rgb(weight, v, rgb);
         } else {
             self.used.planes = true;
             dense_grey(weight, v, &mut self.planes, self.block_pixels, 0);
@@ -337,12 +432,17 @@ impl BlockAccumulator {
     /// Adds a dense f16 block (`pixels · channels` values), converted in L1-sized pieces into the staging array
     /// (not a fresh stack buffer, which would be zeroed on every call).
     #[inline(always)]
-    fn dense_f16<H: HalfToF32>(&mut self, half: H, v: &[f16], channels: usize, weight: [f32; 3]) {
-        let p = self.pixels;
+    fn dense_f16<H: HalfToF32>(
+        &mut self,
+        half: H,
+        v: &[f16],
+        channels: usize,
+        weight: [f32; 3],
+        rgb: &mut [f32],
+    ) {
         let buf = &mut self.staging[..HALF_CHUNK];
         if channels == 3 {
-            self.used.rgb = true;
-            for (a, x) in self.rgb[..3 * p].chunks_mut(HALF_CHUNK).zip(v.chunks(HALF_CHUNK)) {
+            for (a, x) in rgb.chunks_mut(HALF_CHUNK).zip(v.chunks(HALF_CHUNK)) {
                 let b = &mut buf[..x.len()];
                 half.convert(x, b);
                 dense_rgb(weight, b, a);
@@ -406,12 +506,6 @@ impl BlockAccumulator {
         let p = self.pixels;
         debug_assert_eq!(out.len(), 3 * p);
         let used = self.used;
-        if used.rgb {
-            out.copy_from_slice(&self.rgb[..3 * p]);
-            self.rgb[..3 * p].fill(0.0);
-        } else {
-            out.fill(0.0);
-        }
         if used.planes {
             let bp = self.block_pixels;
             let (r, rest) = self.planes.split_at(bp);
@@ -554,6 +648,23 @@ fn scatter_rgb<const N: usize, I: Copy + Into<usize>>(
     }
 }
 
+/// Colour f32 values straight from the file: `acc[index[j]][c] += w[c] · v[3j + c]` (the same products and sums
+/// as weighting into the staging array first, so the same bits).
+#[inline(never)]
+fn scatter_rgb_f32<const N: usize, I: Copy + Into<usize>>(
+    index: &[I],
+    w: [f32; 3],
+    v: &[f32],
+    acc: &mut [[f32; 4]; N],
+) {
+    for (&i, x) in index.iter().zip(v.chunks_exact(3)) {
+        let a = &mut acc[i.into()];
+        a[0] += w[0] * x[0];
+        a[1] += w[1] * x[1];
+        a[2] += w[2] * x[2];
+    }
+}
+
 /// Grey values lit by colour light: `acc[index[j]] += w · s[j]`.
 // Not inlined, so compiled for the baseline only and shared by both builds: the AVX2 build of the scatter was
 // measured 10-13 per cent slower (`cargo bench -p relight --bench render_kernels`, Intel Xeon); per pixel it is a
@@ -576,7 +687,7 @@ fn scatter_grey<const N: usize, I: Copy + Into<usize>>(
 /// Reads one value per 64-byte cache line of a stored block (indices and values), so that the lines are on their
 /// way into the cache before the kernel needs them; the result only exists to keep the loads.
 #[inline(always)]
-pub(crate) fn touch(data: BlockData<'_>) -> u32 {
+fn touch(data: BlockData<'_>) -> u32 {
     #[inline(always)]
     fn lines<T: Copy>(s: &[T], bits: impl Fn(T) -> u32) -> u32 {
         let step = (64 / std::mem::size_of::<T>()).max(1);
@@ -596,15 +707,5 @@ pub(crate) fn touch(data: BlockData<'_>) -> u32 {
     }
 }
 
-/// Whether any value of a stored block is NaN or infinite (used to name the culprit after an output check fails).
-pub(crate) fn has_non_finite(data: BlockData<'_>) -> bool {
-    match data {
-        BlockData::Zero | BlockData::Quantized { .. } => false,
-        BlockData::DenseF32(v) | BlockData::SparseF32 { value: v, .. } => {
-            v.iter().any(|x| !x.is_finite())
-        }
-        BlockData::DenseF16(v) | BlockData::SparseF16 { value: v, .. } => {
-            v.iter().any(|x: &f16| !x.is_finite())
-        }
-    }
-}
+#[cfg(test)]
+mod tests;

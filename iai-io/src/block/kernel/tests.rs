@@ -1,0 +1,168 @@
+//! Tests of the block kernels over several blocks: the instruction-set choice, bit-identical sums with either
+//! set, the fixed summation order, an f64 oracle, and corrupt indices.
+
+use rand::RngExt;
+
+use super::*;
+use crate::testutil::{rng, uniform};
+
+#[test]
+fn the_best_instruction_set_is_the_widest_the_cpu_has() {
+    assert_eq!(Isa::resolve(Simd::Baseline), Isa::Baseline);
+    #[cfg(target_arch = "x86_64")]
+    {
+        let wide = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("f16c");
+        let expected = if wide { Isa::Avx2 } else { Isa::Baseline };
+        assert_eq!(Isa::resolve(Simd::Best), expected);
+        assert_eq!(BlockSum::new(256, Simd::Best).instruction_set(), expected.name());
+    }
+}
+
+/// Owned storage of one block in every encoding, for `pixels` pixels of `c` channels with the given stored pixels.
+struct Stored {
+    dense: Vec<f32>,
+    half: Vec<f16>,
+    index8: Vec<u8>,
+    index16: Vec<u16>,
+    sparse: Vec<f32>,
+    sparse_half: Vec<f16>,
+    quantized: Vec<i8>,
+}
+
+impl Stored {
+    fn random(r: &mut rand_pcg::Pcg64, pixels: usize, c: usize, density: f64) -> Stored {
+        let index16: Vec<u16> =
+            (0..pixels as u16).filter(|_| r.random_bool(density)).collect::<Vec<_>>();
+        let index8 = index16.iter().map(|&i| i as u8).collect();
+        let dense = uniform(r, pixels * c, -8.0, 8.0);
+        let sparse = uniform(r, index16.len() * c, -8.0, 8.0);
+        Stored {
+            half: dense.iter().map(|&x| f16::from_f32(x)).collect(),
+            sparse_half: sparse.iter().map(|&x| f16::from_f32(x)).collect(),
+            quantized: (0..index16.len() * c).map(|_| r.random_range(-127i8..=127)).collect(),
+            dense,
+            index8,
+            index16,
+            sparse,
+        }
+    }
+
+    /// The block in encoding `e` (0..6).
+    fn view(&self, pixels: usize, c: usize, e: usize) -> BlockView<'_> {
+        let index = if pixels <= 256 {
+            PixelIndex::U8(&self.index8)
+        } else {
+            PixelIndex::U16(&self.index16)
+        };
+        let data = match e {
+            0 => BlockData::Zero,
+            1 => BlockData::DenseF32(&self.dense),
+            2 => BlockData::DenseF16(&self.half),
+            3 => BlockData::SparseF32 { index, value: &self.sparse },
+            4 => BlockData::SparseF16 { index, value: &self.sparse_half },
+            _ => BlockData::Quantized { index, value: &self.quantized, scale: 0.03 },
+        };
+        BlockView::new(pixels, c, data).unwrap()
+    }
+}
+
+#[test]
+fn sums_of_mixed_encodings_have_the_same_bits_with_either_instruction_set_and_match_an_f64_oracle()
+{
+    for pixels in [1usize, 47, 200, 256, 1000, 2049] {
+        for c in [1usize, 3] {
+            let mut r = rng((pixels * 10 + c) as u64);
+            let stored: Vec<Stored> = (0..20)
+                .map(|_| {
+                    let density = [0.05, 0.3, 0.9, 1.0][r.random_range(0..4)];
+                    Stored::random(&mut r, pixels, c, density)
+                })
+                .collect();
+            let views: Vec<BlockView<'_>> =
+                stored.iter().map(|s| s.view(pixels, c, r.random_range(0..6))).collect();
+            let weights: Vec<[f32; 3]> = (0..views.len())
+                .map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0)))
+                .collect();
+            let mut outs = Vec::new();
+            for simd in [Simd::Best, Simd::Baseline] {
+                let mut sum = BlockSum::new(pixels.next_power_of_two(), simd);
+                let mut out = vec![f32::NAN; 3 * pixels];
+                sum.sum_into(&views, &weights, &mut out);
+                // Reused accumulators give the same bits again.
+                let mut again = vec![0.0; 3 * pixels];
+                sum.sum_into(&views, &weights, &mut again);
+                assert_eq!(
+                    out.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    again.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                );
+                outs.push(out);
+            }
+            assert!(
+                outs[0].iter().zip(&outs[1]).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{pixels} px, {c} channels"
+            );
+            // The f64 oracle: Σ_j w_j · decoded_j, within the f32 summation's error bound.
+            for p in 0..pixels {
+                for ch in 0..3 {
+                    let (mut exact, mut magnitude) = (0f64, 0f64);
+                    for (v, w) in views.iter().zip(&weights) {
+                        let x = v.to_dense()[p * c + if c == 3 { ch } else { 0 }] as f64;
+                        exact += w[ch] as f64 * x;
+                        magnitude += (w[ch] as f64 * x).abs();
+                    }
+                    let got = outs[0][3 * p + ch] as f64;
+                    assert!(
+                        (got - exact).abs() <= 1e-5 * magnitude + 1e-30,
+                        "{pixels} px, {c} ch, pixel {p} channel {ch}: {got} vs {exact}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn an_empty_term_list_writes_zeros() {
+    let mut sum = BlockSum::new(16, Simd::Best);
+    let mut out = vec![f32::NAN; 12];
+    sum.sum_into(&[], &[], &mut out);
+    assert!(out.iter().all(|&x| x.to_bits() == 0));
+}
+
+#[test]
+fn corrupt_sparse_indices_never_panic_nor_reach_the_output_of_later_blocks() {
+    // Indices beyond the block (and unsorted) as an unverified file may hold them.
+    let value = [1.0f32; 12];
+    let bad8 = [3u8, 250, 2, 255];
+    let bad16 = [60000u16, 1, 65535, 0];
+    let q = [1i8; 12];
+    let mut sum = BlockSum::new(300, Simd::Best);
+    for index in [PixelIndex::U8(&bad8), PixelIndex::U16(&bad16)] {
+        for data in [
+            BlockData::SparseF32 { index, value: &value },
+            BlockData::Quantized { index, value: &q, scale: 1.0 },
+        ] {
+            let view = BlockView::new(4, 3, data).unwrap();
+            let mut out = vec![0.0; 12];
+            sum.sum_into(&[view], &[[1.0; 3]], &mut out);
+            // A clean block after it sums to exactly zero: the stray writes were cleared or are never read.
+            let zero = [0.0f32; 12];
+            let clean = BlockView::new(4, 3, BlockData::DenseF32(&zero)).unwrap();
+            sum.sum_into(&[clean], &[[1.0; 3]], &mut out);
+            assert!(out.iter().all(|&x| x == 0.0), "{out:?}");
+        }
+    }
+}
+
+#[test]
+#[should_panic(expected = "blocks of one shape")]
+fn blocks_of_different_shapes_are_refused() {
+    let a = [1.0f32; 6];
+    let views = [
+        BlockView::new(2, 3, BlockData::DenseF32(&a)).unwrap(),
+        BlockView::new(6, 1, BlockData::DenseF32(&a)).unwrap(),
+    ];
+    BlockSum::new(8, Simd::Best).sum_into(&views, &[[1.0; 3]; 2], &mut [0.0; 6]);
+}
