@@ -46,6 +46,8 @@ pub(crate) fn add_plain(view: BlockView<'_>, w: [f32; 3], acc: &mut [f32]) {
     }
 }
 
+/// The same loop as the kernels' `dense_rgb` (iai-io/src/block/kernel.rs), deliberately: for dense f32 blocks the two
+/// candidates differ only in what surrounds it (the accumulators, the prefetch), which is what the benchmark measures.
 fn dense(w: [f32; 3], v: &[f32], acc: &mut [f32]) {
     let wp: [f32; LANES] = std::array::from_fn(|i| w[i % 3]);
     let mut ac = acc.chunks_exact_mut(LANES);
