@@ -26,7 +26,8 @@
 //!   parallel; [`Resampling`] puts explicit-direction captures on a grid.
 //! - PCA ([`LightingBasis::Pca`]): the transport's truncated SVD T ≈ Σₖ σₖ uₖ vₖᵀ; lightmap k is σₖuₖ, the
 //!   light vector vₖ is stored in the `.lmap`, and μₖ = vₖᵀ(L ∘ ΔΩ) exactly, so a frame's only error is the
-//!   transport's truncation.
+//!   transport's truncation; [`LightingTransform::truncated`] projects on the first K′ only (the exact rank-K′
+//!   truncation of the set, at K′ dot products).
 //! - [`brute_force`]: eq. 3 straight from the `.iai`, the reference.
 //! - [`metrics`]: eq. 15 (on the grid and on a common dense direction set), eq. 16 and the H1 image error.
 //!

@@ -350,6 +350,32 @@ impl LightingTransform {
         Ok(LightingTransform { basis, grid, solid_angles, areas, kind: Kind::Pca { weighted } })
     }
 
+    /// A PCA transform cut to its first `rank` components: μₖ for k < `rank` as this transform computes them,
+    /// at `rank` dot products of length M per channel instead of K. The lightmaps of a PCA set are ordered by
+    /// falling singular value, so the first `rank` of them relit by these coefficients are the set's exact
+    /// rank-`rank` truncation (what a `rank`-component build would approximate) and a frame pays only for it.
+    ///
+    /// # Errors
+    /// [`Error::Argument`] if this is not a PCA transform or `rank` is 0 or above its K.
+    pub fn truncated(&self, rank: usize) -> Result<LightingTransform> {
+        let (LightingBasis::Pca { grid, rank: k, weighting }, Kind::Pca { weighted }) =
+            (self.basis, &self.kind)
+        else {
+            return Err(Error::argument("only a PCA transform can be truncated"));
+        };
+        if rank == 0 || rank > k as usize {
+            return Err(Error::argument(format!("a truncation to {rank} of {k} components")));
+        }
+        let m = grid.texel_count();
+        Ok(LightingTransform {
+            basis: LightingBasis::Pca { grid, rank: rank as u32, weighting },
+            grid,
+            solid_angles: self.solid_angles.clone(),
+            areas: self.areas[..rank].to_vec(),
+            kind: Kind::Pca { weighted: weighted[..rank * m].to_vec() },
+        })
+    }
+
     /// The basis.
     pub fn basis(&self) -> &LightingBasis {
         &self.basis

@@ -238,6 +238,18 @@ fn pca_transforms_come_from_lmap_headers_and_reconstruct_with_every_term() {
             }
         }
     }
+    // The first K' components: the same first K' coefficients, at K' dot products.
+    let full = Projector::for_lmap(&h, &env, Sampling::Area).unwrap();
+    let cut = full.transform().truncated(4).unwrap();
+    assert_eq!((cut.len(), cut.basis().coefficient_count()), (4, 4));
+    let cut = Projector::from_transform(cut, &env, Sampling::Area).unwrap();
+    let (a, b) = (full.project(0.7).unwrap(), cut.project(0.7).unwrap());
+    assert_eq!(&a.coefficients()[..4], b.coefficients());
+    for rank in [0, 7] {
+        assert!(matches!(full.transform().truncated(rank), Err(Error::Argument { .. })));
+    }
+    let haar = LightingBasis::Haar { grid, weighting: Weighting::Lighting };
+    assert!(LightingTransform::new(&haar).unwrap().truncated(1).is_err());
     h.light_vectors.pop();
     assert!(LightingTransform::for_lmap(&h).is_err());
 }
