@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 
-use crate::paper::headline_markdown;
+use crate::paper::{budget_markdown, headline_markdown};
 
 /// The first line of the README's generated block.
 pub(crate) const BEGIN: &str =
@@ -91,18 +91,20 @@ fn report_images(report: &str) -> Vec<String> {
     out
 }
 
-/// The README's results block from a run's `results.csv` and `params.json`: where it comes from, and the
-/// headline table recomputed from the CSV.
+/// The README's results block from a run's `results.csv` and `params.json`: where it comes from, the
+/// headline table and the best method per frame-time and byte budget, recomputed from the CSV.
 pub(crate) fn readme_block(csv: &str, params: &serde_json::Value) -> anyhow::Result<String> {
     let table = headline_markdown(csv)?;
+    let budgets = budget_markdown(csv)?;
     let text = |v: &serde_json::Value| v.as_str().unwrap_or("?").to_owned();
     Ok(format!(
-        "{BEGIN}\nThe headline table of the committed quick run ([{QUICK_DIR}/report.md]({QUICK_DIR}/report.md), which has every plot and the discussion; `results.csv` and `params.json` beside it): run {} at git `{}` on {} with {} threads. The \"paper\" columns are the seed paper's.\n\n{}\n{END}",
+        "{BEGIN}\nThe headline table of the committed quick run ([{QUICK_DIR}/report.md]({QUICK_DIR}/report.md), which has every plot and the discussion; `results.csv` and `params.json` beside it): run {} at git `{}` on {} with {} threads. The \"paper\" columns are the seed paper's.\n\n{}\n\nThe method with the lowest mean image error (eq. 16) within each frame-time budget (median ms per frame on that machine: projection, selection and render) and each storage budget (bytes a frame needs stored), per setting, with that error (the report's section \"Every method at equal frame time and equal bytes\"; — where nothing fits or nothing was recorded):\n\n{}\n{END}",
         text(&params["date"]),
         text(&params["git_revision"]),
         text(&params["machine"]["cpu"]),
         params["machine"]["threads"],
-        table.trim_end()
+        table.trim_end(),
+        budgets.trim_end()
     ))
 }
 

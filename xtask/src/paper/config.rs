@@ -61,6 +61,9 @@ pub(crate) struct PaperConfig {
     pub(crate) n_fine: u32,
     /// The highest SH degree (19: 400 coefficients); SH is built on the isocube quadrature of resolution `n`.
     pub(crate) sh_order: u32,
+    /// The rank K of the PCA set (the isocube at N): its first K' ≤ K components are relit at every count up
+    /// to K, so one factorisation serves every budget.
+    pub(crate) pca_rank: u32,
     /// Coefficient counts of Figs. 13 and 14 (those below M are used; M itself is the brute-force point).
     pub(crate) counts: Vec<usize>,
     /// Image errors (Figs. 14, 15) are measured on frames 0, stride, 2·stride, … of each sequence.
@@ -106,6 +109,8 @@ impl PaperConfig {
             n,
             n_fine,
             sh_order,
+            // The largest wavelet budget of the run-time experiment below 1000; a build's cost grows with K.
+            pca_rank: if scale == Scale::Smoke { 24 } else { 400 },
             counts: PAPER_COUNTS.to_vec(),
             frame_stride,
             fine_frame_stride,
@@ -134,6 +139,13 @@ impl PaperConfig {
     /// The counts of Figs. 13–14 that are below `m`.
     pub(crate) fn counts_below(&self, m: usize) -> Vec<usize> {
         self.counts.iter().copied().filter(|&c| c < m).collect()
+    }
+
+    /// The PCA counts of a rank-`k` set: the counts of Figs. 13–14 below `k`, then `k` itself.
+    pub(crate) fn pca_counts(&self, k: usize) -> Vec<usize> {
+        let mut counts = self.counts_below(k);
+        counts.push(k);
+        counts
     }
 
     /// SH coefficient counts (l + 1)² for l = 0..=order.

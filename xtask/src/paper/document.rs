@@ -244,6 +244,7 @@ pub(crate) fn report_text(
             .table(&tt)
             .paragraph(lighting_work_sentence(cfg, r)),
     );
+    report.push(super::pareto::section(cfg, r, &o.plots));
     report.push(
         Section::new("Bright sources as interpolated directional lights")
             .paragraph(format!(

@@ -225,6 +225,7 @@ pub(crate) fn image_errors(
     let fine = file.n() != cfg.n;
     let schemes: Vec<Choice> = match method {
         Method::Sh => vec![Choice::Degree],
+        Method::Pca => vec![Choice::Rank],
         _ if !fine && run == ImageRun::Main => {
             Priority::ALL.iter().map(|&p| Choice::Scheme(p)).collect()
         }
@@ -232,6 +233,7 @@ pub(crate) fn image_errors(
     };
     let counts = match method {
         Method::Sh => cfg.sh_counts(),
+        Method::Pca => cfg.pca_counts(m),
         _ => cfg.counts_below(m),
     };
     // The frames measured per sequence: every control frame at the main N, every `fine_frame_stride`-th at the
@@ -260,7 +262,7 @@ pub(crate) fn image_errors(
             measured(ctrl).into_iter().map(|i| &ctrl.frames[i]).collect();
         for (t, control) in frames.iter().map(|f| (&f.0, &f.1)) {
             projector.project_into(seq.data.angle_rad(*t), &mut lighting)?;
-            if method != Method::Sh {
+            if method.is_wavelet() {
                 all_coefficients.push(lighting.coefficients().to_vec());
             }
             for &choice in &schemes {
@@ -291,7 +293,7 @@ pub(crate) fn image_errors(
             }
             progress.advance(1);
         }
-        if method != Method::Sh {
+        if method.is_wavelet() {
             let images = full_renders(lmap, &all_coefficients)?;
             for ((t, control), image) in frames.iter().map(|f| (&f.0, &f.1)).zip(images) {
                 let key = Key::new(&file.scene, seq.name(), method, file.n(), Choice::All, metric);
@@ -468,7 +470,8 @@ pub(crate) fn full_renders(
 /// The run-time experiment for one lightmap set under one sequence: the median time per frame of the
 /// `Relighter` (projection, selection, render) at each count of [`PARETO_COUNTS`] below M, over
 /// `timing_frames` frames spread over the sequence after one warm-up frame; SH by degree prefix at the SH
-/// counts nearest to them.
+/// counts nearest to them, projecting only that prefix's degrees; PCA at each of those counts K' ≤ K by its first K' components, projected by the
+/// truncated transform (K' dot products of length M: a frame pays for what a K'-component set would do).
 ///
 /// # Errors
 /// Relighter errors.
@@ -492,6 +495,7 @@ pub(crate) fn time_lmap(
             v.dedup();
             v
         }
+        Method::Pca => PARETO_COUNTS.iter().copied().filter(|&c| c <= m).collect(),
         _ => PARETO_COUNTS.iter().copied().filter(|&c| c < m).collect(),
     };
     let mut frame = Vec::new();
@@ -505,8 +509,17 @@ pub(crate) fn time_lmap(
         let mut relighter = builder.terms(count).build(lmap)?;
         frame.resize(relighter.output_len(), 0.0);
         let (mut totals, mut renders) = (Vec::new(), Vec::new());
-        if method == Method::Sh {
-            let projector = env.projector();
+        if matches!(method, Method::Sh | Method::Pca) {
+            // A frame of K' terms projects only those: PCA by its first K' light vectors, SH up to the degree
+            // l with (l + 1)² = K' (the same first coefficients as the set's full degree, on its quadrature).
+            let transform = match *env.projector().transform().basis() {
+                LightingBasis::Sh { quadrature, .. } => {
+                    let order = (count as f64).sqrt().round() as u32 - 1;
+                    relight::LightingTransform::new(&LightingBasis::Sh { order, quadrature })?
+                }
+                _ => env.projector().transform().truncated(count)?,
+            };
+            let projector = Projector::from_transform(transform, &seq.map, cfg.sampling)?;
             let mut lighting = projector.new_lighting();
             let renderer = relighter.renderer();
             for (i, &t) in std::iter::once(&frames[0]).chain(&frames).enumerate() {

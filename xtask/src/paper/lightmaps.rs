@@ -13,6 +13,7 @@ use iai_io::{Basis, IaiReader};
 use relight::{BuildOptions, Grid, SphereGrid, build_lightmaps};
 use serde_json::json;
 
+use super::config::PaperConfig;
 use super::method::{Method, basis_label};
 
 /// One lightmap set on disk.
@@ -20,7 +21,7 @@ use super::method::{Method, basis_label};
 pub(crate) struct LmapFile {
     /// The scene.
     pub(crate) scene: String,
-    /// The method the set serves (IsoSW, CSW or SH).
+    /// The method the set serves (IsoSW, CSW, SH or PCA).
     pub(crate) method: Method,
     /// The grid of the IAI it was built from (the quadrature grid for SH).
     pub(crate) grid: Grid,
@@ -57,22 +58,22 @@ fn lmap_path(dir: &Path, iai: &IaiDataset, basis: Basis, options: &BuildOptions)
     dir.join(format!("{}-{}-n{}-{}.lmap", iai.scene, basis_label(basis), iai.grid.n(), &key[..16]))
 }
 
-/// Makes (or reuses) the set of `method` for `scene` from its IAI at resolution `n` (SH up to `sh_order`).
+/// Makes (or reuses) the set of `method` for `scene` from its IAI at resolution `n` (SH up to the configured
+/// degree, PCA of the configured rank), in the configuration's lightmap folder (rebuilt if it says `fresh`).
 ///
 /// # Errors
 /// If the method has no lightmaps, the IAI is missing from `data`, or reading or building fails.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn ensure_lmap(
+    cfg: &PaperConfig,
     data: &Datasets,
-    dir: &Path,
     scene: &str,
     method: Method,
     n: u32,
-    sh_order: u32,
-    fresh: bool,
     bars: Bars,
 ) -> anyhow::Result<LmapFile> {
-    let (Some(kind), Some(basis)) = (method.grid_kind(), method.basis(n, sh_order)) else {
+    let (dir, fresh) = (&cfg.lmap_dir, cfg.fresh);
+    let basis = method.basis(n, cfg.sh_order, cfg.pca_rank);
+    let (Some(kind), Some(basis)) = (method.grid_kind(), basis) else {
         anyhow::bail!("{} has no lightmaps", method.label());
     };
     let grid = Grid::new(kind, n)?;

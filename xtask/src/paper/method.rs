@@ -15,11 +15,18 @@ pub(crate) enum Method {
     Csw,
     /// Spherical harmonics, the low-frequency baseline, on the isocube's quadrature.
     Sh,
+    /// PCA eigen-images of the isocube transport (Ho, Wong & Leung 2005): one set at the largest rank K, relit
+    /// by its first K' ≤ K components, the exact rank-K' truncation.
+    Pca,
     /// Brute force, eq. 3 over every light of a grid.
     BruteForce,
 }
 
 impl Method {
+    /// Every method, in the order of `results.csv`'s labels.
+    pub(crate) const ALL: [Method; 5] =
+        [Method::IsoSw, Method::Csw, Method::Sh, Method::Pca, Method::BruteForce];
+
     /// The methods with lightmaps, in the order their sets are built and measured.
     pub(crate) const LIGHTMAPS: [Method; 3] = [Method::IsoSw, Method::Csw, Method::Sh];
 
@@ -29,8 +36,15 @@ impl Method {
             Method::IsoSw => "IsoSW",
             Method::Csw => "CSW",
             Method::Sh => "SH",
+            Method::Pca => "PCA",
             Method::BruteForce => "brute force",
         }
+    }
+
+    /// Whether the method's set holds every light of its grid (Haar: IsoSW, CSW), so its all-terms relight is
+    /// brute force (the grid's floor) and its frames select terms by a priority.
+    pub(crate) fn is_wavelet(self) -> bool {
+        matches!(self, Method::IsoSw | Method::Csw)
     }
 
     /// The wavelet method on a grid: IsoSW on the isocube, CSW on the cube map.
@@ -41,12 +55,12 @@ impl Method {
         }
     }
 
-    /// The grid the method's lightmaps are built from (the IAI's grid): the isocube for IsoSW and SH (SH
-    /// integrates on the isocube's equal-area quadrature), the cube map for CSW; `None` for brute force, which
-    /// runs on either.
+    /// The grid the method's lightmaps are built from (the IAI's grid): the isocube for IsoSW, SH (SH
+    /// integrates on the isocube's equal-area quadrature) and PCA, the cube map for CSW; `None` for brute
+    /// force, which runs on either.
     pub(crate) fn grid_kind(self) -> Option<GridKind> {
         match self {
-            Method::IsoSw | Method::Sh => Some(GridKind::Isocube),
+            Method::IsoSw | Method::Sh | Method::Pca => Some(GridKind::Isocube),
             Method::Csw => Some(GridKind::Cubemap),
             Method::BruteForce => None,
         }
@@ -61,20 +75,21 @@ impl Method {
         }
     }
 
-    /// The `.lmap` basis of the method's set at grid resolution `n` (SH up to degree `sh_order`); `None` for
-    /// brute force, which has no lightmaps.
-    pub(crate) fn basis(self, n: u32, sh_order: u32) -> Option<Basis> {
+    /// The `.lmap` basis of the method's set at grid resolution `n` (SH up to degree `sh_order`, PCA of rank
+    /// `pca_rank`); `None` for brute force, which has no lightmaps.
+    pub(crate) fn basis(self, n: u32, sh_order: u32, pca_rank: u32) -> Option<Basis> {
         match self {
             Method::IsoSw => Some(Basis::IsoHaar { n }),
             Method::Csw => Some(Basis::CubeHaar { n }),
             Method::Sh => Some(Basis::Sh { order: sh_order }),
+            Method::Pca => Some(Basis::Pca { grid: iai_io::PcaGrid::Isocube, n, rank: pca_rank }),
             Method::BruteForce => None,
         }
     }
 
     /// The lighting basis of the method at grid resolution `n`: Haar on its grid with ΔΩ on the lighting (Ng et
     /// al.'s weighting, which its lightmaps use too), SH up to degree `sh_order` on the isocube's quadrature;
-    /// `None` for brute force.
+    /// `None` for brute force and PCA (whose light vectors only its `.lmap` holds).
     ///
     /// # Errors
     /// If `n` is not a resolution of the mappings.
@@ -83,7 +98,7 @@ impl Method {
         n: u32,
         sh_order: u32,
     ) -> relight::Result<Option<LightingBasis>> {
-        let Some(kind) = self.grid_kind() else { return Ok(None) };
+        let Some(kind) = self.grid_kind().filter(|_| self != Method::Pca) else { return Ok(None) };
         let grid = Grid::new(kind, n)?;
         Ok(Some(match self {
             Method::Sh => LightingBasis::Sh { order: sh_order, quadrature: grid },

@@ -29,6 +29,7 @@ mod lightmaps;
 mod method;
 mod outcome;
 mod params;
+mod pareto;
 mod plots;
 mod samples;
 mod style;
@@ -51,6 +52,16 @@ pub(crate) fn headline_markdown(csv: &str) -> anyhow::Result<String> {
     let results = samples::Results::from_csv(csv)?;
     let cfg = PaperConfig::new(capture::Scale::Quick, &crate::repo_root());
     Ok(tables::headline_table(&cfg, &results).to_string())
+}
+/// The best method per frame-time and byte budget (markdown) recomputed from a quick run's `results.csv`: what
+/// the README quotes beside the headline.
+///
+/// # Errors
+/// A malformed `results.csv`.
+pub(crate) fn budget_markdown(csv: &str) -> anyhow::Result<String> {
+    let results = samples::Results::from_csv(csv)?;
+    let cfg = PaperConfig::new(capture::Scale::Quick, &crate::repo_root());
+    Ok(pareto::budget_markdown(&cfg, &results))
 }
 use config::{SCENES, SEQUENCES};
 use experiments::{Controls, DecodedLighting, ImageRun};
@@ -157,7 +168,7 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
                 clock.lap(format!("bright sources {name}"));
                 brute_sets.push((file.method, file.n(), brute_images));
             }
-            if file.n() == config.n && file.method != Method::Sh {
+            if file.n() == config.n && file.method.is_wavelet() {
                 let mut bar = bars.stage(&format!("{name} point"), "frames");
                 let (samples, _) = experiments::image_errors(
                     config,
@@ -192,11 +203,27 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
             for seq in &sequences {
                 results.timings.extend(experiments::time_lmap(config, file, &lmap, seq)?);
             }
+            let mut timed: Vec<usize> = (results.timings.iter())
+                .filter(|t| (&t.scene, t.method, t.n) == (&file.scene, file.method, file.n()))
+                .map(|t| t.count)
+                .collect();
+            timed.sort_unstable();
+            timed.dedup();
+            results.samples.extend(pareto::stored_bytes(file, &lmap, &timed));
             drop(lmap);
-            if file.method != Method::Sh {
+            if file.method.is_wavelet() {
                 for seq in &sequences {
                     results.timings.push(experiments::time_brute(config, file, seq)?);
                 }
+                let bytes = std::fs::metadata(&file.iai)
+                    .with_context(|| format!("reading {}", file.iai.display()))?
+                    .len();
+                results.samples.push(pareto::brute_bytes(
+                    &file.scene,
+                    file.method,
+                    file.n(),
+                    bytes,
+                ));
             }
             clock.lap(format!("timing {name}"));
         }
@@ -250,24 +277,22 @@ fn write_all(
     Ok(())
 }
 
-/// Every lightmap set: IsoHaar, CubeHaar and SH at N for both scenes, IsoHaar and CubeHaar at the fine N for
-/// the scene captured there (TEAPOT).
+/// Every lightmap set: IsoHaar, CubeHaar, SH and PCA (isocube, rank [`PaperConfig::pca_rank`]) at N for both
+/// scenes, IsoHaar and CubeHaar at the fine N for the scene captured there (TEAPOT).
 fn build_all(config: &PaperConfig, data: &Datasets, bars: Bars) -> anyhow::Result<Vec<LmapFile>> {
     let mut specs = Vec::new();
     for scene in SCENES {
         for method in Method::LIGHTMAPS {
             specs.push((scene.to_owned(), method, config.n));
         }
+        specs.push((scene.to_owned(), Method::Pca, config.n));
     }
     for iai in data.iais.iter().filter(|i| i.grid.n() == config.n_fine) {
         specs.push((iai.scene.clone(), Method::wavelets_on(iai.grid.kind()), config.n_fine));
     }
     specs
         .into_iter()
-        .map(|(scene, method, n)| {
-            let (dir, fresh) = (&config.lmap_dir, config.fresh);
-            ensure_lmap(data, dir, &scene, method, n, config.sh_order, fresh, bars)
-        })
+        .map(|(scene, method, n)| ensure_lmap(config, data, &scene, method, n, bars))
         .collect()
 }
 

@@ -126,6 +126,10 @@ pub(crate) fn write_plots(
                 Method::Sh,
                 r.curve(&Key::image(scene, seq, Method::Sh, cfg.n, Choice::Degree)),
             ));
+            let pca = r.curve(&Key::image(scene, seq, Method::Pca, cfg.n, Choice::Rank));
+            if !pca.is_empty() {
+                plot.push(series(Method::Pca, pca));
+            }
             for method in [Method::IsoSw, Method::Csw] {
                 if let Some(f) = r.floor(scene, seq, method, cfg.n, m) {
                     let label = format!("brute force {} N = {} (floor)", method.label(), cfg.n);
@@ -205,16 +209,19 @@ pub(crate) fn write_plots(
                 "image error (eq. 16)",
             );
             let mut all = Vec::new();
-            let mut variants =
-                vec![(Method::IsoSw, cfg.n), (Method::Csw, cfg.n), (Method::Sh, cfg.n)];
+            let mut variants = vec![
+                (Method::IsoSw, cfg.n),
+                (Method::Csw, cfg.n),
+                (Method::Sh, cfg.n),
+                (Method::Pca, cfg.n),
+            ];
             if r.timings.iter().any(|t| t.scene == scene && t.n == cfg.n_fine) {
                 variants.push((Method::IsoSw, cfg.n_fine));
                 variants.push((Method::Csw, cfg.n_fine));
             }
             let mut scatters = Vec::new();
             for (method, n) in variants {
-                let choice = if method == Method::Sh { Choice::Degree } else { AREA };
-                let key = Key::image(scene, seq, method, n, choice);
+                let key = Key::image(scene, seq, method, n, super::pareto::timed_choice(method));
                 let mut pts = Vec::new();
                 let mut labels = Vec::new();
                 for t in r.timings.iter().filter(|t| {
@@ -224,6 +231,9 @@ pub(crate) fn write_plots(
                         pts.push((t.total_ms, e));
                         labels.push(t.count.to_string());
                     }
+                }
+                if pts.is_empty() {
+                    continue;
                 }
                 all.extend(pts.iter().copied());
                 let mut s = series(method, pts).with_point_labels(labels);
@@ -316,6 +326,10 @@ pub(crate) fn write_plots(
     if any_fine {
         let path = out.join("floor_n64.png");
         note(&mut warnings, "floor_n64", &fine.write_png(&path, w, 600)?);
+        plots.push(path);
+    }
+    if let Some((path, w)) = super::pareto::write_bytes_plot(cfg, r)? {
+        note(&mut warnings, "pareto_bytes", &w);
         plots.push(path);
     }
     Ok((plots, warnings))

@@ -35,11 +35,15 @@ pub(crate) enum Metric {
     ImageBrightPlain,
     /// The number of bright texels of a frame (count 0, choice all).
     BrightTexels,
+    /// The bytes a method's frames need stored at a count, by the `.lmap` codec (lighting `""`, frame 0): the
+    /// whole set for the wavelets (any lightmap may be selected), the first (l + 1)² lightmaps for SH, the first
+    /// K' lightmaps and light vectors for PCA ([`crate::paper::pareto`]).
+    StoredBytes,
 }
 
 impl Metric {
     /// Every metric (what `results.csv` can hold).
-    pub(crate) const ALL: [Metric; 10] = [
+    pub(crate) const ALL: [Metric; 11] = [
         Metric::LightingGrid,
         Metric::LightingDense,
         Metric::Image,
@@ -50,6 +54,7 @@ impl Metric {
         Metric::ImageBright,
         Metric::ImageBrightPlain,
         Metric::BrightTexels,
+        Metric::StoredBytes,
     ];
 
     /// The CSV name.
@@ -65,6 +70,7 @@ impl Metric {
             Metric::ImageBright => "eq16_image_bright_interpolated",
             Metric::ImageBrightPlain => "eq16_image_plain_matched_reads",
             Metric::BrightTexels => "bright_texels",
+            Metric::StoredBytes => "stored_bytes",
         }
     }
 }
@@ -76,6 +82,8 @@ pub(crate) enum Choice {
     Scheme(Priority),
     /// SH: every coefficient of degree < l (the counts are (l + 1)²).
     Degree,
+    /// PCA: the first K' components (the exact rank-K' truncation; no lighting-dependent selection).
+    Rank,
     /// Every coefficient (brute force, eq. 3).
     All,
 }
@@ -86,6 +94,7 @@ impl Choice {
         match self {
             Choice::Scheme(p) => scheme_label(p),
             Choice::Degree => "by degree",
+            Choice::Rank => "by rank",
             Choice::All => "all",
         }
     }
@@ -297,28 +306,69 @@ impl Results {
 }
 
 impl Results {
-    /// The error samples of a `results.csv` written by [`Results::to_csv`] (its `frame` rows; aggregates are
-    /// derived from them, timings are skipped), so that committed results can be re-tabulated and checked.
+    /// The error samples and timings of a `results.csv` written by [`Results::to_csv`] (its `frame` and
+    /// `timing` rows; aggregates are derived from the samples), so that committed results can be re-tabulated
+    /// and checked.
     ///
     /// # Errors
     /// A row that is not `kind,scene,lighting,method,n,selection,metric,coefficients,frame,value` with known
-    /// labels.
+    /// labels, or a `timing` row that is not as [`Results::to_csv`] writes it.
     pub(crate) fn from_csv(text: &str) -> anyhow::Result<Results> {
-        let methods = [Method::IsoSw, Method::Csw, Method::Sh, Method::BruteForce];
+        let methods = Method::ALL;
         let choices = [
             Choice::Scheme(Priority::Area),
             Choice::Scheme(Priority::Magnitude),
             Choice::Scheme(Priority::Transport),
             Choice::Degree,
+            Choice::Rank,
             Choice::All,
         ];
         let metrics = Metric::ALL;
-        let mut samples = Vec::new();
+        let (mut samples, mut timings) = (Vec::new(), Vec::new());
         for (i, line) in text.lines().enumerate().skip(1) {
             let f: Vec<&str> = line.split(',').collect();
             let bad = || anyhow::anyhow!("results.csv line {}: {line:?}", i + 1);
             if f.len() != 10 {
                 return Err(bad());
+            }
+            if f[0] == "timing" {
+                let ms: f64 = f[9].parse().map_err(|_| bad())?;
+                let timing = Timing {
+                    scene: f[1].to_owned(),
+                    lighting: f[2].to_owned(),
+                    method: *methods.iter().find(|m| m.label() == f[3]).ok_or_else(bad)?,
+                    grid: f[5].parse().map_err(|_| bad())?,
+                    n: f[4].parse().map_err(|_| bad())?,
+                    count: f[7].parse().map_err(|_| bad())?,
+                    frames: f[8]
+                        .strip_prefix("median_of_")
+                        .and_then(|v| v.parse().ok())
+                        .ok_or_else(bad)?,
+                    total_ms: ms,
+                    render_ms: ms,
+                };
+                // Each timing is two rows, its total and then its render time.
+                match f[6] {
+                    "total_ms" => timings.push(timing),
+                    "render_ms" => match timings.last_mut() {
+                        Some(t)
+                            if (&t.scene, &t.lighting, t.method, t.grid, t.n, t.count)
+                                == (
+                                    &timing.scene,
+                                    &timing.lighting,
+                                    timing.method,
+                                    timing.grid,
+                                    timing.n,
+                                    timing.count,
+                                ) =>
+                        {
+                            t.render_ms = ms;
+                        }
+                        _ => return Err(bad()),
+                    },
+                    _ => return Err(bad()),
+                }
+                continue;
             }
             if f[0] != "frame" {
                 continue;
@@ -338,7 +388,7 @@ impl Results {
                 value: f[9].parse().map_err(|_| bad())?,
             });
         }
-        Ok(Results { samples, timings: Vec::new() })
+        Ok(Results { samples, timings })
     }
 }
 
@@ -435,8 +485,29 @@ mod tests {
             let key = key(Method::BruteForce, Choice::All, metric);
             samples.push(Sample { key, count: 7 + i, frame: i, value: 0.5 + i as f64 });
         }
-        let r = Results { samples, timings: Vec::new() };
+        // Timings read back too, each from its two rows.
+        let timings = [
+            (Method::Pca, relight::GridKind::Isocube),
+            (Method::BruteForce, relight::GridKind::Cubemap),
+        ]
+        .into_iter()
+        .enumerate()
+        .map(|(i, (method, grid))| super::Timing {
+            scene: "bunny".into(),
+            lighting: "stpeter".into(),
+            method,
+            grid,
+            n: 32,
+            count: 10 + i,
+            frames: 15,
+            total_ms: 1.25 + i as f64,
+            render_ms: 0.5,
+        })
+        .collect();
+        let r = Results { samples, timings };
         assert_eq!(Results::from_csv(&r.to_csv()).unwrap(), r);
+        let orphan = "header\ntiming,a,b,PCA,32,isocube,render_ms,10,median_of_3,1e0\n";
+        assert!(Results::from_csv(orphan).is_err());
         assert!(
             Results::from_csv("header\nframe,a,b,NoSuchMethod,32,all,eq16_image,1,0,1e0\n")
                 .is_err()

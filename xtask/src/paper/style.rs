@@ -6,13 +6,15 @@ use report::{Marker, Series, SeriesStyle, Stroke};
 
 use super::method::{Method, scheme_label};
 
-/// A method's look: IsoSW blue circles, CSW vermillion squares, SH green triangles (the first three palette
-/// styles), brute force black diamonds without a line.
+/// A method's look: IsoSW blue circles, CSW vermillion squares, SH green triangles, PCA orange crosses, brute
+/// force black diamonds without a line.
 pub(crate) fn style(method: Method) -> SeriesStyle {
     match method {
         Method::IsoSw => SeriesStyle::palette(0),
         Method::Csw => SeriesStyle::palette(1),
         Method::Sh => SeriesStyle::palette(2),
+        // The fourth palette colour (orange) with crosses: the diamond is brute force's.
+        Method::Pca => SeriesStyle { marker: Marker::Cross, ..SeriesStyle::palette(3) },
         Method::BruteForce => SeriesStyle {
             color: [0, 0, 0],
             marker: Marker::Diamond,

@@ -28,6 +28,8 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
         "Is the control accurate enough? (triangulation)",
         "Where the area light is: Fig. 18 made fair",
         "Does the control converge?",
+        "Every method at equal frame time and equal bytes",
+        "Best per storage budget",
     ] {
         assert!(report.contains(heading), "report lacks {heading}");
     }
@@ -36,9 +38,15 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
         .iter()
         .map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned())
         .collect();
-    for name in
-        ["fig13.png", "fig14.png", "selection.png", "fig15.png", "pareto.png", "floor_n64.png"]
-    {
+    for name in [
+        "fig13.png",
+        "fig14.png",
+        "selection.png",
+        "fig15.png",
+        "pareto.png",
+        "floor_n64.png",
+        "pareto_bytes.png",
+    ] {
         assert!(names.iter().any(|n| n == name), "no {name} among {names:?}");
     }
     let montages: Vec<&std::path::Path> =
@@ -58,6 +66,7 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
     // The controls' triangulation: both grids at the main N, and TEAPOT's grids at N and 2N.
     assert!(csv.contains("control_error_grids") && csv.contains("control_error_resolutions"));
     assert!(csv.contains("control_convergence"), "no convergence check");
+    assert!(csv.contains("stored_bytes") && csv.contains(",PCA,"), "no bytes or PCA");
     assert!(report.contains("isocube vs cube map at N ="), "no triangulation rows");
     assert!(
         report.contains("cube-face centre") && report.contains("cube corner"),
@@ -92,6 +101,15 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
                 assert!(last <= first, "{scene} {lighting} {method:?}: {area:?}");
                 assert!(full <= first, "{scene} {lighting} {method:?}: floor {full} above {first}");
             }
+            // PCA: every count up to its rank, falling to the rank's error, and timed up to it.
+            let pca = r.curve(&Key::image(scene, lighting, Method::Pca, config.n, Choice::Rank));
+            let rank = config.pca_rank as f64;
+            assert!(pca.len() >= 2 && pca.last().map(|p| p.0) == Some(rank), "PCA: {pca:?}");
+            assert!(pca.last().map(|p| p.1) <= Some(pca[0].1), "PCA {scene} {lighting}: {pca:?}");
+            assert!(
+                r.timings.iter().any(|t| t.method == Method::Pca && t.lighting == lighting),
+                "PCA not timed"
+            );
             let sh = r.curve(&Key::image(scene, lighting, Method::Sh, config.n, Choice::Degree));
             assert!(
                 sh.len() >= 3 && sh.last().map(|p| p.1) <= Some(sh[0].1),

@@ -7,7 +7,7 @@ use super::*;
 
 #[test]
 fn every_method_has_its_own_colour_and_marker() {
-    let all = [Method::IsoSw, Method::Csw, Method::Sh, Method::BruteForce];
+    let all = Method::ALL;
     let styles: Vec<SeriesStyle> = all.iter().map(|&m| style(m)).collect();
     for (i, a) in styles.iter().enumerate() {
         for b in &styles[i + 1..] {
