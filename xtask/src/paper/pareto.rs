@@ -187,11 +187,11 @@ impl Budget {
 }
 
 /// The best point within `limit` under `budget` (lowest mean error), and the best of IsoSW and CSW there.
-pub(crate) fn best_within<'a>(
-    points: &'a [Point],
+pub(crate) fn best_within(
+    points: &[Point],
     budget: Budget,
     limit: f64,
-) -> (Option<&'a Point>, Option<&'a Point>) {
+) -> (Option<&Point>, Option<&Point>) {
     let within = |p: &&Point| budget.cost(p).is_some_and(|c| c <= limit);
     let lowest = |a: &&Point, b: &&Point| a.mean.total_cmp(&b.mean);
     let best = points.iter().filter(within).min_by(lowest);
