@@ -346,17 +346,18 @@ pub(crate) fn write_bytes_plot(
                 pareto_front(&with_bytes),
                 SeriesStyle::reference([120, 120, 120]).with_stroke(Stroke::Solid),
             ));
-            let mut variants: Vec<(Method, u32)> = Vec::new();
+            // One series per method, grid and N (brute force runs on both grids).
+            let mut variants: Vec<(Method, GridKind, u32)> = Vec::new();
             for p in &pts {
-                let v = (p.method, p.n);
+                let v = (p.method, p.grid, p.n);
                 if !variants.contains(&v) {
                     variants.push(v);
                 }
             }
-            for (method, n) in variants {
+            for (method, grid, n) in variants {
                 let mine: Vec<&Point> = pts
                     .iter()
-                    .filter(|p| (p.method, p.n) == (method, n) && p.bytes.is_some())
+                    .filter(|p| (p.method, p.grid, p.n) == (method, grid, n) && p.bytes.is_some())
                     .collect();
                 if mine.is_empty() {
                     continue;
