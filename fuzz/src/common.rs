@@ -89,7 +89,20 @@ pub(crate) fn arb_mask(u: &mut Unstructured<'_>, w: u32, h: u32) -> AResult<Opti
 pub(crate) fn arb_metadata(u: &mut Unstructured<'_>) -> AResult<iai_io::Metadata> {
     let mut m = iai_io::Metadata::new();
     for _ in 0..u.int_in_range(0..=3)? {
-        m.insert(u.arbitrary()?, u.arbitrary()?);
+        // Sometimes a registered key (`reconstruct`, `resample_max_angle_deg`, …), so that the readers' grammar
+        // checks meet fuzzed values, and sometimes a value of its grammar.
+        let key: String = if u.ratio(1u8, 4)? {
+            u.choose(&iai_io::REGISTERED_KEYS)?.0.to_owned()
+        } else {
+            u.arbitrary()?
+        };
+        let value: String = if u.ratio(1u8, 4)? {
+            (*u.choose(&["nearest", "rbf", "ptm", "hsh:0", "hsh:8", "hsh:9", "1.5000", "3", "lighting"])?)
+                .to_owned()
+        } else {
+            u.arbitrary()?
+        };
+        m.insert(key, value);
     }
     Ok(m)
 }

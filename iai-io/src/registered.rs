@@ -8,13 +8,14 @@ use crate::error::{Error, Result};
 use crate::types::Metadata;
 
 /// The keys with a defined value, the grammar of each as FORMAT.md states it.
-pub const REGISTERED_KEYS: [(&str, &str); 8] = [
+pub const REGISTERED_KEYS: [(&str, &str); 9] = [
     ("weighting", "`lighting` or `transport`"),
     ("quadrature", "`isocube:N` or `cubemap:N`, N a decimal integer ≥ 1"),
     ("threshold", "a decimal number, finite and ≥ 0"),
     ("resample_captures", "a decimal integer ≥ 0"),
     ("resample_dark_texels", "a decimal integer ≥ 0"),
     ("resample_max_angle_deg", "a decimal number in [0, 180]"),
+    ("reconstruct", "`nearest`, `rbf`, `ptm` or `hsh:ORDER`, ORDER a decimal integer in 0..=8"),
     ("camera", "a JSON object (see \"The `camera` key\"), checked where the camera is used"),
     ("shard", "`I/K`, decimal integers with 0 ≤ I < K"),
 ];
@@ -30,6 +31,10 @@ pub(crate) fn check_registered(file: &Path, metadata: &Metadata) -> Result<()> {
             "threshold" => number(value).is_some_and(|t| t >= 0.0),
             "resample_captures" | "resample_dark_texels" => decimal(value).is_some(),
             "resample_max_angle_deg" => number(value).is_some_and(|a| (0.0..=180.0).contains(&a)),
+            "reconstruct" => match value.strip_prefix("hsh:") {
+                Some(order) => decimal(order).is_some_and(|o| o <= 8),
+                None => matches!(value.as_str(), "nearest" | "rbf" | "ptm"),
+            },
             "shard" => value
                 .split_once('/')
                 .and_then(|(i, k)| Some((decimal(i)?, decimal(k)?)))
@@ -76,6 +81,7 @@ mod tests {
             ("resample_captures", "40"),
             ("resample_dark_texels", "0"),
             ("resample_max_angle_deg", "21.5000"),
+            ("reconstruct", "hsh:3"),
             ("scene", "anything"),
             ("camera", "not checked at open"),
             ("shard", "2/3"),
@@ -96,6 +102,11 @@ mod tests {
             ("resample_dark_texels", "-1"),
             ("resample_max_angle_deg", "181"),
             ("resample_max_angle_deg", "x"),
+            ("reconstruct", "RBF"),
+            ("reconstruct", "hsh:9"),
+            ("reconstruct", "hsh:"),
+            ("reconstruct", "hsh:+2"),
+            ("reconstruct", "cubic"),
             ("shard", "3/3"),
             ("shard", "1"),
             ("shard", "-1/3"),

@@ -8,6 +8,7 @@ use crate::build::BuildOptions;
 use crate::error::{Error, Result};
 use crate::grid::{Grid, SphereGrid};
 use crate::lighting::LightingBasis;
+use crate::reconstruct::Reconstruction;
 use crate::resample::{RESAMPLE_MAX_ANGLE_KEY, ResampleOptions, Resampling, format_max_angle};
 use crate::sample::{GridSampler, Sampling};
 
@@ -183,7 +184,7 @@ pub fn brute_force_env(
 pub struct BruteGrid {
     /// The grid: the Haar grid or the SH quadrature grid.
     pub grid: Grid,
-    /// The nearest-direction resampling of captures not on `grid`.
+    /// The resampling of captures not on `grid` (maximum angle and reconstruction).
     pub resample: ResampleOptions,
 }
 
@@ -198,12 +199,13 @@ impl BruteGrid {
     }
 
     /// What the lightmaps described by `lmap` were built with from `iai`: their grid (from the basis, or the
-    /// SH `quadrature` key) and the resampling's maximum angle (the `resample_max_angle_deg` key; the
-    /// automatic angle if the recorded value is the automatic one, so no rounding of the record enters).
+    /// SH `quadrature` key), the resampling's maximum angle (the `resample_max_angle_deg` key; the
+    /// automatic angle if the recorded value is the automatic one, so no rounding of the record enters) and its
+    /// reconstruction (the `reconstruct` key; nearest if absent, as in files written before it existed).
     ///
     /// # Errors
     /// [`Error::Argument`] if the image sizes, masks or channel counts differ, or a recorded angle does not parse; as
-    /// [`LightingBasis::from_lmap`] and [`Resampling::for_iai`].
+    /// [`LightingBasis::from_lmap`], [`Reconstruction::parse`] and [`Resampling::for_iai`].
     pub fn like_lmap(iai: &IaiReader, lmap: &LmapHeader) -> Result<BruteGrid> {
         let h = iai.header();
         if (h.width, h.height, h.channels) != (lmap.width, lmap.height, lmap.channels)
@@ -222,6 +224,7 @@ impl BruteGrid {
             )));
         }
         let grid = LightingBasis::from_lmap(lmap)?.grid();
+        // The maximum angle's automatic value does not depend on the reconstruction.
         let max_angle = match lmap.metadata.get(RESAMPLE_MAX_ANGLE_KEY) {
             None => None,
             Some(recorded) => {
@@ -239,13 +242,15 @@ impl BruteGrid {
                 }
             }
         };
-        Ok(BruteGrid { grid, resample: ResampleOptions { max_angle } })
+        let reconstruct = Reconstruction::from_metadata(&lmap.metadata)?;
+        Ok(BruteGrid { grid, resample: ResampleOptions { max_angle, reconstruct } })
     }
 }
 
 /// Relights `iai` by eq. 3 under `env` turned by `rotation` about +z, with the lighting sampled on `on.grid`: on
 /// the `.iai`'s own grid the sum is over its lights; otherwise each texel's Lᵢ ΔΩᵢ goes to the capture (or grid
-/// texel) nearest it by [`Resampling::for_iai`] with `on.resample`, and dark texels contribute nothing. With
+/// texel) nearest it by [`Resampling::for_iai`] with `on.resample`, or under an interpolating reconstruction W
+/// capture j gets Σₜ Wₜⱼ Lₜ ΔΩₜ ([`Resampling::capture_weights`]); dark texels contribute nothing. With
 /// [`BruteGrid::for_build`] or [`BruteGrid::like_lmap`] this equals the full-coefficient relight of those
 /// lightmaps.
 ///
@@ -265,15 +270,7 @@ pub fn brute_force_env_on(
         return brute_force(iai, &texel_weights);
     }
     let resampling = Resampling::for_iai(iai, &grid, &on.resample)?;
-    let mut weights = vec![[0.0; 3]; iai.direction_count()];
-    for (t, w) in texel_weights.iter().enumerate() {
-        if let Some(j) = resampling.source(t) {
-            for c in 0..3 {
-                weights[j][c] += w[c];
-            }
-        }
-    }
-    brute_force(iai, &weights)
+    brute_force(iai, &resampling.capture_weights(&texel_weights))
 }
 
 #[cfg(test)]

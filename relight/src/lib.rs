@@ -23,7 +23,8 @@
 //!   [`Term`]s, the hand-off to the renderer.
 //! - [`ShBasis`]: real spherical harmonics, the low-frequency baseline, relit by the same renderer.
 //! - [`build_lightmaps`]: `.iai` → `.lmap` (Haar, SH or PCA eigen-images, [`PcaOptions`]), streamed and
-//!   parallel; [`Resampling`] puts explicit-direction captures on a grid.
+//!   parallel; [`Resampling`] puts explicit-direction captures on a grid, by nearest direction or by
+//!   interpolating each pixel's reflectance ([`Reconstruction`]: RBF, HSH, PTM).
 //! - PCA ([`LightingBasis::Pca`]): the transport's truncated SVD T ≈ Σₖ σₖ uₖ vₖᵀ; lightmap k is σₖuₖ, the
 //!   light vector vₖ is stored in the `.lmap`, and μₖ = vₖᵀ(L ∘ ΔΩ) exactly, so a frame's only error is the
 //!   transport's truncation.
@@ -103,6 +104,7 @@ mod grid;
 mod lighting;
 pub mod metrics;
 mod pca;
+mod reconstruct;
 mod progress;
 mod relighter;
 pub mod render;
@@ -136,6 +138,7 @@ pub use relighter::{Environment, FrameTimings, Relighter, RelighterBuilder};
 pub use render::{
     Background, FrameLayout, RenderCost, RenderError, RenderOptions, Renderer, Simd, Verify,
 };
+pub use reconstruct::{MAX_INTERPOLATED_CAPTURES, RBF_WIDTH_FACTOR, Reconstruction};
 pub use resample::{
     AUTO_MAX_ANGLE_FACTOR, RESAMPLE_MAX_ANGLE_KEY, ResampleOptions, ResampleReport, Resampling,
     format_max_angle, resample_iai,

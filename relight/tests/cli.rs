@@ -1218,3 +1218,69 @@ fn pca_builds_the_librarys_lightmaps_and_renders_all_components_as_brute_force()
     fails(d, &["build", "scene.iai", "-o", "bad.lmap", "--basis", "pca:97"], &["PCA rank 97"]);
     assert!(!d.join("bad.lmap").exists());
 }
+
+/// `relight build --reconstruct` interpolates (rbf) or fits (hsh, ptm) each pixel's reflectance between
+/// explicit directions; the `.lmap` records the mode and `relight brute --like` sums the same reconstruction, so
+/// a render with every coefficient matches it. Bad modes and too few captures are errors, not panics.
+#[test]
+fn brute_force_matches_an_interpolating_build() {
+    let dir = workspace();
+    let d = dir.path();
+    let dome: Vec<[f32; 3]> = grid_dirs(&DirectionSource::Isocube { n: 4 })
+        .iter()
+        .filter(|v| v[2] > 0.05)
+        .map(|v| [v[0] as f32, v[1] as f32, v[2] as f32])
+        .collect();
+    let lights = dome.len();
+    write_iai(&d.join("dome.iai"), DirectionSource::Explicit(dome));
+    let mut frames = Vec::new();
+    for mode in ["rbf", "hsh:2", "ptm", "nearest"] {
+        let stderr = String::from_utf8_lossy(
+            &relight(
+                d,
+                &[
+                    "build", "dome.iai", "--n", "8", "--reconstruct", mode, "--precision", "f32", "-o",
+                    "d.lmap", "-q",
+                ],
+            )
+            .stderr,
+        )
+        .into_owned();
+        assert!(!stderr.contains("error"), "{mode}: {stderr}");
+        let lmap = iai_io::LmapReader::open(d.join("d.lmap")).unwrap();
+        let recorded = lmap.header().metadata.get("reconstruct").cloned();
+        assert_eq!(recorded.as_deref(), (mode != "nearest").then_some(mode), "{mode}");
+        succeeds(
+            d,
+            &["render", "d.lmap", "--env", "sky.exr", "--coeffs", "384", "--rotate", "40", "-o", "all.exr"],
+        );
+        succeeds(
+            d,
+            &[
+                "brute", "dome.iai", "--env", "sky.exr", "--like", "d.lmap", "--rotate", "40", "-o",
+                "b.exr",
+            ],
+        );
+        succeeds(
+            d,
+            &[
+                "brute", "dome.iai", "--env", "sky.exr", "--n", "8", "--reconstruct", mode, "--rotate",
+                "40", "-o", "own.exr",
+            ],
+        );
+        let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("b.exr")));
+        let err = relative_l2(all.pixels(), brute.pixels());
+        assert!(err < 1e-5, "{mode}: {err:e}");
+        assert_eq!(brute.pixels(), read_rgb(&d.join("own.exr")).pixels(), "{mode}");
+        frames.push((mode.to_owned(), brute.pixels().to_vec()));
+    }
+    assert_all_differ(&frames, 1e-4);
+    fails(d, &["build", "dome.iai", "--reconstruct", "hsh:9", "-o", "x.lmap"], &["hsh:9", "8"]);
+    fails(d, &["build", "dome.iai", "--reconstruct", "cubic", "-o", "x.lmap"], &["cubic"]);
+    fails(
+        d,
+        &["build", "dome.iai", "--reconstruct", "hsh:8", "-o", "x.lmap"],
+        &["81 functions", &format!("{lights} captures are too few")],
+    );
+    assert!(!d.join("x.lmap").exists());
+}

@@ -2,10 +2,12 @@
 //!
 //! Run `cargo xtask --help` for the commands. The work lives in three parts, each with its own narrow surface:
 //! the ray caster (the `capture` crate, `xtask/capture`), the report toolkit (the `report` crate,
-//! `xtask/report`) and the paper's experiments ([`paper`], which uses both); [`fuzz`] drives cargo-fuzz. This file
+//! `xtask/report`) and the paper's experiments ([`paper`], which uses both; [`dome`], the sparse-light-set
+//! experiment, too); [`fuzz`] drives cargo-fuzz. This file
 //! is only the command line.
 #![allow(clippy::print_stdout)]
 
+mod dome;
 mod fuzz;
 mod paper;
 mod publish;
@@ -83,6 +85,20 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// The dome experiment (issue 18): TEAPOT and BUNNY under 49- and 100-light upper-hemisphere domes,
+    /// reconstructed by each `relight build --reconstruct` mode, relit under the shipped maps and compared with the
+    /// dense control and the full IAI; writes `target/dome/report.md`. Reuses the quick run's cached datasets.
+    Dome {
+        /// The quick run's dataset folder (default: `<repo>/target/paper/data`; missing datasets are captured).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Output directory (default: `<repo>/target/dome`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Hide the progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Radiance statistics of the shipped environment maps (energy above the horizon, compactness).
     EnvStats,
     /// Benchmark the scene capture: shadow rays/s (fast pass vs per-ray obvhs) and stage wall times.
@@ -132,6 +148,11 @@ fn run() -> anyhow::Result<()> {
                 Scale::Quick
             };
             capture(scale, fresh, out, mesh, up, quiet)?;
+        }
+        Command::Dome { data, out, quiet } => {
+            let root = repo_root();
+            let out = out.unwrap_or_else(|| root.join("target").join("dome"));
+            dome::run(&root, data, &out, quiet)?;
         }
         Command::EnvStats => env_stats()?,
         Command::BenchCapture { quick, frames, progress } => {

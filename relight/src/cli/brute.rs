@@ -16,10 +16,11 @@ use super::common::{
 /// Relight an `.iai` by the direct sum over all its lights, I = Σᵢ P(ωᵢ) L(ωᵢ) ΔΩᵢ (eq. 3): exact for the
 /// grid, slow (it reads every reference image), the reference to judge `relight render` against.
 ///
-/// The lighting is sampled on the grid `relight build` with the same --basis, --n and --max-angle-deg would
-/// use (or the grid of the lightmaps given by --like), so that brute force is the exact reference of a
-/// full-coefficient render of those lightmaps: on the .iai's own grid the sum is over its lights; otherwise each
-/// texel's L ΔΩ goes to the capture nearest it.
+/// The lighting is sampled on the grid `relight build` with the same --basis, --n, --max-angle-deg and
+/// --reconstruct would use (or the grid and reconstruction of the lightmaps given by --like), so that brute
+/// force is the exact reference of a full-coefficient render of those lightmaps: on the .iai's own grid the sum
+/// is over its lights; otherwise each texel's L ΔΩ goes to the capture nearest it, or is spread over the
+/// captures by the reconstruction's weights.
 #[derive(Debug, Args)]
 pub(crate) struct BruteArgs {
     /// The illumination adjustable image.
@@ -42,7 +43,7 @@ pub(crate) struct BruteArgs {
     #[command(flatten)]
     grid: GridArgs,
     /// Sum on the grid and resampling these lightmaps were built with (instead of --basis, --n,
-    /// --max-angle-deg).
+    /// --max-angle-deg, --reconstruct).
     #[arg(long, value_name = "SCENE.lmap", conflicts_with_all = ["basis", "n", "max_angle_deg"])]
     like: Option<PathBuf>,
     /// The picture to write: .exr, .png, .hdr or .pfm.

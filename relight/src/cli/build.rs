@@ -17,7 +17,8 @@ use super::common::{GridArgs, Progress, ReadArgs, check_folder, open_iai, open_l
 /// its K principal components (pca:K: lightmap k is the eigen-image σ_k·u_k, and its light vector v_k is stored
 /// beside it). An `.iai` already on the basis's grid is
 /// used as is; one with explicit directions (a light stage, an RTI dome) or on another grid is resampled onto the
-/// grid by nearest direction, leaving dark the texels farther than --max-angle-deg from every capture.
+/// grid by nearest direction (or by --reconstruct rbf, hsh:ORDER or ptm, interpolating each pixel's reflectance
+/// between the captures), leaving dark the texels farther than --max-angle-deg from every capture.
 #[derive(Debug, Args)]
 pub(crate) struct BuildArgs {
     /// The illumination adjustable image.
@@ -172,6 +173,13 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
             r.unused_captures,
             r.median_spacing.to_degrees()
         );
+        if r.reconstruct != relight::Reconstruction::Nearest {
+            eprintln!(
+                "  reconstructed each pixel's reflectance at the texel centres by {} (dark texels are 0{})",
+                r.reconstruct,
+                if r.reconstruct.is_hemispherical() { ", and so is every texel below the horizon" } else { "" }
+            );
+        }
     }
     Ok(())
 }

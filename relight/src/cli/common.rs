@@ -9,7 +9,7 @@ use iai_io::picture::{ExrPrecision, PngOptions};
 use iai_io::{
     Basis, EnvLayout, EnvMap, Image, LmapReader, PcaGrid, PictureOptions, ReadOptions, SamplePolicy,
 };
-use relight::{Grid, ResampleOptions, Sampling, SphereGrid};
+use relight::{Grid, Reconstruction, ResampleOptions, Sampling, SphereGrid};
 
 /// Whether long work draws progress bars on stderr.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -266,6 +266,18 @@ pub(crate) struct GridArgs {
     /// the median spacing of the captures].
     #[arg(long, value_name = "DEGREES")]
     max_angle_deg: Option<f64>,
+    /// Reconstruction of each pixel's reflectance between explicit directions before it is sampled on the grid:
+    /// `nearest` (each texel takes the nearest capture), `rbf` (Gaussian radial basis functions interpolating
+    /// the captures, width the captures' median spacing), `hsh:ORDER` (a least-squares fit of hemispherical
+    /// harmonics of degrees 0..=ORDER, ORDER ≤ 8, needing (ORDER+1)² captures) or `ptm` (a least-squares
+    /// biquadratic polynomial texture map, 6 captures or more). Texels with no light measured are 0: farther than
+    /// --max-angle-deg from every capture, and below the horizon for hsh and ptm.
+    #[arg(long, value_parser = parse_reconstruct, value_name = "MODE", default_value = "nearest")]
+    reconstruct: Reconstruction,
+}
+
+fn parse_reconstruct(s: &str) -> Result<Reconstruction, String> {
+    Reconstruction::parse(s).map_err(|e| e.to_string())
 }
 
 impl GridArgs {
@@ -300,7 +312,10 @@ impl GridArgs {
             }
             _ => None,
         };
-        let resample = ResampleOptions { max_angle: self.max_angle_deg.map(f64::to_radians) };
+        let resample = ResampleOptions {
+            max_angle: self.max_angle_deg.map(f64::to_radians),
+            reconstruct: self.reconstruct,
+        };
         Ok((basis, quadrature, resample))
     }
 }

@@ -101,7 +101,7 @@ fn a_hemisphere_dome_leaves_the_lower_hemisphere_dark() {
     let all = Resampling::nearest(
         &grid,
         &lights,
-        &ResampleOptions { max_angle: Some(std::f64::consts::PI) },
+        &ResampleOptions { max_angle: Some(std::f64::consts::PI), ..ResampleOptions::default() },
     )
     .unwrap();
     assert_eq!(all.report().dark_texels, 0);
@@ -126,7 +126,7 @@ fn one_light_lights_everything_and_bad_lists_fail() {
         Resampling::nearest(&grid, &[[f32::NAN, 0.0, 1.0]], &ResampleOptions::default()).is_err()
     );
     assert!(
-        Resampling::nearest(&grid, &[[0.0, 0.0, 1.0]], &ResampleOptions { max_angle: Some(0.0) })
+        Resampling::nearest(&grid, &[[0.0, 0.0, 1.0]], &ResampleOptions { max_angle: Some(0.0), ..ResampleOptions::default() })
             .is_err()
     );
 }

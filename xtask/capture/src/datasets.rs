@@ -507,3 +507,56 @@ pub fn convergence_controls(
     }
     Ok((label, out))
 }
+
+/// Captures `scene` (as `config` sets it up: camera, material, `config.resolution`²) under the explicit light
+/// `directions` (unit vectors, world frame; an RTI dome, a light stage) into a new `.iai` at `path`, whose
+/// images are in direction order and whose coverage mask is the one of the run's other datasets. Not cached: a
+/// few hundred directions take seconds. Returns the capture's wall seconds.
+///
+/// # Errors
+/// If the scene cannot be loaded, covers no pixel, or the file cannot be written.
+pub fn capture_explicit(
+    config: &CaptureConfig,
+    scene: &crate::SceneKind,
+    directions: &[[f32; 3]],
+    path: &Path,
+    bars: Bars,
+) -> anyhow::Result<f64> {
+    let mut scenes = Scenes { loaded: Vec::new() };
+    let si = scenes.get(scene, &config.data_dir)?;
+    let loaded = scenes.loaded[si].1.clone();
+    let capture = scenes.capture(si, config.resolution)?;
+    let mut header = IaiHeader::new(
+        capture.width(),
+        capture.height(),
+        Channels::Rgb,
+        SampleType::F32,
+        iai_io::DirectionSource::Explicit(directions.to_vec()),
+    );
+    let mask = Mask::from_bools(capture.width(), capture.height(), &capture.coverage_mask());
+    check!(mask.covered_count() > 0, "{}: no pixel sees the scene", loaded.name);
+    header.mask = Some(mask);
+    let meta = &mut header.metadata;
+    meta.insert("scene".into(), loaded.name.clone());
+    loaded.camera.recorded().insert_into(meta);
+    meta.insert(
+        "direction_frame".into(),
+        format!("world, right-handed, z up; {} explicit light directions", directions.len()),
+    );
+    meta.insert(
+        "source".into(),
+        format!("isocube-relight capture::capture_explicit (capture version {CAPTURE_VERSION})"),
+    );
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let mut writer = IaiWriter::create(path, &header)?;
+    let dirs: Vec<Vec3> = directions.iter().map(|d| Vec3::from_array(*d).normalize()).collect();
+    let stats = capture.capture_images(
+        &dirs,
+        &mut bars.stage(&format!("{} {} lights", loaded.name, dirs.len()), "dirs"),
+        |k, image| writer.write_image(image).with_context(|| format!("writing reference image {k}")),
+    )?;
+    writer.finish().with_context(|| format!("finishing {}", path.display()))?;
+    Ok(stats.seconds)
+}

@@ -61,7 +61,8 @@ mod test_support;
 pub use bench::{BenchOptions, run as bench};
 pub use datasets::{
     CaptureConfig, ControlDataset, ControlSpec, Datasets, IaiDataset, IaiSpec, LightingData,
-    PLACEMENT_SEQUENCES, Scale, StageReport, convergence_controls, ensure, git_revision,
+    PLACEMENT_SEQUENCES, Scale, StageReport, capture_explicit, convergence_controls, ensure,
+    git_revision,
 };
 pub use directions::{DENSE_FULL, DENSE_QUICK, grid_label};
 pub use env::{EnvSpec, MapStats, Sequence, map_stats, read_map};
