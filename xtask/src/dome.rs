@@ -16,7 +16,7 @@ use capture::{Bars, CaptureConfig, Scale};
 use iai_io::IaiReader;
 use relight::metrics::image_error;
 use relight::{
-    Grid, GridSampler, Reconstruction, ResampleOptions, Resampling, Sampling, SphereGrid,
+    Grid, GridSampler, Reconstruction, ResampleOptions, Resampling, Sampling,
     brute_force, quadrature_weights,
 };
 use report::{Axis, HLine, Plot, PlotGrid, Report, Section, Series, SeriesStyle, Table};
@@ -104,7 +104,11 @@ pub(crate) fn run(repo_root: &Path, data: Option<PathBuf>, out: &Path, quiet: bo
         let spec = config
             .iais
             .iter()
-            .find(|s| datasets.iai(scene_name, s.grid).is_some_and(|d| d.scene == scene_name))
+            .find(|s| match s.scene {
+                capture::SceneKind::Teapot { .. } => scene_name == "teapot",
+                capture::SceneKind::Bunny => scene_name == "bunny",
+                capture::SceneKind::Obj { .. } => false,
+            })
             .with_context(|| format!("no {scene_name} IAI spec"))?
             .clone();
         let full_path = &datasets.iai(scene_name, grid).context("no full IAI")?.path;
@@ -163,7 +167,7 @@ pub(crate) fn run(repo_root: &Path, data: Option<PathBuf>, out: &Path, quiet: bo
     }
     let seconds = start.elapsed().as_secs_f64();
     write_report(&outcome, out, seconds, capture_seconds)?;
-    println!("{}", table(&outcome).to_markdown());
+    println!("{}", table(&outcome));
     println!("{}", recommendation(&outcome).1);
     println!("report: {}", out.join("report.md").display());
     println!("wall time: {seconds:.1} s (dome captures {capture_seconds:.1} s)");
@@ -216,16 +220,9 @@ fn mean_ratio(o: &Outcome, mode: Reconstruction) -> f64 {
     if logs.is_empty() { f64::NAN } else { (logs.iter().sum::<f64>() / logs.len() as f64).exp() }
 }
 
-/// The default the data supports, and the sentences saying why: the mode with the smallest geometric-mean
-/// error ratio to nearest (against the control, over every scene and layout), if it beats nearest in every
-/// case; otherwise nearest, which then stays the default.
-pub(crate) fn recommendation(o: &Outcome) -> (Reconstruction, String) {
-    let ratios: Vec<(Reconstruction, f64)> =
-        MODES.iter().skip(1).map(|&m| (m, mean_ratio(o, m))).filter(|(_, r)| r.is_finite()).collect();
-    let Some(&(best, ratio)) = ratios.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else {
-        return (Reconstruction::Nearest, "No interpolating mode was measured: nearest stays the default.".into());
-    };
-    let cases: Vec<&Case> = o.cases.iter().filter(|c| c.mode == best).collect();
+/// How `mode` fares against nearest: the geometric-mean error ratio and the cases it is better in, of all.
+fn against_nearest(o: &Outcome, mode: Reconstruction) -> (f64, usize, usize) {
+    let cases: Vec<&Case> = o.cases.iter().filter(|c| c.mode == mode).collect();
     let wins = cases
         .iter()
         .filter(|c| {
@@ -237,31 +234,57 @@ pub(crate) fn recommendation(o: &Outcome) -> (Reconstruction, String) {
             })
         })
         .count();
-    let lead = format!(
-        "Against the dense control, {best} has the lowest error of the interpolating modes: on average \
-         (geometric mean over {} scene × layout cases) {:.2} × nearest's, and lower than nearest's in {wins} of \
-         the {} cases.",
-        cases.len(),
-        ratio,
-        cases.len()
+    (mean_ratio(o, mode), wins, cases.len())
+}
+
+/// The default the data supports, and the sentences saying why. The default must work for every explicit-direction
+/// capture, light stages with lights below the horizon included, so only modes that are not hemispherical
+/// (nearest, rbf) can be it: the one with the smallest geometric-mean error ratio to nearest (against the control,
+/// over every scene and layout) if it beats nearest in every case, else nearest. The best mode of all is named
+/// for domes.
+pub(crate) fn recommendation(o: &Outcome) -> (Reconstruction, String) {
+    let ratios: Vec<(Reconstruction, f64)> =
+        MODES.iter().skip(1).map(|&m| (m, mean_ratio(o, m))).filter(|(_, r)| r.is_finite()).collect();
+    let Some(&(best, _)) = ratios.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else {
+        return (Reconstruction::Nearest, "No interpolating mode was measured: nearest stays the default.".into());
+    };
+    let (ratio, wins, cases) = against_nearest(o, best);
+    let mut text = format!(
+        "Against the dense control, {best} has the lowest error: on average (geometric mean over {cases} scene × \
+         layout cases) {ratio:.2} × nearest's, and lower than nearest's in {wins} of the {cases} cases."
     );
-    if ratio < 1.0 && wins == cases.len() {
-        (
-            best,
-            format!(
-                "{lead} So {best} should be the default reconstruction of explicit-direction captures: it \
-                 improves on nearest in every case measured."
-            ),
-        )
-    } else {
-        (
-            Reconstruction::Nearest,
-            format!(
-                "{lead} That is not better in every case, so nearest stays the default: it never extrapolates, \
-                 and {best} is one option away (`--reconstruct {best}`)."
-            ),
-        )
+    let general = ratios
+        .iter()
+        .filter(|(m, _)| !m.is_hemispherical())
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|&(m, _)| m);
+    if best.is_hemispherical() {
+        text += &format!(
+            " For captures on the upper hemisphere (an RTI dome) use `--reconstruct {best}`; it models the upper \
+             hemisphere only (a light stage's lights below the horizon are an error for it), so it cannot be the \
+             default of every explicit-direction capture."
+        );
     }
+    let default = match general {
+        Some(m) => {
+            let (r, w, n) = against_nearest(o, m);
+            if r < 1.0 && w == n {
+                text += &format!(
+                    " Of the modes that take any capture, {m} is {r:.2} × nearest's error and lower in all {n} \
+                     cases, so {m} should be the default."
+                );
+                m
+            } else {
+                text += &format!(
+                    " Of the modes that take any capture, {m} is {r:.2} × nearest's error but lower in only {w} of \
+                     the {n} cases, so nearest stays the default."
+                );
+                Reconstruction::Nearest
+            }
+        }
+        None => Reconstruction::Nearest,
+    };
+    (default, text)
 }
 
 fn write_report(o: &Outcome, out: &Path, seconds: f64, capture_seconds: f64) -> anyhow::Result<()> {
@@ -347,14 +370,30 @@ mod tests {
 
     #[test]
     fn the_recommendation_follows_the_data() {
-        let rbf_wins = outcome(&[(Reconstruction::Nearest, 0.02), (Reconstruction::Rbf, 0.01), (Reconstruction::Ptm, 0.05)]);
+        let rbf_wins = outcome(&[
+            (Reconstruction::Nearest, 0.02),
+            (Reconstruction::Rbf, 0.01),
+            (Reconstruction::Ptm, 0.05),
+        ]);
         let (mode, text) = recommendation(&rbf_wins);
         assert_eq!(mode, Reconstruction::Rbf);
         assert!(text.contains("rbf should be the default") && text.contains("0.50 ×"), "{text}");
-        let nearest_wins = outcome(&[(Reconstruction::Nearest, 0.01), (Reconstruction::Rbf, 0.02), (Reconstruction::Ptm, 0.05)]);
+        let nearest_wins = outcome(&[
+            (Reconstruction::Nearest, 0.01),
+            (Reconstruction::Rbf, 0.02),
+            (Reconstruction::Ptm, 0.05),
+        ]);
         let (mode, text) = recommendation(&nearest_wins);
         assert_eq!(mode, Reconstruction::Nearest);
         assert!(text.contains("nearest stays the default") && text.contains("2.00 ×"), "{text}");
+        let hsh_wins = outcome(&[
+            (Reconstruction::Nearest, 0.02),
+            (Reconstruction::Rbf, 0.03),
+            (Reconstruction::Hsh { order: 4 }, 0.01),
+        ]);
+        let (mode, text) = recommendation(&hsh_wins);
+        assert_eq!(mode, Reconstruction::Nearest);
+        assert!(text.contains("use `--reconstruct hsh:4`") && text.contains("nearest stays"), "{text}");
     }
 
     #[test]
