@@ -97,8 +97,10 @@ pub(crate) fn arb_metadata(u: &mut Unstructured<'_>) -> AResult<iai_io::Metadata
             u.arbitrary()?
         };
         let value: String = if u.ratio(1u8, 4)? {
-            (*u.choose(&["nearest", "rbf", "ptm", "hsh:0", "hsh:8", "hsh:9", "1.5000", "3", "lighting"])?)
-                .to_owned()
+            (*u.choose(&[
+                "nearest", "rbf", "ptm", "hsh:0", "hsh:8", "hsh:9", "1.5000", "3", "lighting",
+            ])?)
+            .to_owned()
         } else {
             u.arbitrary()?
         };

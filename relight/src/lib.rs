@@ -104,8 +104,8 @@ mod grid;
 mod lighting;
 pub mod metrics;
 mod pca;
-mod reconstruct;
 mod progress;
+mod reconstruct;
 mod relighter;
 pub mod render;
 mod resample;
@@ -134,11 +134,11 @@ pub use lighting::{
 };
 pub use pca::{PcaOptions, PcaReport};
 pub use progress::{CountingProgress, NoProgress, Progress};
+pub use reconstruct::{MAX_INTERPOLATED_CAPTURES, RBF_WIDTH_FACTOR, Reconstruction};
 pub use relighter::{Environment, FrameTimings, Relighter, RelighterBuilder};
 pub use render::{
     Background, FrameLayout, RenderCost, RenderError, RenderOptions, Renderer, Simd, Verify,
 };
-pub use reconstruct::{MAX_INTERPOLATED_CAPTURES, RBF_WIDTH_FACTOR, Reconstruction};
 pub use resample::{
     AUTO_MAX_ANGLE_FACTOR, RESAMPLE_MAX_ANGLE_KEY, ResampleOptions, ResampleReport, Resampling,
     format_max_angle, resample_iai,

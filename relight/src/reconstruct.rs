@@ -173,7 +173,8 @@ pub(crate) fn linear_map(
         Reconstruction::Rbf => {
             let chord = 2.0 * (spacing / 2.0).sin();
             let sigma = RBF_WIDTH_FACTOR * chord.max(1e-6);
-            let phi = |a: DVec3, b: DVec3| (-(a - b).length_squared() / (2.0 * sigma * sigma)).exp();
+            let phi =
+                |a: DVec3, b: DVec3| (-(a - b).length_squared() / (2.0 * sigma * sigma)).exp();
             let k = Mat::<f64>::from_fn(mc, mc, |i, j| phi(captures[i], captures[j]));
             let kinv = inverse_spd(k, "the RBF system (captures × captures)")?;
             // W = Φ K⁻¹, row t = Σᵢ φ(cₜ, ωᵢ) K⁻¹ᵢⱼ.

@@ -1235,37 +1235,54 @@ fn brute_force_matches_an_interpolating_build() {
     write_iai(&d.join("dome.iai"), DirectionSource::Explicit(dome));
     let mut frames = Vec::new();
     for mode in ["rbf", "hsh:2", "ptm", "nearest"] {
-        let stderr = String::from_utf8_lossy(
-            &relight(
-                d,
-                &[
-                    "build", "dome.iai", "--n", "8", "--reconstruct", mode, "--precision", "f32", "-o",
-                    "d.lmap", "-q",
-                ],
-            )
-            .stderr,
-        )
-        .into_owned();
-        assert!(!stderr.contains("error"), "{mode}: {stderr}");
+        succeeds(
+            d,
+            &[
+                "build",
+                "dome.iai",
+                "--n",
+                "8",
+                "--reconstruct",
+                mode,
+                "--precision",
+                "f32",
+                "-o",
+                "d.lmap",
+                "-q",
+            ],
+        );
         let lmap = iai_io::LmapReader::open(d.join("d.lmap")).unwrap();
         let recorded = lmap.header().metadata.get("reconstruct").cloned();
         assert_eq!(recorded.as_deref(), (mode != "nearest").then_some(mode), "{mode}");
         succeeds(
             d,
-            &["render", "d.lmap", "--env", "sky.exr", "--coeffs", "384", "--rotate", "40", "-o", "all.exr"],
-        );
-        succeeds(
-            d,
             &[
-                "brute", "dome.iai", "--env", "sky.exr", "--like", "d.lmap", "--rotate", "40", "-o",
-                "b.exr",
+                "render", "d.lmap", "--env", "sky.exr", "--coeffs", "384", "--rotate", "40", "-o",
+                "all.exr",
             ],
         );
         succeeds(
             d,
             &[
-                "brute", "dome.iai", "--env", "sky.exr", "--n", "8", "--reconstruct", mode, "--rotate",
-                "40", "-o", "own.exr",
+                "brute", "dome.iai", "--env", "sky.exr", "--like", "d.lmap", "--rotate", "40",
+                "-o", "b.exr",
+            ],
+        );
+        succeeds(
+            d,
+            &[
+                "brute",
+                "dome.iai",
+                "--env",
+                "sky.exr",
+                "--n",
+                "8",
+                "--reconstruct",
+                mode,
+                "--rotate",
+                "40",
+                "-o",
+                "own.exr",
             ],
         );
         let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("b.exr")));

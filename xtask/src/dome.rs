@@ -16,8 +16,8 @@ use capture::{Bars, CaptureConfig, Scale};
 use iai_io::IaiReader;
 use relight::metrics::image_error;
 use relight::{
-    Grid, GridSampler, Reconstruction, ResampleOptions, Resampling, Sampling,
-    brute_force, quadrature_weights,
+    Grid, GridSampler, Reconstruction, ResampleOptions, Resampling, Sampling, brute_force,
+    quadrature_weights,
 };
 use report::{Axis, HLine, Plot, PlotGrid, Report, Section, Series, SeriesStyle, Table};
 use serde_json::json;
@@ -86,7 +86,12 @@ pub(crate) struct Outcome {
 }
 
 /// Runs the experiment; `data` is the quick run's dataset folder, `out` the report folder.
-pub(crate) fn run(repo_root: &Path, data: Option<PathBuf>, out: &Path, quiet: bool) -> anyhow::Result<()> {
+pub(crate) fn run(
+    repo_root: &Path,
+    data: Option<PathBuf>,
+    out: &Path,
+    quiet: bool,
+) -> anyhow::Result<()> {
     let start = Instant::now();
     let bars = if quiet { Bars::Hidden } else { Bars::Shown };
     let mut config = CaptureConfig::new(Scale::Quick, repo_root);
@@ -112,17 +117,24 @@ pub(crate) fn run(repo_root: &Path, data: Option<PathBuf>, out: &Path, quiet: bo
             .with_context(|| format!("no {scene_name} IAI spec"))?
             .clone();
         let full_path = &datasets.iai(scene_name, grid).context("no full IAI")?.path;
-        let full = IaiReader::open(full_path).with_context(|| format!("opening {}", full_path.display()))?;
+        let full = IaiReader::open(full_path)
+            .with_context(|| format!("opening {}", full_path.display()))?;
         let control = datasets.control(scene_name).context("no control set")?;
         let mut domes = Vec::new();
         for lights in LAYOUTS {
             let path = out.join("data").join(format!("{scene_name}-dome{lights}.iai"));
-            capture_seconds += capture::capture_explicit(&config, &spec.scene, &dome_layout(lights), &path, bars)?;
-            let iai = IaiReader::open(&path).with_context(|| format!("opening {}", path.display()))?;
+            capture_seconds +=
+                capture::capture_explicit(&config, &spec.scene, &dome_layout(lights), &path, bars)?;
+            let iai =
+                IaiReader::open(&path).with_context(|| format!("opening {}", path.display()))?;
             let maps: Vec<Resampling> = MODES
                 .iter()
                 .map(|&reconstruct| {
-                    Resampling::for_iai(&iai, &grid, &ResampleOptions { max_angle: None, reconstruct })
+                    Resampling::for_iai(
+                        &iai,
+                        &grid,
+                        &ResampleOptions { max_angle: None, reconstruct },
+                    )
                 })
                 .collect::<relight::Result<_>>()?;
             domes.push((lights, iai, maps));
@@ -130,7 +142,8 @@ pub(crate) fn run(repo_root: &Path, data: Option<PathBuf>, out: &Path, quiet: bo
         let mut sums = vec![[0.0f64; 2]; LAYOUTS.len() * MODES.len()];
         let (mut floor, mut frames) = (0.0, 0usize);
         for lighting in LIGHTINGS {
-            let data = datasets.lighting(lighting).with_context(|| format!("no lighting {lighting}"))?;
+            let data =
+                datasets.lighting(lighting).with_context(|| format!("no lighting {lighting}"))?;
             let map = data.load_map()?;
             let sampler = GridSampler::new(grid, &map, Sampling::Area)?;
             for t in (0..data.frames()).step_by(FRAME_STRIDE) {
@@ -243,10 +256,17 @@ fn against_nearest(o: &Outcome, mode: Reconstruction) -> (f64, usize, usize) {
 /// over every scene and layout) if it beats nearest in every case, else nearest. The best mode of all is named
 /// for domes.
 pub(crate) fn recommendation(o: &Outcome) -> (Reconstruction, String) {
-    let ratios: Vec<(Reconstruction, f64)> =
-        MODES.iter().skip(1).map(|&m| (m, mean_ratio(o, m))).filter(|(_, r)| r.is_finite()).collect();
+    let ratios: Vec<(Reconstruction, f64)> = MODES
+        .iter()
+        .skip(1)
+        .map(|&m| (m, mean_ratio(o, m)))
+        .filter(|(_, r)| r.is_finite())
+        .collect();
     let Some(&(best, _)) = ratios.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else {
-        return (Reconstruction::Nearest, "No interpolating mode was measured: nearest stays the default.".into());
+        return (
+            Reconstruction::Nearest,
+            "No interpolating mode was measured: nearest stays the default.".into(),
+        );
     };
     let (ratio, wins, cases) = against_nearest(o, best);
     let mut text = format!(
@@ -310,7 +330,13 @@ fn write_report(o: &Outcome, out: &Path, seconds: f64, capture_seconds: f64) -> 
             p
         })
         .collect();
-    let grid = PlotGrid { title: "Dome reconstructions".into(), columns: 2, panels, shared_legend: true, ..PlotGrid::default() };
+    let grid = PlotGrid {
+        title: "Dome reconstructions".into(),
+        columns: 2,
+        panels,
+        shared_legend: true,
+        ..PlotGrid::default()
+    };
     grid.write_png(out.join("dome.png"), 1200, 520)?;
     let (default, why) = recommendation(o);
     let mut report = Report::new("Sparse light sets, interpolated: the dome experiment");
@@ -348,7 +374,10 @@ fn write_report(o: &Outcome, out: &Path, seconds: f64, capture_seconds: f64) -> 
         "default": default.name(),
         "seconds": seconds,
     });
-    iai_io::write_atomic(out.join("results.json"), (serde_json::to_string_pretty(&results)? + "\n").as_bytes())?;
+    iai_io::write_atomic(
+        out.join("results.json"),
+        (serde_json::to_string_pretty(&results)? + "\n").as_bytes(),
+    )?;
     Ok(())
 }
 
@@ -361,7 +390,13 @@ mod tests {
         for scene in SCENES {
             for lights in LAYOUTS {
                 for &(mode, e) in errors {
-                    cases.push(Case { scene: scene.into(), lights, mode, vs_control: e, vs_full: e });
+                    cases.push(Case {
+                        scene: scene.into(),
+                        lights,
+                        mode,
+                        vs_control: e,
+                        vs_full: e,
+                    });
                 }
             }
         }
@@ -393,7 +428,10 @@ mod tests {
         ]);
         let (mode, text) = recommendation(&hsh_wins);
         assert_eq!(mode, Reconstruction::Nearest);
-        assert!(text.contains("use `--reconstruct hsh:4`") && text.contains("nearest stays"), "{text}");
+        assert!(
+            text.contains("use `--reconstruct hsh:4`") && text.contains("nearest stays"),
+            "{text}"
+        );
     }
 
     #[test]

@@ -116,7 +116,10 @@ fn brute_force_on_the_lightmaps_grid_is_their_full_coefficient_relight() {
     let lmap_path = dir.path().join("dome.lmap");
     let haar = |basis, max_angle: Option<f64>| BuildOptions {
         basis: Some(basis),
-        resample: ResampleOptions { max_angle: max_angle.map(f64::to_radians), ..ResampleOptions::default() },
+        resample: ResampleOptions {
+            max_angle: max_angle.map(f64::to_radians),
+            ..ResampleOptions::default()
+        },
         ..BuildOptions::default()
     };
     let cases = [

@@ -177,7 +177,11 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
             eprintln!(
                 "  reconstructed each pixel's reflectance at the texel centres by {} (dark texels are 0{})",
                 r.reconstruct,
-                if r.reconstruct.is_hemispherical() { ", and so is every texel below the horizon" } else { "" }
+                if r.reconstruct.is_hemispherical() {
+                    ", and so is every texel below the horizon"
+                } else {
+                    ""
+                }
             );
         }
     }

@@ -67,7 +67,8 @@ fn rbf_interpolates_exactly_at_the_captures() {
         }
     }
     // Between the captures it is smooth, not a copy of one of them.
-    let between = (0..grid.texel_count()).find(|t| grid.texel_center(*t).z > 0.1 && !texels.contains(t));
+    let between =
+        (0..grid.texel_count()).find(|t| grid.texel_center(*t).z > 0.1 && !texels.contains(t));
     let t = between.unwrap();
     let nonzero = (0..caps.len()).filter(|&i| r.weight(t, i).abs() > 1e-3).count();
     assert!(nonzero > 1, "texel {t} takes {nonzero} captures");
@@ -77,7 +78,9 @@ fn rbf_interpolates_exactly_at_the_captures() {
 fn fits_reproduce_a_function_in_their_span() {
     let grid = Grid::isocube(4).unwrap();
     let caps = dome(49);
-    for mode in [Reconstruction::Hsh { order: 2 }, Reconstruction::Hsh { order: 4 }, Reconstruction::Ptm] {
+    for mode in
+        [Reconstruction::Hsh { order: 2 }, Reconstruction::Hsh { order: 4 }, Reconstruction::Ptm]
+    {
         let k = mode.functions().unwrap();
         let basis = FitBasis::new(mode).unwrap();
         let coeffs: Vec<f64> = (0..k).map(|i| ((i * 7 + 3) % 11) as f64 / 5.0 - 1.0).collect();
@@ -94,7 +97,10 @@ fn fits_reproduce_a_function_in_their_span() {
             let expected = if c.z >= 0.0 { f(c) } else { 0.0 };
             assert!((got - expected).abs() < 1e-8, "{mode} texel {t}: {got} vs {expected}");
         }
-        assert_eq!(r.report().dark_texels, (0..grid.texel_count()).filter(|&t| grid.texel_center(t).z < 0.0).count());
+        assert_eq!(
+            r.report().dark_texels,
+            (0..grid.texel_count()).filter(|&t| grid.texel_center(t).z < 0.0).count()
+        );
     }
 }
 
@@ -109,7 +115,9 @@ fn nearest_is_the_nearest_resampling_as_before() {
     for t in 0..grid.texel_count() {
         let row: Vec<f64> = (0..caps.len()).map(|j| a.weight(t, j)).collect();
         match a.source(t) {
-            Some(j) => assert!(row.iter().enumerate().all(|(i, &w)| w == f64::from(u8::from(i == j)))),
+            Some(j) => {
+                assert!(row.iter().enumerate().all(|(i, &w)| w == f64::from(u8::from(i == j))))
+            }
             None => assert!(row.iter().all(|&w| w == 0.0)),
         }
     }
@@ -120,7 +128,9 @@ fn capture_weights_are_the_transposed_map() {
     let grid = Grid::isocube(4).unwrap();
     let caps = dome(20);
     for mode in [Reconstruction::Nearest, Reconstruction::Rbf, Reconstruction::Hsh { order: 2 }] {
-        let r = Resampling::new(&grid, &caps, &ResampleOptions { max_angle: None, reconstruct: mode }).unwrap();
+        let r =
+            Resampling::new(&grid, &caps, &ResampleOptions { max_angle: None, reconstruct: mode })
+                .unwrap();
         let m = grid.texel_count();
         let texel_w: Vec<[f64; 3]> = (0..m).map(|t| [t as f64, 1.0, (t % 5) as f64]).collect();
         let p: Vec<f32> = (0..caps.len()).map(|j| (j as f32 * 0.37).sin() + 1.0).collect();
@@ -130,7 +140,10 @@ fn capture_weights_are_the_transposed_map() {
         for c in 0..3 {
             let lhs: f64 = p.iter().zip(&v).map(|(&p, v)| p as f64 * v[c]).sum();
             let rhs: f64 = grid_values.iter().zip(&texel_w).map(|(&g, w)| g as f64 * w[c]).sum();
-            assert!((lhs - rhs).abs() <= 1e-5 * rhs.abs().max(1.0), "{mode} channel {c}: {lhs} vs {rhs}");
+            assert!(
+                (lhs - rhs).abs() <= 1e-5 * rhs.abs().max(1.0),
+                "{mode} channel {c}: {lhs} vs {rhs}"
+            );
         }
     }
 }
@@ -154,7 +167,8 @@ fn bad_captures_are_typed_errors() {
             [0.8 * a.cos(), 0.8 * a.sin(), 0.6]
         })
         .collect();
-    let err = Resampling::new(&grid, &ring, &options(Reconstruction::Hsh { order: 2 })).unwrap_err();
+    let err =
+        Resampling::new(&grid, &ring, &options(Reconstruction::Hsh { order: 2 })).unwrap_err();
     assert!(err.to_string().contains("singular"), "{err}");
     // A repeated capture makes the RBF system singular.
     let mut twice = dome(10);

@@ -126,7 +126,11 @@ fn one_light_lights_everything_and_bad_lists_fail() {
         Resampling::nearest(&grid, &[[f32::NAN, 0.0, 1.0]], &ResampleOptions::default()).is_err()
     );
     assert!(
-        Resampling::nearest(&grid, &[[0.0, 0.0, 1.0]], &ResampleOptions { max_angle: Some(0.0), ..ResampleOptions::default() })
-            .is_err()
+        Resampling::nearest(
+            &grid,
+            &[[0.0, 0.0, 1.0]],
+            &ResampleOptions { max_angle: Some(0.0), ..ResampleOptions::default() }
+        )
+        .is_err()
     );
 }

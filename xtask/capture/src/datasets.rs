@@ -548,14 +548,17 @@ pub fn capture_explicit(
         format!("isocube-relight capture::capture_explicit (capture version {CAPTURE_VERSION})"),
     );
     if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
     }
     let mut writer = IaiWriter::create(path, &header)?;
     let dirs: Vec<Vec3> = directions.iter().map(|d| Vec3::from_array(*d).normalize()).collect();
     let stats = capture.capture_images(
         &dirs,
         &mut bars.stage(&format!("{} {} lights", loaded.name, dirs.len()), "dirs"),
-        |k, image| writer.write_image(image).with_context(|| format!("writing reference image {k}")),
+        |k, image| {
+            writer.write_image(image).with_context(|| format!("writing reference image {k}"))
+        },
     )?;
     writer.finish().with_context(|| format!("finishing {}", path.display()))?;
     Ok(stats.seconds)
