@@ -255,7 +255,7 @@ fn inverse_spd(a: Mat<f64>, what: &str) -> Result<Mat<f64>> {
     let n = a.nrows();
     let largest = (0..n).map(|i| s[i].abs()).fold(0.0, f64::max);
     let smallest = (0..n).map(|i| s[i]).fold(f64::INFINITY, f64::min);
-    if !(smallest > MIN_RCOND * largest) {
+    if smallest.is_nan() || smallest <= MIN_RCOND * largest {
         return Err(Error::argument(format!(
             "{what} is singular (eigenvalues {smallest:.3e} to {largest:.3e}): the captures do not determine it"
         )));
