@@ -23,7 +23,8 @@
 //!   [`Term`]s, the hand-off to the renderer.
 //! - [`ShBasis`]: real spherical harmonics, the low-frequency baseline, relit by the same renderer.
 //! - [`build_lightmaps`]: `.iai` → `.lmap` (Haar, SH or PCA eigen-images, [`PcaOptions`]), streamed and
-//!   parallel; [`Resampling`] puts explicit-direction captures on a grid.
+//!   parallel; [`Resampling`] puts explicit-direction captures on a grid, by nearest direction or by
+//!   interpolating each pixel's reflectance ([`Reconstruction`]: RBF, HSH, PTM).
 //! - PCA ([`LightingBasis::Pca`]): the transport's truncated SVD T ≈ Σₖ σₖ uₖ vₖᵀ; lightmap k is σₖuₖ, the
 //!   light vector vₖ is stored in the `.lmap`, and μₖ = vₖᵀ(L ∘ ΔΩ) exactly, so a frame's only error is the
 //!   transport's truncation; [`LightingTransform::truncated`] projects on the first K′ only (the exact rank-K′
@@ -105,6 +106,7 @@ mod lighting;
 pub mod metrics;
 mod pca;
 mod progress;
+mod reconstruct;
 mod relighter;
 pub mod render;
 mod resample;
@@ -133,6 +135,7 @@ pub use lighting::{
 };
 pub use pca::{PcaOptions, PcaReport};
 pub use progress::{CountingProgress, NoProgress, Progress};
+pub use reconstruct::{MAX_INTERPOLATED_CAPTURES, RBF_WIDTH_FACTOR, Reconstruction};
 pub use relighter::{Environment, FrameTimings, Relighter, RelighterBuilder};
 pub use render::{
     Background, FrameLayout, RenderCost, RenderError, RenderOptions, Renderer, Simd, Verify,
