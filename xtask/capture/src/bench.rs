@@ -11,7 +11,7 @@ use anyhow::Context;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::control::EnvSamples;
+use super::control::{ControlDirections, EnvSamples};
 use super::directions::{DENSE_FULL, DENSE_QUICK, fibonacci_sphere};
 use super::progress::Bars;
 use super::scene::{Scene, SceneKind, TEAPOT_TESSELLATION};
@@ -161,8 +161,11 @@ fn stages(scene: &Scene, size: u32, options: &BenchOptions) -> anyhow::Result<()
     for &d in &options.dense {
         let dense = fibonacci_sphere(d);
         let env = synthetic_env(&dense, options.frames)?;
-        let (frames, stats) =
-            capture.render_controls(&dense, &env, &mut options.bars.stage("control", "dirs"))?;
+        let (frames, stats) = capture.render_controls(
+            &ControlDirections::uniform(&dense),
+            &env,
+            &mut options.bars.stage("control", "dirs"),
+        )?;
         std::hint::black_box(frames.as_slice().first());
         println!(
             "| {} | {size}² | {} | {} | {setup:.2} | {:.2} | {:.1} | {d} | {:.2} | {:.1} | {:.2} | {:.1} |",

@@ -5,7 +5,10 @@
 //! ```math
 //! I(x, t) = \sum_{d=0}^{D-1} P(x, \omega_d)\, L_t(\omega_d)\, \frac{4\pi}{D},
 //! ```
-//! which, per colour channel, is the matrix product (pixels × D) · (D × T).
+//! which, per colour channel, is the matrix product (pixels × D) · (D × T). An importance-sampled control
+//! (`importance`) has each direction's own solid angle Ω_d in place of 4π/D: Ω_d = Ω·4^−ℓ, Ω its base cell's,
+//! ℓ its refinement level, applied as the GEMM's scale Ω times an exact power-of-two factor on the radiance (so
+//! an unrefined direction set gives the bits it would give with one weight).
 //!
 //! **Blocking.** The transport is evaluated for a *block* of B light directions over all covered pixels
 //! (each direction one exact per-direction visibility pass, in parallel), and the block's (pixels × B)
@@ -84,6 +87,69 @@ impl EnvSamples {
     }
 }
 
+/// The weighted directions of a control: unit directions towards the light, each standing for Ω·f_d steradians
+/// (Ω the GEMM's scale, f_d an exact per-direction factor, 1 on a uniform lattice).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ControlDirections {
+    dirs: Vec<Vec3>,
+    factors: Vec<f32>,
+    base_solid_angle: f64,
+    refined: usize,
+}
+
+impl ControlDirections {
+    /// The uniform control over `dense`: every direction stands for 4π/D.
+    pub(crate) fn uniform(dense: &[Vec3]) -> Self {
+        Self {
+            dirs: dense.to_vec(),
+            factors: vec![1.0; dense.len()],
+            base_solid_angle: 4.0 * std::f64::consts::PI / dense.len().max(1) as f64,
+            refined: 0,
+        }
+    }
+
+    /// Directions `dirs` standing for `base_solid_angle · factors[d]` steradians each, `refined` base cells split.
+    pub(crate) fn weighted(
+        dirs: Vec<Vec3>,
+        factors: Vec<f32>,
+        base_solid_angle: f64,
+        refined: usize,
+    ) -> anyhow::Result<Self> {
+        ensure!(
+            dirs.len() == factors.len(),
+            "{} factors for {} directions",
+            factors.len(),
+            dirs.len()
+        );
+        ensure!(
+            factors.iter().all(|f| f.is_finite() && *f > 0.0) && base_solid_angle > 0.0,
+            "solid angles must be positive"
+        );
+        Ok(Self { dirs, factors, base_solid_angle, refined })
+    }
+
+    /// The directions in order.
+    pub(crate) fn directions(&self) -> &[Vec3] {
+        &self.dirs
+    }
+
+    /// The solid angle of direction `d`, steradians.
+    #[cfg(test)]
+    pub(crate) fn solid_angle(&self, d: usize) -> f64 {
+        self.base_solid_angle * f64::from(self.factors[d])
+    }
+
+    /// Number of base cells split into finer ones (0 for a uniform lattice).
+    pub(crate) fn refined(&self) -> usize {
+        self.refined
+    }
+
+    /// Number of directions.
+    pub(crate) fn len(&self) -> usize {
+        self.dirs.len()
+    }
+}
+
 /// T control images: `frames × covered pixels × 3` f32, laid out `[frame][pixel][channel]`.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct ControlFrames {
@@ -122,14 +188,15 @@ pub(crate) struct ControlStats {
 }
 
 impl Capture {
-    /// The control images `I(x, t)` for the unit directions `dense` (each standing for 4π/D steradians)
-    /// lit by `env` (see the module docs).
+    /// The control images `I(x, t)` for the weighted directions `directions` (uniform: each standing for 4π/D
+    /// steradians) lit by `env` (see the module docs).
     pub(crate) fn render_controls(
         &self,
-        dense: &[Vec3],
+        directions: &ControlDirections,
         env: &EnvSamples,
         progress: &mut dyn Progress,
     ) -> anyhow::Result<(ControlFrames, ControlStats)> {
+        let dense = directions.directions();
         ensure!(
             env.directions == dense.len(),
             "{} env directions for {} dense directions",
@@ -139,7 +206,8 @@ impl Capture {
         ensure!(!dense.is_empty(), "no dense directions");
         let frames = env.frames;
         let covered = self.covered_pixels().len();
-        let weight = (4.0 * std::f64::consts::PI / dense.len() as f64) as f32;
+        let weight = directions.base_solid_angle as f32;
+        let factors = &directions.factors;
         let lit: Vec<usize> = (0..dense.len()).filter(|&d| dense[d].z > 0.0).collect();
 
         let start = std::time::Instant::now();
@@ -163,7 +231,8 @@ impl Capture {
             for (k, &d) in ds.iter().enumerate() {
                 for t in 0..frames {
                     for c in 0..CHANNELS {
-                        lights[(c * b + k) * frames + t] = env.rgb[(d * frames + t) * CHANNELS + c];
+                        lights[(c * b + k) * frames + t] =
+                            env.rgb[(d * frames + t) * CHANNELS + c] * factors[d];
                     }
                 }
             }

@@ -27,7 +27,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, bail, ensure as check};
-use glam::Vec3;
 use iai_io::picture::ExrPrecision;
 use iai_io::{Channels, EnvMap, IaiHeader, IaiWriter, Image, Mask, SampleType};
 use relight::{Grid, Progress, SphereGrid};
@@ -45,10 +44,11 @@ pub(crate) use keys::material_json;
 use keys::{control_name, control_params, env_params, iai_name, iai_params, lighting_keys};
 use scenes::Scenes;
 
-use crate::control::EnvSamples;
+use crate::control::{ControlDirections, EnvSamples};
 use crate::directions::{fibonacci_sphere, grid_label, texel_directions};
 use crate::env::{self, Sequence};
 use crate::hash::dataset_key;
+use crate::importance::{self, Importance};
 use crate::progress::Bars;
 use crate::scene::{Material, Scene};
 use crate::transport::Capture;
@@ -186,7 +186,9 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
 
     // Controls.
     let mut controls = Vec::new();
-    let mut env_samples: BTreeMap<usize, EnvSamples> = BTreeMap::new();
+    // Each (D, refinement) pair's directions and radiance are computed once and shared by the scenes.
+    let mut env_samples: BTreeMap<(usize, String), (ControlDirections, EnvSamples)> =
+        BTreeMap::new();
     for spec in &config.controls {
         let si = scenes.get(&spec.scene, &config.data_dir)?;
         let scene = &scenes.loaded[si].1;
@@ -198,9 +200,10 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
         let cached = !config.fresh && is_complete(&dir);
         if !cached {
             let build = Build::start(out, name, params, key)?;
-            let dense = fibonacci_sphere(spec.dense);
+            let set_key = (spec.dense, format!("{:?}", spec.importance));
             let mut env_stage = None;
-            if let std::collections::btree_map::Entry::Vacant(entry) = env_samples.entry(spec.dense)
+            if let std::collections::btree_map::Entry::Vacant(entry) =
+                env_samples.entry(set_key.clone())
             {
                 // Maps not loaded in this run (a cached env folder) are read from their files: the
                 // shipped ones, and the synthetic ones as written (f32 EXR, lossless).
@@ -215,22 +218,44 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
                     .zip(&config.lightings)
                     .map(|(m, l)| (m.as_ref().expect("loaded above"), l))
                     .collect();
-                let samples = env::cell_radiance(
-                    &dense,
-                    &pairs,
-                    config.cell_samples,
-                    &mut bars.stage("env cell averages", "dirs"),
-                )?;
-                env_stage = Some(start.elapsed().as_secs_f64());
-                entry.insert(samples);
+                let set = match &spec.importance {
+                    None => {
+                        let dense = fibonacci_sphere(spec.dense);
+                        let samples = env::cell_radiance(
+                            &dense,
+                            &pairs,
+                            config.cell_samples,
+                            &mut bars.stage("env cell averages", "dirs"),
+                        )?;
+                        (ControlDirections::uniform(&dense), samples)
+                    }
+                    Some(importance) => importance::control_samples(
+                        spec.dense,
+                        Some(importance),
+                        &pairs,
+                        config.cell_samples,
+                        &mut bars.stage("importance-sampled leaves", "cells"),
+                    )?,
+                };
+                let stage = match &spec.importance {
+                    None => format!("env cell averages (D = {})", spec.dense),
+                    Some(_) => format!(
+                        "importance-sampled leaves ({} of {} base cells split, {} directions)",
+                        set.0.refined(),
+                        6 * importance::base_resolution(spec.dense).pow(2),
+                        set.0.len()
+                    ),
+                };
+                env_stage = Some((stage, start.elapsed().as_secs_f64()));
+                entry.insert(set);
             }
-            let samples = &env_samples[&spec.dense];
+            let (dense, samples) = &env_samples[&set_key];
             let scene_label = scenes.loaded[si].1.name.clone();
             let capture = scenes.capture(si, config.resolution)?;
             stages.extend(render_control_set(
                 capture,
                 &scene_label,
-                &dense,
+                dense,
                 samples,
                 &config.lightings,
                 env_stage,
@@ -245,9 +270,16 @@ pub fn ensure(config: &CaptureConfig, bars: Bars) -> anyhow::Result<Datasets> {
             .iter()
             .map(|l| (0..l.frames).map(|t| dir.join(frame_file(&l.name, t))).collect())
             .collect();
+        // Older manifests (uniform controls) have no "directions": D.
+        let directions = files::read_manifest(&dir)
+            .ok()
+            .and_then(|m| m["details"]["directions"].as_u64())
+            .map_or(spec.dense, |d| d as usize);
         controls.push(ControlDataset {
             scene: scene_name,
             dense: spec.dense,
+            importance: spec.importance,
+            directions,
             dir,
             mask,
             frames,
@@ -370,16 +402,16 @@ fn capture_iai(
 fn render_control_set(
     capture: &Capture,
     scene_name: &str,
-    dense: &[Vec3],
+    dense: &ControlDirections,
     samples: &EnvSamples,
     lightings: &[Sequence],
-    env_seconds: Option<f64>,
+    env_stage: Option<(String, f64)>,
     mut build: Build,
     repo_root: &Path,
     bars: Bars,
 ) -> anyhow::Result<Vec<StageReport>> {
-    if let Some(s) = env_seconds {
-        build.stage(&format!("env cell averages (D = {})", dense.len()), s, 0);
+    if let Some((stage, s)) = env_stage {
+        build.stage(&stage, s, 0);
     }
     let (frames, stats) = capture.render_controls(
         dense,
@@ -387,7 +419,7 @@ fn render_control_set(
         &mut bars.stage(&format!("{scene_name} control"), "dirs"),
     )?;
     build.stage(
-        &format!("{scene_name} control transport (D = {})", dense.len()),
+        &format!("{scene_name} control transport ({} directions)", dense.len()),
         stats.transport.seconds,
         stats.transport.rays,
     );
@@ -426,6 +458,8 @@ fn render_control_set(
     let details = json!({
         "covered_pixels": mask.covered_count(),
         "lit_dense_directions": stats.transport.directions,
+        "directions": dense.len(),
+        "refined_cells": dense.refined(),
         "frames": total,
         "gemm_gflop": stats.gemm_flops / 1e9,
         "gemm_gflop_per_second": if stats.gemm_seconds > 0.0 { stats.gemm_flops / stats.gemm_seconds / 1e9 } else { 0.0 },
@@ -464,11 +498,16 @@ fn write_index(d: &Datasets) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests;
 
-/// The control-convergence check's images (issue 14): `scene` at `resolution`² pixels, lit by `lightings`
-/// (each a sequence whose frames are the ones to check), rendered once per direction count of `dense_counts`
-/// over the spherical-Fibonacci lattice of that many directions, each cell-averaged as the run's controls are.
-/// Small images, so nothing is cached. Returns the scene's name and, per direction count, the frames of every
-/// lighting in order (covered pixels × 3, covered-pixel order).
+/// One control of the convergence check: its frames (each covered pixels × 3) and its number of directions.
+pub type ConvergenceControl = (Vec<Vec<f32>>, usize);
+
+/// The control-convergence check's images (issues 14 and 19): `scene` at `resolution`² pixels, lit by
+/// `lightings` (each a sequence whose frames are the ones to check), rendered once per control of `controls`
+/// (D and refinement, as [`ControlSpec`] has them): the spherical-Fibonacci lattice of D directions, or the
+/// partition refined as the run's is (by every frame of every lighting of `config`), each cell- or
+/// leaf-averaged as the run's controls are. Small images, so nothing is cached. Returns the scene's name and,
+/// per control, the frames of every lighting in order (covered pixels × 3, covered-pixel order) with the
+/// control's number of directions.
 ///
 /// # Errors
 /// If the scene or a map cannot be loaded, or a control fails.
@@ -476,34 +515,58 @@ pub fn convergence_controls(
     config: &CaptureConfig,
     scene: &crate::scene::SceneKind,
     resolution: u32,
-    dense_counts: &[usize],
+    controls: &[(usize, Option<Importance>)],
     lightings: &[Sequence],
     bars: Bars,
-) -> anyhow::Result<(String, Vec<Vec<Vec<f32>>>)> {
+) -> anyhow::Result<(String, Vec<ConvergenceControl>)> {
     let mut scenes = Scenes { loaded: Vec::new() };
     let si = scenes.get(scene, &config.data_dir)?;
     let label = scenes.loaded[si].1.name.clone();
-    let maps = lightings
-        .iter()
-        .map(|l| Ok(l.env.load(&config.data_dir)?.map))
-        .collect::<anyhow::Result<Vec<EnvMap>>>()?;
+    let load = |ls: &[Sequence]| {
+        ls.iter()
+            .map(|l| Ok(l.env.load(&config.data_dir)?.map))
+            .collect::<anyhow::Result<Vec<EnvMap>>>()
+    };
+    let maps = load(lightings)?;
     let pairs: Vec<(&EnvMap, &Sequence)> = maps.iter().zip(lightings).collect();
+    let all_maps =
+        if controls.iter().any(|c| c.1.is_some()) { load(&config.lightings)? } else { Vec::new() };
+    let all_pairs: Vec<(&EnvMap, &Sequence)> = all_maps.iter().zip(&config.lightings).collect();
     let capture = scenes.capture(si, resolution)?;
-    let mut out = Vec::with_capacity(dense_counts.len());
-    for &d in dense_counts {
-        let dense = fibonacci_sphere(d);
-        let samples = env::cell_radiance(
-            &dense,
-            &pairs,
-            config.cell_samples,
-            &mut bars.stage(&format!("{label} convergence cells (D = {d})"), "dirs"),
-        )?;
+    let mut out = Vec::with_capacity(controls.len());
+    for (d, importance) in controls {
+        let (directions, samples) = match importance {
+            None => {
+                let dense = fibonacci_sphere(*d);
+                let samples = env::cell_radiance(
+                    &dense,
+                    &pairs,
+                    config.cell_samples,
+                    &mut bars.stage(&format!("{label} convergence cells (D = {d})"), "dirs"),
+                )?;
+                (ControlDirections::uniform(&dense), samples)
+            }
+            Some(importance) => importance::control_samples_lit_by(
+                *d,
+                Some(importance),
+                &all_pairs,
+                &pairs,
+                config.cell_samples,
+                &mut bars.stage(&format!("{label} convergence leaves (D = {d})"), "cells"),
+            )?,
+        };
         let (frames, _) = capture.render_controls(
-            &dense,
+            &directions,
             &samples,
-            &mut bars.stage(&format!("{label} convergence control (D = {d})"), "dirs"),
+            &mut bars.stage(
+                &format!("{label} convergence control ({} directions)", directions.len()),
+                "dirs",
+            ),
         )?;
-        out.push((0..frames.frames()).map(|t| frames.frame(t).to_vec()).collect());
+        out.push((
+            (0..frames.frames()).map(|t| frames.frame(t).to_vec()).collect(),
+            directions.len(),
+        ));
     }
     Ok((label, out))
 }

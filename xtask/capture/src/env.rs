@@ -288,10 +288,10 @@ pub(crate) fn cell_pattern(
 }
 
 /// SplitMix64 (Steele, Lea, Flood 2014): a tiny seeded generator for the fixed cell jitter.
-struct SplitMix64(u64);
+pub(crate) struct SplitMix64(pub(crate) u64);
 
 impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
+    pub(crate) fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -300,7 +300,7 @@ impl SplitMix64 {
     }
 
     /// Uniform in [0, 1) with 53 random bits.
-    fn next_f64(&mut self) -> f64 {
+    pub(crate) fn next_f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
@@ -355,6 +355,45 @@ fn cell_average(
     out: &mut [f32],
 ) {
     let pattern = cell_pattern(dir, d, cell, samples);
+    pattern_average(&pattern, lightings, tables, out);
+}
+
+/// Lookups of the lightings of a control, for averaging the radiance over any set of sample directions
+/// (the importance-sampled controls' leaves, `importance`).
+pub(crate) struct Lightings<'a> {
+    lightings: &'a [(&'a EnvMap, &'a Sequence)],
+    tables: Vec<Option<LatLongTable<'a>>>,
+    frames: usize,
+}
+
+impl<'a> Lightings<'a> {
+    /// Prepares `lightings` (their frames concatenated in order, lighting 0's first).
+    pub(crate) fn new(lightings: &'a [(&'a EnvMap, &'a Sequence)]) -> Self {
+        let tables = lightings.iter().map(|(map, _)| LatLongTable::new(map)).collect();
+        let frames = lightings.iter().map(|(_, seq)| seq.frames).sum();
+        Self { lightings, tables, frames }
+    }
+
+    /// Total number of frames.
+    pub(crate) fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// The mean radiance over the unit directions `pattern` in every frame, into `out` (`frames × 3`).
+    pub(crate) fn average(&self, pattern: &[DVec3], out: &mut [f32]) {
+        pattern_average(pattern, self.lightings, &self.tables, out);
+    }
+}
+
+/// The mean of the lightings' radiance over the unit directions `pattern` for every frame of every lighting,
+/// into `out` (`frames × 3`, lighting 0's frames first).
+fn pattern_average(
+    pattern: &[DVec3],
+    lightings: &[(&EnvMap, &Sequence)],
+    tables: &[Option<LatLongTable<'_>>],
+    out: &mut [f32],
+) {
+    let samples = pattern.len();
     let mut positions = Vec::with_capacity(samples);
     let mut t0 = 0;
     for ((map, seq), table) in lightings.iter().zip(tables) {
@@ -382,7 +421,7 @@ fn cell_average(
                 for (t, px) in out.chunks_exact_mut(3).enumerate() {
                     let orientation = seq.orientation(t);
                     let mut sum = [0.0f64; 3];
-                    for s in &pattern {
+                    for s in pattern {
                         let l = map.radiance(orientation.to_map(s.to_array()));
                         for c in 0..3 {
                             sum[c] += f64::from(l[c]);

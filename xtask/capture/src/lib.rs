@@ -47,6 +47,7 @@ mod datasets;
 mod directions;
 mod env;
 mod hash;
+mod importance;
 mod mesh;
 mod progress;
 mod scene;
@@ -60,12 +61,14 @@ mod test_support;
 
 pub use bench::{BenchOptions, run as bench};
 pub use datasets::{
-    CaptureConfig, ControlDataset, ControlSpec, Datasets, IaiDataset, IaiSpec, LightingData,
-    PLACEMENT_SEQUENCES, Scale, StageReport, convergence_controls, ensure, git_revision,
+    CaptureConfig, ControlDataset, ControlSpec, ConvergenceControl, Datasets, IaiDataset, IaiSpec,
+    LightingData, PLACEMENT_SEQUENCES, Scale, StageReport, convergence_controls, ensure,
+    git_revision,
 };
 pub use directions::{DENSE_FULL, DENSE_QUICK, grid_label};
 pub use env::{EnvSpec, MapStats, Sequence, map_stats, read_map};
 pub use hash::dataset_key;
+pub use importance::Importance;
 pub use mesh::UpAxis;
 pub use progress::{Bar, Bars};
 pub use scene::SceneKind;

@@ -13,7 +13,7 @@ use super::method::{Method, basis_label, scheme_label};
 use super::outcome::PaperOutcome;
 use super::params::{command, cpu_model, utc_now};
 use super::samples::{AREA, Choice, Key, Metric, Results};
-use super::tables::{control_error, control_estimates, convergence_means};
+use super::tables::{Convergence, control_error, control_estimates, convergence_means};
 use super::tables::{headline_table, headline_table_for, spread_cells};
 
 /// The report of a run.
@@ -770,15 +770,45 @@ fn coarse_floor_on_frames(
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// One row per setting: the convergence check's eq. 16 of the D and 4D controls against 16D.
+/// One row per setting: the convergence check's eq. 16 of the D, 4D and importance-sampled controls against
+/// the uniform 16D.
 fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
-    let mut t = Table::new(["setting", "D against 16D", "4D against 16D", "ratio"]);
-    for (scene, seq, d, d4) in convergence_means(cfg, r) {
+    let mut t = Table::new([
+        "setting",
+        "D against 16D",
+        "4D against 16D",
+        "ratio",
+        "importance-sampled against 16D",
+        "its directions / D",
+        "D's error / its error",
+    ]);
+    let dense = |scene: &str| {
+        cfg.capture
+            .controls
+            .iter()
+            .find(|c| match c.scene {
+                capture::SceneKind::Teapot { .. } => scene == "teapot",
+                capture::SceneKind::Bunny => scene == "bunny",
+                capture::SceneKind::Obj { .. } => false,
+            })
+            .map(|c| c.dense)
+    };
+    for c in convergence_means(cfg, r) {
+        let (is, cost, gain) = match (c.importance, dense(c.scene)) {
+            (Some((v, n)), Some(d)) => {
+                (Cell::num(v, 2), Cell::num(n as f64 / d as f64, 2), Cell::num(c.d / v, 2))
+            }
+            (Some((v, _)), None) => (Cell::num(v, 2), Cell::empty(), Cell::num(c.d / v, 2)),
+            _ => (Cell::empty(), Cell::empty(), Cell::empty()),
+        };
         t.row([
-            Cell::text(setting_name(scene, seq)),
-            Cell::num(d, 2),
-            Cell::num(d4, 2),
-            Cell::num(d / d4, 2),
+            Cell::text(setting_name(c.scene, c.seq)),
+            Cell::num(c.d, 2),
+            Cell::num(c.d4, 2),
+            Cell::num(c.d / c.d4, 2),
+            is,
+            cost,
+            gain,
         ]);
     }
     t
@@ -791,23 +821,36 @@ pub(super) fn convergence_sentence(cfg: &PaperConfig, r: &Results) -> String {
     if means.is_empty() {
         return "The convergence check was not run.".to_owned();
     }
-    let converge = means.iter().filter(|m| m.3 < m.2).count();
+    let converge = means.iter().filter(|m| m.d4 < m.d).count();
     let (mut pass, mut floors) = (0, 0);
-    for &(scene, seq, d, _) in &means {
+    for c in &means {
+        let run = c.importance.map_or(c.d, |i| i.0);
         for method in [Method::IsoSw, Method::Csw] {
-            if let Some(f) = r.floor(scene, seq, method, cfg.n, cfg.coefficient_count()) {
+            if let Some(f) = r.floor(c.scene, c.seq, method, cfg.n, cfg.coefficient_count()) {
                 floors += 1;
-                if f >= 10.0 * d {
+                if f >= 10.0 * run {
                     pass += 1;
                 }
             }
         }
     }
-    format!(
-        "The 4D control is closer to the 16D one than the D control is in {converge} of {} settings; {pass} of {floors} floors at N = {} are at least 10× the D control's distance to 16D.",
-        means.len(),
+    let importance: Vec<&Convergence> = means.iter().filter(|m| m.importance.is_some()).collect();
+    let mut text = format!(
+        "The 4D control is closer to the 16D one than the D control is in {converge} of {} settings",
+        means.len()
+    );
+    if !importance.is_empty() {
+        let better = importance.iter().filter(|m| m.importance.is_some_and(|i| i.0 < m.d)).count();
+        text.push_str(&format!(
+            "; the run's importance-sampled control is closer to it than the uniform D control is in {better} of {}",
+            importance.len()
+        ));
+    }
+    text.push_str(&format!(
+        "; {pass} of {floors} floors at N = {} are at least 10× the run's control's distance to 16D.",
         cfg.n
-    )
+    ));
+    text
 }
 
 /// One row per setting: its triangulation estimates.

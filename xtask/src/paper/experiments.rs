@@ -312,9 +312,11 @@ pub(crate) const CONVERGENCE_RESOLUTION: u32 = 32;
 /// Frames of each lighting sequence in the control-convergence check (spread evenly over the sequence).
 pub(crate) const CONVERGENCE_FRAMES: usize = 4;
 
-/// The control-convergence check (issue 14): each scene's control at D directions (the run's), 4D and 16D, at
-/// [`CONVERGENCE_RESOLUTION`]² pixels, lit by [`CONVERGENCE_FRAMES`] frames of each lighting sequence; eq. 16 of
-/// the D and 4D controls against the 16D one ([`Metric::ControlConvergence`], count 1 and 4).
+/// The control-convergence check (issues 14 and 19): each scene's uniform control at D directions (the run's
+/// D), 4D and 16D, and the run's importance-sampled control if it has one, at [`CONVERGENCE_RESOLUTION`]²
+/// pixels, lit by [`CONVERGENCE_FRAMES`] frames of each lighting sequence; eq. 16 of the D and 4D controls
+/// against the 16D one ([`Metric::ControlConvergence`], count 1 and 4) and of the importance-sampled one
+/// ([`Metric::ControlConvergenceImportance`], count its number of directions).
 ///
 /// # Errors
 /// Capture errors.
@@ -342,28 +344,33 @@ pub(crate) fn control_convergence(
     let sequences: Vec<capture::Sequence> = seqs.iter().map(|s| s.1.clone()).collect();
     let mut out = Vec::new();
     for spec in &cfg.capture.controls {
-        let counts = [spec.dense, 4 * spec.dense, 16 * spec.dense];
+        let mut controls =
+            vec![(spec.dense, None), (4 * spec.dense, None), (16 * spec.dense, None)];
+        if let Some(importance) = spec.importance {
+            controls.push((spec.dense, Some(importance)));
+        }
         let (scene, images) = capture::convergence_controls(
             &cfg.capture,
             &spec.scene,
             resolution,
-            &counts,
+            &controls,
             &sequences,
             bars,
         )?;
-        let reference = &images[2];
-        for (k, set) in [(1, &images[0]), (4, &images[1])] {
+        let reference = &images[2].0;
+        let mut sets = vec![
+            (Metric::ControlConvergence, 1, &images[0].0),
+            (Metric::ControlConvergence, 4, &images[1].0),
+        ];
+        if let Some((set, directions)) = images.get(3) {
+            sets.push((Metric::ControlConvergenceImportance, *directions, set));
+        }
+        for (metric, k, set) in sets {
             let mut index = 0;
             for (stride, seq) in &seqs {
                 for j in 0..seq.frames {
-                    let key = Key::new(
-                        &scene,
-                        &seq.name,
-                        Method::BruteForce,
-                        cfg.n,
-                        Choice::All,
-                        Metric::ControlConvergence,
-                    );
+                    let key =
+                        Key::new(&scene, &seq.name, Method::BruteForce, cfg.n, Choice::All, metric);
                     let value = image_error(&set[index], &reference[index])?;
                     out.push(Sample { key, count: k, frame: j * stride, value });
                     index += 1;

@@ -27,6 +27,10 @@ pub(crate) enum Metric {
     /// The control-convergence check: eq. 16 of a small-image control at k·D directions against one at 16·D,
     /// k the sample's count (1 or 4; key: [`Method::BruteForce`], the main N, [`Choice::All`]).
     ControlConvergence,
+    /// The same for the run's importance-sampled control (issue 19: its base partition standing in for D
+    /// directions, refined as the run's is) against the uniform 16·D; the sample's count is its number of
+    /// directions (key as [`Metric::ControlConvergence`]).
+    ControlConvergenceImportance,
     /// Eq. 16 with the frame's bright texels relit as interpolated directional lights (`bright`): at count M
     /// (choice all) the rest by brute force, at the main count (area-weighted) the rest's top terms.
     ImageBright,
@@ -39,7 +43,7 @@ pub(crate) enum Metric {
 
 impl Metric {
     /// Every metric (what `results.csv` can hold).
-    pub(crate) const ALL: [Metric; 10] = [
+    pub(crate) const ALL: [Metric; 11] = [
         Metric::LightingGrid,
         Metric::LightingDense,
         Metric::Image,
@@ -47,6 +51,7 @@ impl Metric {
         Metric::ControlByGrids,
         Metric::ControlByResolution,
         Metric::ControlConvergence,
+        Metric::ControlConvergenceImportance,
         Metric::ImageBright,
         Metric::ImageBrightPlain,
         Metric::BrightTexels,
@@ -62,6 +67,7 @@ impl Metric {
             Metric::ControlByGrids => "control_error_grids",
             Metric::ControlByResolution => "control_error_resolutions",
             Metric::ControlConvergence => "control_convergence",
+            Metric::ControlConvergenceImportance => "control_convergence_importance",
             Metric::ImageBright => "eq16_image_bright_interpolated",
             Metric::ImageBrightPlain => "eq16_image_plain_matched_reads",
             Metric::BrightTexels => "bright_texels",

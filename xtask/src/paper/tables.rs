@@ -90,9 +90,27 @@ pub(crate) fn control_estimates(
     seq: &str,
 ) -> Vec<(String, f64)> {
     let mut out = Vec::new();
+    // The run's control: importance-sampled where the check rendered one, else the uniform D lattice.
+    let importance = Key::new(
+        scene,
+        seq,
+        Method::BruteForce,
+        cfg.n,
+        Choice::All,
+        Metric::ControlConvergenceImportance,
+    );
     let convergence =
         Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, Metric::ControlConvergence);
-    if let Some(v) = r.mean(&convergence, 1) {
+    if let Some(directions) = r.of(&importance).next().map(|s| s.count) {
+        if let Some(v) = r.mean(&importance, directions) {
+            out.push((
+                format!(
+                    "importance-sampled ({directions} directions) against uniform 16D at the convergence check's size"
+                ),
+                v,
+            ));
+        }
+    } else if let Some(v) = r.mean(&convergence, 1) {
         out.push(("D against 16D at the convergence check's size".to_owned(), v));
     }
     for n in [cfg.n, cfg.n_fine] {
@@ -112,19 +130,31 @@ pub(crate) fn control_estimates(
     out
 }
 
-/// The convergence check's means per setting: (scene, lighting, eq. 16 of the D control against 16D, of the 4D
-/// control against 16D), for the settings it measured.
-pub(crate) fn convergence_means(
-    cfg: &PaperConfig,
-    r: &Results,
-) -> Vec<(&'static str, &'static str, f64, f64)> {
+/// One setting's convergence check: eq. 16 against the uniform 16D control.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Convergence {
+    pub(crate) scene: &'static str,
+    pub(crate) seq: &'static str,
+    /// The uniform D control's.
+    pub(crate) d: f64,
+    /// The uniform 4D control's.
+    pub(crate) d4: f64,
+    /// The run's importance-sampled control's, with its number of directions (if the run has one).
+    pub(crate) importance: Option<(f64, usize)>,
+}
+
+/// The convergence check's means per setting, for the settings it measured.
+pub(crate) fn convergence_means(cfg: &PaperConfig, r: &Results) -> Vec<Convergence> {
     let mut out = Vec::new();
     for scene in SCENES {
         for seq in SEQUENCES {
-            let metric = Metric::ControlConvergence;
-            let key = Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
-            if let (Some(d), Some(d4)) = (r.mean(&key, 1), r.mean(&key, 4)) {
-                out.push((scene, seq, d, d4));
+            let key = |metric| Key::new(scene, seq, Method::BruteForce, cfg.n, Choice::All, metric);
+            let uniform = key(Metric::ControlConvergence);
+            let is = key(Metric::ControlConvergenceImportance);
+            let importance =
+                r.of(&is).next().map(|s| s.count).and_then(|n| r.mean(&is, n).map(|v| (v, n)));
+            if let (Some(d), Some(d4)) = (r.mean(&uniform, 1), r.mean(&uniform, 4)) {
+                out.push(Convergence { scene, seq, d, d4, importance });
             }
         }
     }

@@ -19,7 +19,9 @@ fn accumulator_matches_the_direct_sum() {
     let env =
         EnvSamples::from_fn(&dense, 3, |_, _| Vec3::new(r.random(), r.random(), r.random()) * 4.0)
             .unwrap();
-    let (frames, stats) = capture.render_controls(&dense, &env, &mut NoProgress).unwrap();
+    let (frames, stats) = capture
+        .render_controls(&ControlDirections::uniform(&dense), &env, &mut NoProgress)
+        .unwrap();
     assert_eq!(stats.transport.directions, 350);
     let n = capture.image_len();
     let mut direct = vec![0.0f64; 3 * n];
@@ -48,7 +50,15 @@ fn bad_env_shapes_are_errors() {
     assert!(EnvSamples::new(1, 1, vec![f32::NAN, 0.0, 0.0]).is_err());
     let capture = Capture::new(&teapot(4), 8, 8).unwrap();
     let env = EnvSamples::new(2, 1, vec![1.0; 6]).unwrap();
-    assert!(capture.render_controls(&fibonacci_sphere(3), &env, &mut NoProgress).is_err());
+    assert!(
+        capture
+            .render_controls(
+                &ControlDirections::uniform(&fibonacci_sphere(3)),
+                &env,
+                &mut NoProgress
+            )
+            .is_err()
+    );
 }
 
 /// Eq. 3 over a Fibonacci set under a constant unit environment is the ambient-occlusion-weighted
@@ -59,7 +69,9 @@ fn constant_environment_matches_monte_carlo_ambient_occlusion() {
     let capture = Capture::new(&bunny(), 20, 20).unwrap();
     let dense = fibonacci_sphere(20_480);
     let env = EnvSamples::from_fn(&dense, 1, |_, _| Vec3::ONE).unwrap();
-    let (frames, _) = capture.render_controls(&dense, &env, &mut NoProgress).unwrap();
+    let (frames, _) = capture
+        .render_controls(&ControlDirections::uniform(&dense), &env, &mut NoProgress)
+        .unwrap();
     let image = frames.frame(0);
     let Material::Diffuse { albedo: clay } = CLAY else { unreachable!() };
     let mut r = rng(6);

@@ -3,11 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::ensure as check;
+use anyhow::{Context, ensure as check};
 use relight::{Grid, GridKind};
 
 use crate::directions::DENSE_FULL;
 use crate::env::{DEFAULT_CELL_SAMPLES, EnvSpec, Sequence};
+use crate::importance::Importance;
 use crate::mesh::UpAxis;
 use crate::scene::{SceneKind, TEAPOT_TESSELLATION};
 
@@ -40,6 +41,9 @@ pub const PLACEMENT_SEQUENCES: [(&str, f64); 2] =
 pub(crate) const PLACEMENT_FRAMES: usize = 16;
 pub(crate) const PLACEMENT_STEP_DEG: f64 = 22.5;
 
+/// The refinement of the run's controls (`None`: the uniform spherical-Fibonacci lattice).
+pub(crate) const RUN_IMPORTANCE: Option<Importance> = None;
+
 /// One IAI to capture.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IaiSpec {
@@ -54,8 +58,10 @@ pub struct IaiSpec {
 pub struct ControlSpec {
     /// The scene.
     pub scene: SceneKind,
-    /// Number of spherical-Fibonacci directions D.
+    /// Number of spherical-Fibonacci directions D (or, refined, the directions its base partition stands in for).
     pub dense: usize,
+    /// Whether and how a rotated isocube partition's bright cells are refined (`None`: the uniform lattice).
+    pub importance: Option<Importance>,
 }
 
 /// What [`ensure`] makes.
@@ -169,8 +175,8 @@ impl CaptureConfig {
             .collect();
         iais.extend(grids(n_fine).map(|grid| IaiSpec { scene: teapot.clone(), grid }));
         let controls = vec![
-            ControlSpec { scene: teapot, dense: dense_fine },
-            ControlSpec { scene: SceneKind::Bunny, dense },
+            ControlSpec { scene: teapot, dense: dense_fine, importance: RUN_IMPORTANCE },
+            ControlSpec { scene: SceneKind::Bunny, dense, importance: RUN_IMPORTANCE },
         ];
         Self {
             data_dir: repo_root.join("data"),
@@ -201,7 +207,7 @@ impl CaptureConfig {
             .iter()
             .map(|&k| Ok(IaiSpec { scene: scene.clone(), grid: Grid::new(k, n)? }))
             .collect::<anyhow::Result<_>>()?;
-        self.controls = vec![ControlSpec { scene, dense }];
+        self.controls = vec![ControlSpec { scene, dense, importance: RUN_IMPORTANCE }];
         Ok(self)
     }
 
@@ -233,6 +239,9 @@ impl CaptureConfig {
         }
         for c in &self.controls {
             check!(c.dense >= 2, "control of {:?}: D = {} is too small", c.scene, c.dense);
+            if let Some(i) = &c.importance {
+                i.validate().with_context(|| format!("control of {:?}", c.scene))?;
+            }
             check!(!self.lightings.is_empty(), "controls need at least one lighting");
         }
         Ok(())

@@ -124,6 +124,17 @@ pub(crate) fn write_json(path: &Path, value: &Value) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
+/// The `manifest.json` of a complete dataset folder.
+///
+/// # Errors
+/// A missing or unparsable manifest.
+pub(crate) fn read_manifest(dir: &Path) -> anyhow::Result<serde_json::Value> {
+    let path = dir.join("manifest.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
 pub(crate) fn is_complete(dir: &Path) -> bool {
     dir.join("manifest.json").is_file()
 }

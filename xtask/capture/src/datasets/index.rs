@@ -108,8 +108,12 @@ impl LightingData {
 pub struct ControlDataset {
     /// The scene's name.
     pub scene: String,
-    /// Number of dense directions D.
+    /// Number of dense directions D (of the uniform lattice, or that the refined partition's base stands in for).
     pub dense: usize,
+    /// How the base partition was refined (`None`: the uniform spherical-Fibonacci lattice).
+    pub importance: Option<crate::importance::Importance>,
+    /// The control's number of directions (D for a uniform control), from its manifest.
+    pub directions: usize,
     /// The dataset folder.
     pub dir: PathBuf,
     /// The coverage mask (the same as the scene's `.iai` masks at this resolution).

@@ -100,7 +100,7 @@ pub(crate) fn control_params(
     light_keys: &[Value],
     version: u32,
 ) -> anyhow::Result<Value> {
-    Ok(json!({
+    let mut params = json!({
         "kind": "control",
         "capture_version": version,
         "scene": scene_key(&spec.scene, scene, &config.data_dir)?,
@@ -111,7 +111,12 @@ pub(crate) fn control_params(
         "cell_samples": config.cell_samples,
         "lightings": light_keys,
         "background": 0,
-    }))
+    });
+    // Only importance-sampled controls carry the key, so a uniform control's key is what it always was.
+    if let Some(importance) = &spec.importance {
+        params["importance"] = importance.key();
+    }
+    Ok(params)
 }
 
 pub(crate) fn control_name(
@@ -120,5 +125,12 @@ pub(crate) fn control_name(
     scene: &Scene,
     key: &str,
 ) -> String {
-    format!("control-{}-d{}-{}px-{}", scene.name, spec.dense, config.resolution, &key[..16])
+    let lattice = if spec.importance.is_some() { "is" } else { "" };
+    format!(
+        "control-{}-d{}{lattice}-{}px-{}",
+        scene.name,
+        spec.dense,
+        config.resolution,
+        &key[..16]
+    )
 }

@@ -12,6 +12,7 @@ use super::config::STPETER_MAP;
 use super::files::list_files;
 use super::scenes::Scenes;
 use super::*;
+use crate::control::ControlDirections;
 use crate::directions::DENSE_QUICK;
 use crate::env::{EnvSpec, cell_radiance};
 use crate::hash::file_sha256;
@@ -28,7 +29,7 @@ fn tiny(out: &Path) -> CaptureConfig {
         out_dir: out.to_path_buf(),
         resolution: 12,
         iais: GridKind::ALL.map(|k| IaiSpec { scene: TINY_TEAPOT, grid: grid(k, 4) }).to_vec(),
-        controls: vec![ControlSpec { scene: TINY_TEAPOT, dense: 1000 }],
+        controls: vec![ControlSpec { scene: TINY_TEAPOT, dense: 1000, importance: None }],
         lightings: vec![
             Sequence { name: "turn".into(), env: EnvSpec::FaceDisc, frames: 3, step_deg: 40.0 },
             Sequence::still(EnvSpec::Constant { rgb: [1.0, 1.0, 1.0] }),
@@ -45,7 +46,11 @@ fn constant_bunny(out: &Path) -> CaptureConfig {
         iais: GridKind::ALL
             .map(|k| IaiSpec { scene: SceneKind::Bunny, grid: grid(k, 32) })
             .to_vec(),
-        controls: vec![ControlSpec { scene: SceneKind::Bunny, dense: DENSE_QUICK }],
+        controls: vec![ControlSpec {
+            scene: SceneKind::Bunny,
+            dense: DENSE_QUICK,
+            importance: None,
+        }],
         lightings: vec![Sequence::still(EnvSpec::Constant { rgb: [1.0, 1.0, 1.0] })],
         ..tiny(out)
     }
@@ -173,7 +178,9 @@ fn rotated_sequence_frames_equal_the_rotated_maps_control() {
         cell_radiance(&dense, &[(&map, &still)], config.cell_samples, &mut NoProgress).unwrap();
     let scene = Scene::load(&TINY_TEAPOT, &config.data_dir).unwrap();
     let capture = Capture::new(&scene, 12, 12).unwrap();
-    let (direct, _) = capture.render_controls(&dense, &env, &mut NoProgress).unwrap();
+    let (direct, _) = capture
+        .render_controls(&ControlDirections::uniform(&dense), &env, &mut NoProgress)
+        .unwrap();
     let control = datasets.control("teapot").unwrap();
     let stored = control.load_frame("turn", t).unwrap();
     let scale = direct.frame(0).iter().fold(0.0f32, |m, &v| m.max(v));
