@@ -773,15 +773,18 @@ fn coarse_floor_on_frames(
 /// One row per setting: the convergence check's eq. 16 of the D, 4D and importance-sampled controls against
 /// the uniform 16D.
 fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
-    let mut t = Table::new([
-        "setting",
-        "D against 16D",
-        "4D against 16D",
-        "ratio",
-        "importance-sampled against 16D",
-        "its directions / D",
-        "D's error / its error",
-    ]);
+    let means = convergence_means(cfg, r);
+    // The importance-sampled columns only where the run's controls are importance-sampled.
+    let with_importance = means.iter().any(|c| c.importance.is_some());
+    let mut header = vec!["setting", "D against 16D", "4D against 16D", "ratio"];
+    if with_importance {
+        header.extend([
+            "importance-sampled against 16D",
+            "its directions / D",
+            "D's error / its error",
+        ]);
+    }
+    let mut t = Table::new(header);
     let dense = |scene: &str| {
         cfg.capture
             .controls
@@ -793,7 +796,7 @@ fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
             })
             .map(|c| c.dense)
     };
-    for c in convergence_means(cfg, r) {
+    for c in means {
         let (is, cost, gain) = match (c.importance, dense(c.scene)) {
             (Some((v, n)), Some(d)) => {
                 (Cell::num(v, 2), Cell::num(n as f64 / d as f64, 2), Cell::num(c.d / v, 2))
@@ -801,15 +804,16 @@ fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
             (Some((v, _)), None) => (Cell::num(v, 2), Cell::empty(), Cell::num(c.d / v, 2)),
             _ => (Cell::empty(), Cell::empty(), Cell::empty()),
         };
-        t.row([
+        let mut row = vec![
             Cell::text(setting_name(c.scene, c.seq)),
             Cell::num(c.d, 2),
             Cell::num(c.d4, 2),
             Cell::num(c.d / c.d4, 2),
-            is,
-            cost,
-            gain,
-        ]);
+        ];
+        if with_importance {
+            row.extend([is, cost, gain]);
+        }
+        t.row(row);
     }
     t
 }

@@ -162,17 +162,18 @@ fn partitioned(
     (frames.as_slice().to_vec(), stats.transport.directions as f64 / lit_base as f64)
 }
 
-/// Measures the controls at a small size against a uniform control 16× denser (prints; run by hand with
-/// `cargo test -p capture --release --lib importance::tests::measure -- --ignored --nocapture`).
+/// Measures the controls at a small size against a uniform control 16× denser, still, over 4 turns and over
+/// the run's 120 turns (prints the table of xtask/README.md; run by hand with `MEASURE_SIZE=16 MEASURE_D=2048
+/// cargo test -p capture --lib importance::tests::measure -- --ignored --nocapture`).
 #[test]
-#[ignore = "a measurement, minutes in release"]
+#[ignore = "a measurement, about a minute"]
 fn measure() {
     let size: u32 = std::env::var("MEASURE_SIZE").ok().and_then(|s| s.parse().ok()).unwrap_or(16);
     let d: usize = std::env::var("MEASURE_D").ok().and_then(|s| s.parse().ok()).unwrap_or(2048);
     let capture = Capture::new(&teapot(8), size, size).unwrap();
     for env in [EnvSpec::shipped("studio"), EnvSpec::shipped("courtyard")] {
         let map = env.load(&data_dir()).unwrap().map;
-        for (frames, step) in [(1, 0.0), (4, 90.0)] {
+        for (frames, step) in [(1, 0.0), (4, 90.0), (120, 3.0)] {
             let seq = Sequence { name: "s".into(), env: env.clone(), frames, step_deg: step };
             let l = [(&map, &seq)];
             let reference = uniform(&capture, 16 * d, &l, 32);
@@ -180,15 +181,13 @@ fn measure() {
             let u4 = relative_squared(&uniform(&capture, 4 * d, &l, 32), &reference);
             let mut line =
                 format!("{} frames {frames}: uniform D {u:.3e}, 4D {u4:.3e}", env.name());
-            for cell in [32, 256] {
-                let (b, _) = partitioned(&capture, d, None, &l, cell);
-                let b = relative_squared(&b, &reference);
-                let (i, cost) = partitioned(&capture, d, Some(&Importance::DEFAULT), &l, cell);
-                let e = relative_squared(&i, &reference);
-                line.push_str(&format!(
-                    "; {cell} samples: base {b:.3e}, default {e:.3e} ({cost:.2}×)"
-                ));
-            }
+            let (b, _) = partitioned(&capture, d, None, &l, 32);
+            let b = relative_squared(&b, &reference);
+            let (i, cost) = partitioned(&capture, d, Some(&Importance::DEFAULT), &l, 32);
+            let e = relative_squared(&i, &reference);
+            line.push_str(&format!(
+                "; base partition {b:.3e}, importance-sampled {e:.3e} ({cost:.2}×)"
+            ));
             eprintln!("{line}");
         }
     }
