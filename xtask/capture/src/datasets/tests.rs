@@ -495,3 +495,22 @@ fn dataset_names_with(config: &CaptureConfig, version: u32) -> anyhow::Result<Ve
     }
     Ok(names)
 }
+
+/// An importance-sampled control is its own dataset (its refinement in the key and the name), made through
+/// the same path: its manifest records more directions than D, and it is reused from the cache.
+#[test]
+fn importance_sampled_controls_are_datasets_of_their_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let uniform = CaptureConfig { iais: vec![], ..tiny(dir.path()) };
+    let mut refined = uniform.clone();
+    refined.controls[0].importance = Some(crate::importance::Importance::DEFAULT);
+    let names = |c: &CaptureConfig| dataset_names(c).unwrap();
+    assert_ne!(names(&uniform), names(&refined));
+    let made = ensure(&refined, Bars::Hidden).unwrap();
+    let control = made.control("teapot").unwrap();
+    assert!(control.directions > control.dense, "{} directions", control.directions);
+    assert!(control.dir.file_name().unwrap().to_str().unwrap().contains("d1000is-"));
+    let again = ensure(&refined, Bars::Hidden).unwrap();
+    assert!(again.control("teapot").unwrap().cached);
+    assert_eq!(again.control("teapot").unwrap().directions, control.directions);
+}
