@@ -177,16 +177,21 @@ fn measure() {
             let seq = Sequence { name: "s".into(), env: env.clone(), frames, step_deg: step };
             let l = [(&map, &seq)];
             let reference = uniform(&capture, 16 * d, &l, 32);
+            let start = std::time::Instant::now();
             let u = relative_squared(&uniform(&capture, d, &l, 32), &reference);
+            let uniform_seconds = start.elapsed().as_secs_f64();
             let u4 = relative_squared(&uniform(&capture, 4 * d, &l, 32), &reference);
             let mut line =
                 format!("{} frames {frames}: uniform D {u:.3e}, 4D {u4:.3e}", env.name());
             let (b, _) = partitioned(&capture, d, None, &l, 32);
             let b = relative_squared(&b, &reference);
+            let start = std::time::Instant::now();
             let (i, cost) = partitioned(&capture, d, Some(&Importance::DEFAULT), &l, 32);
             let e = relative_squared(&i, &reference);
+            let importance_seconds = start.elapsed().as_secs_f64();
             line.push_str(&format!(
-                "; base partition {b:.3e}, importance-sampled {e:.3e} ({cost:.2}×)"
+                "; base partition {b:.3e}, importance-sampled {e:.3e} ({cost:.2}× the lit directions, \
+                 {importance_seconds:.2} s against the uniform D's {uniform_seconds:.2} s)"
             ));
             eprintln!("{line}");
         }
