@@ -164,12 +164,16 @@ fn partitioned(
 
 /// Measures the controls at a small size against a uniform control 16× denser, still, over 4 turns and over
 /// the run's 120 turns (prints the table of xtask/README.md; run by hand with `MEASURE_SIZE=16 MEASURE_D=2048
-/// cargo test -p capture --lib importance::tests::measure -- --ignored --nocapture`).
+/// cargo test -p capture --lib importance::tests::measure -- --ignored --nocapture`; `MEASURE_BUDGET` sets
+/// the extra directions as a fraction of the lit base cells, 1 by default).
 #[test]
 #[ignore = "a measurement, about a minute"]
 fn measure() {
     let size: u32 = std::env::var("MEASURE_SIZE").ok().and_then(|s| s.parse().ok()).unwrap_or(16);
     let d: usize = std::env::var("MEASURE_D").ok().and_then(|s| s.parse().ok()).unwrap_or(2048);
+    let budget: f64 =
+        std::env::var("MEASURE_BUDGET").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
+    let importance = Importance { budget, ..Importance::DEFAULT };
     let capture = Capture::new(&teapot(8), size, size).unwrap();
     for env in [EnvSpec::shipped("studio"), EnvSpec::shipped("courtyard")] {
         let map = env.load(&data_dir()).unwrap().map;
@@ -186,7 +190,7 @@ fn measure() {
             let (b, _) = partitioned(&capture, d, None, &l, 32);
             let b = relative_squared(&b, &reference);
             let start = std::time::Instant::now();
-            let (i, cost) = partitioned(&capture, d, Some(&Importance::DEFAULT), &l, 32);
+            let (i, cost) = partitioned(&capture, d, Some(&importance), &l, 32);
             let e = relative_squared(&i, &reference);
             let importance_seconds = start.elapsed().as_secs_f64();
             line.push_str(&format!(
