@@ -16,9 +16,12 @@
 //!
 //! **Lighting term.** `∫_leaf L_t dω / Ω_leaf` is the mean of the map over a k×k grid of parameter-square
 //! midpoints of the leaf (k = ⌈√cell_samples⌉; equal-area in the parameter square, so the mean is a quadrature
-//! of the leaf's integral); the transport is evaluated at the leaf's centre. Leaves across the horizon are
-//! never split: their centre-lit mean cancels their neighbours' to first order, as the lattice cells' do
-//! (splitting them breaks that, measured), and the ground blocks what lies below. So the control is `Σ_leaf P(ω_leaf) ∫_leaf L_t dω`, a quadrature
+//! of the leaf's integral); the transport is evaluated at the leaf's centre. **The horizon** is treated
+//! exactly to first order: P is 0 below it (the ground) but not just above it, so a leaf across it takes the
+//! map only over its samples above the horizon (the sum over k²) and is lit from their centroid. With
+//! centre-lit whole-leaf means instead (the lattice's way) the horizon band was most of the remaining error:
+//! over the run's 120 turns of the studio map it was 3.2e-3 against the uniform 16D control, clipped 1.3e-3,
+//! and refined 2.6e-3 against 3.1e-4 (xtask/README.md). Leaves across the horizon are never split. So the control is `Σ_leaf P(ω_leaf) ∫_leaf L_t dω`, a quadrature
 //! of `∫ P L_t dω` exact where P is constant over each leaf.
 
 use std::cmp::Ordering;
@@ -195,17 +198,35 @@ impl Partition {
             .collect()
     }
 
-    /// `∫_leaf L_t dω / Ω_leaf` for every frame into `out` (`frames × 3`): the mean over the leaf's k×k samples;
-    /// all 0 if the leaf's direction is at or below the horizon (the ground blocks it, P = 0). A leaf across
-    /// the horizon keeps its whole mean, as a lattice cell does: the part below the horizon of a leaf lit from
-    /// above it stands in for the part above it of its neighbours lit from below (to first order they cancel).
+    /// The leaf's direction: its centre if all its k×k samples are above the horizon, else the (normalised)
+    /// centroid of those above it, nudged just above the horizon if needed; the centre if none is (a leaf
+    /// wholly below, whose radiance is 0).
+    pub(crate) fn direction(&self, leaf: Leaf, k: usize) -> DVec3 {
+        let all = self.samples(leaf, k);
+        let lit: Vec<DVec3> = all.iter().copied().filter(|s| s.z > 0.0).collect();
+        if lit.is_empty() || lit.len() == all.len() {
+            return self.centre(leaf);
+        }
+        let d = (lit.iter().copied().sum::<DVec3>() / lit.len() as f64).normalize();
+        if d.as_vec3().z > 0.0 { d } else { DVec3::new(d.x, d.y, 1e-6).normalize() }
+    }
+
+    /// `∫_leaf L_t [z > 0] dω / Ω_leaf` for every frame into `out` (`frames × 3`): the sum over the leaf's k×k
+    /// samples above the horizon over k² (the ground blocks the rest, P = 0 there).
     fn average(&self, leaf: Leaf, k: usize, lightings: &Lightings<'_>, out: &mut [f32]) {
         out.fill(0.0);
-        if self.centre(leaf).as_vec3().z <= 0.0 {
+        let all = self.samples(leaf, k);
+        let lit: Vec<DVec3> = all.iter().copied().filter(|s| s.z > 0.0).collect();
+        if lit.is_empty() {
             return;
         }
-        let all = self.samples(leaf, k);
-        lightings.average(&all, out);
+        lightings.average(&lit, out);
+        if lit.len() < all.len() {
+            let keep = lit.len() as f64 / all.len() as f64;
+            for x in out.iter_mut() {
+                *x = (f64::from(*x) * keep) as f32;
+            }
+        }
     }
 
     /// Whether the whole leaf is above the horizon (its corners and edge midpoints; in practice its edges
@@ -264,7 +285,13 @@ pub(crate) fn control_samples(
     let partition = Partition::new(base_resolution(dense));
     let (leaves, rgb, refined) = refine(&partition, importance, lightings, cell_samples, progress)?;
     let frames = Lightings::new(lightings).frames();
-    weighted(&partition, &leaves, refined, EnvSamples::new(leaves.len(), frames, rgb)?)
+    weighted(
+        &partition,
+        &leaves,
+        refined,
+        side_samples(cell_samples),
+        EnvSamples::new(leaves.len(), frames, rgb)?,
+    )
 }
 
 /// The control refined by `importance` under `refine_by` (every frame the run's control serves), lit by
@@ -290,7 +317,13 @@ pub(crate) fn control_samples_lit_by(
     rgb.par_chunks_mut(frames * 3).zip(&leaves).for_each(|(out, &leaf)| {
         partition.average(leaf, k, &table, out);
     });
-    weighted(&partition, &leaves, refined, EnvSamples::new(leaves.len(), frames, rgb)?)
+    weighted(
+        &partition,
+        &leaves,
+        refined,
+        side_samples(cell_samples),
+        EnvSamples::new(leaves.len(), frames, rgb)?,
+    )
 }
 
 /// The weighted directions of `leaves` with their radiance.
@@ -298,9 +331,10 @@ fn weighted(
     partition: &Partition,
     leaves: &[Leaf],
     refined: usize,
+    k: usize,
     env: EnvSamples,
 ) -> anyhow::Result<(ControlDirections, EnvSamples)> {
-    let dirs: Vec<Vec3> = leaves.iter().map(|&l| partition.centre(l).as_vec3()).collect();
+    let dirs: Vec<Vec3> = leaves.iter().map(|&l| partition.direction(l, k).as_vec3()).collect();
     let factors = leaves.iter().map(|&l| Partition::factor(l)).collect();
     let directions =
         ControlDirections::weighted(dirs, factors, partition.base_solid_angle(), refined)?;
@@ -340,7 +374,8 @@ pub(crate) fn refine(
     let mut split = vec![false; arena.len()];
     let mut refined_base = vec![false; base.len()];
     if let Some(importance) = importance {
-        let lit: Vec<bool> = base.iter().map(|&l| partition.centre(l).as_vec3().z > 0.0).collect();
+        let lit: Vec<bool> =
+            base.iter().map(|&l| partition.direction(l, k).as_vec3().z > 0.0).collect();
         let lit_cells = lit.iter().filter(|&&x| x).count().max(1) as f64;
         // Each frame's lit energy, in base-cell units.
         let mut energy = vec![0.0f64; frames];
@@ -394,7 +429,7 @@ pub(crate) fn refine(
                 refined_base[root] = true;
                 for (c, r) in kids {
                     let index = arena.len();
-                    let lit = partition.centre(c).as_vec3().z > 0.0;
+                    let lit = partition.direction(c, k).as_vec3().z > 0.0;
                     let s = share(&r, f64::from(Partition::factor(c)));
                     arena.push((c, root));
                     radiance.push(r);

@@ -41,7 +41,9 @@ pub const PLACEMENT_SEQUENCES: [(&str, f64); 2] =
 pub(crate) const PLACEMENT_FRAMES: usize = 16;
 pub(crate) const PLACEMENT_STEP_DEG: f64 = 22.5;
 
-/// The refinement of the run's controls (`None`: the uniform spherical-Fibonacci lattice).
+/// The refinement of the run's controls (`None`: the uniform spherical-Fibonacci lattice). Still `None`:
+/// `Some(Importance::DEFAULT)` is measured better at small sizes (xtask/README.md) but makes both controls new
+/// datasets (about twice the uniform controls' capture time, once) and has not been through a quick run.
 pub(crate) const RUN_IMPORTANCE: Option<Importance> = None;
 
 /// One IAI to capture.

@@ -63,7 +63,11 @@ fn refinement_follows_the_budget_levels_and_threshold() {
     let seq = Sequence { name: "turn".into(), env, frames: 4, step_deg: 90.0 };
     let l = [(&map, &seq)];
     let partition = Partition::new(base_resolution(2000));
-    let lit = partition.base().iter().filter(|&&c| partition.centre(c).as_vec3().z > 0.0).count();
+    let lit = partition
+        .base()
+        .iter()
+        .filter(|&&c| partition.direction(c, side_samples(4)).as_vec3().z > 0.0)
+        .count();
     for importance in [
         Importance::DEFAULT,
         Importance { budget: 0.1, ..Importance::DEFAULT },
@@ -158,7 +162,11 @@ fn partitioned(
     let (dirs, env) = control_samples(d, importance, lightings, cell, &mut NoProgress).unwrap();
     let (frames, stats) = capture.render_controls(&dirs, &env, &mut NoProgress).unwrap();
     let base = Partition::new(base_resolution(d));
-    let lit_base = base.base().iter().filter(|&&l| base.centre(l).as_vec3().z > 0.0).count();
+    let lit_base = base
+        .base()
+        .iter()
+        .filter(|&&l| base.direction(l, side_samples(cell)).as_vec3().z > 0.0)
+        .count();
     (frames.as_slice().to_vec(), stats.transport.directions as f64 / lit_base as f64)
 }
 
@@ -202,28 +210,33 @@ fn measure() {
     }
 }
 
-/// The convergence law the report relies on, with a stated bound: under compact bright lights (the studio
-/// map, GRACE's stand-in, and a 10° disc 2,500× the sky, each still), the importance-sampled control standing
-/// in for D = 1,024 directions (at most 2× their transport cost) is at least 4× closer (eq. 16) to a uniform
-/// control 16× denser than the uniform D control is (measured: studio 4.5e-4 against 3.2e-3, the disc 2.7e-5
-/// against 1.9e-3).
+/// The convergence law the report relies on, with stated bounds: the importance-sampled control standing in
+/// for D = 1,024 directions (at most 2× their transport cost) against a uniform control 16× denser, eq. 16 over
+/// every frame, is at least 4× closer than the uniform D control under compact bright lights (the studio map,
+/// GRACE's stand-in, still and over the run's 120 turns of 3°; a 10° disc 2,500× the sky, still) and at least
+/// 2× closer under the courtyard (ST. PETER's) over the 120 turns.
 #[test]
 fn importance_sampling_converges_towards_a_much_denser_uniform_control() {
     let capture = Capture::new(&teapot(4), 16, 16).unwrap();
     let d = 1024;
-    for env in [EnvSpec::shipped("studio"), EnvSpec::LatitudeDisc { latitude_deg: 35.0 }] {
+    for (env, frames, bound) in [
+        (EnvSpec::shipped("studio"), 1, 0.25),
+        (EnvSpec::shipped("studio"), 120, 0.25),
+        (EnvSpec::LatitudeDisc { latitude_deg: 35.0 }, 1, 0.25),
+        (EnvSpec::shipped("courtyard"), 120, 0.5),
+    ] {
         let map = env.load(&data_dir()).unwrap().map;
-        let still = Sequence::still(env.clone());
-        let l = [(&map, &still)];
+        let seq = Sequence { name: "s".into(), env: env.clone(), frames, step_deg: 3.0 };
+        let l = [(&map, &seq)];
         let reference = uniform(&capture, 16 * d, &l, 32);
         let e_uniform = relative_squared(&uniform(&capture, d, &l, 32), &reference);
         let (is, cost) = partitioned(&capture, d, Some(&Importance::DEFAULT), &l, 32);
         let e_importance = relative_squared(&is, &reference);
         eprintln!(
-            "{}: uniform D {e_uniform:.3e}, importance-sampled {e_importance:.3e} at {cost:.2}× the lit directions",
+            "{} ({frames} frames): uniform D {e_uniform:.3e}, importance-sampled {e_importance:.3e} at {cost:.2}× the lit directions",
             env.name()
         );
         assert!(cost <= 2.0 + 1e-9, "cost {cost}");
-        assert!(e_importance <= 0.25 * e_uniform, "{}: {e_importance} vs {e_uniform}", env.name());
+        assert!(e_importance <= bound * e_uniform, "{}: {e_importance} vs {e_uniform}", env.name());
     }
 }
