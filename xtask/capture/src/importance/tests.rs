@@ -240,3 +240,33 @@ fn importance_sampling_converges_towards_a_much_denser_uniform_control() {
         assert!(e_importance <= bound * e_uniform, "{}: {e_importance} vs {e_uniform}", env.name());
     }
 }
+
+/// Times the refinement at the run's D = 81,920 under both paper maps over 120 turns each (prints; run by hand
+/// with `cargo test -p capture --lib importance::tests::time_the_run_refinement -- --ignored --nocapture`).
+#[test]
+#[ignore = "a measurement"]
+fn time_the_run_refinement() {
+    let maps: Vec<(EnvMap, Sequence)> = ["studio", "courtyard"]
+        .into_iter()
+        .map(|name| {
+            let env = EnvSpec::shipped(name);
+            let map = env.load(&data_dir()).unwrap().map;
+            (map, Sequence { name: name.into(), env, frames: 120, step_deg: 3.0 })
+        })
+        .collect();
+    let l: Vec<(&EnvMap, &Sequence)> = maps.iter().map(|(m, s)| (m, s)).collect();
+    let dense = crate::directions::DENSE_FULL;
+    let start = std::time::Instant::now();
+    let (dirs, _) =
+        control_samples(dense, Some(&Importance::DEFAULT), &l, 32, &mut NoProgress).unwrap();
+    let refined = start.elapsed().as_secs_f64();
+    let start = std::time::Instant::now();
+    let _ = cell_radiance(&fibonacci_sphere(dense), &l, 32, &mut NoProgress).unwrap();
+    let uniform = start.elapsed().as_secs_f64();
+    let lit = dirs.directions().iter().filter(|d| d.z > 0.0).count();
+    eprintln!(
+        "D = {dense}: {} directions ({lit} lit, {} base cells split) in {refined:.1} s; the uniform cell averages {uniform:.1} s",
+        dirs.len(),
+        dirs.refined()
+    );
+}
