@@ -173,7 +173,7 @@ pub(crate) fn report_text(
             .table(&triangulation_table(cfg, r))
             .subheading("Does the control converge?")
             .paragraph(format!(
-                "Each scene's control rendered again at {0}×{0} pixels with its D directions, 4D and 16D (spherical Fibonacci lattices, cell-averaged as the run's controls are), lit by {1} frames of each sequence spread over it: eq. 16 of the D and 4D controls against the 16D one, mean over those frames. The first column is one of the estimates the floor rule above uses.",
+                "Each scene's control rendered again at {0}×{0} pixels with its D directions, 4D and 16D (spherical Fibonacci lattices, cell-averaged as the run's controls are), and, where the run's control is importance-sampled (a rotated isocube partition with its bright cells split into exact quarters, refined by every frame of the run), that control too, lit by {1} frames of each sequence spread over it: eq. 16 of each against the uniform 16D one, mean over those frames. The run's control's column (importance-sampled where there is one, else D) is one of the estimates the floor rule above uses.",
                 super::experiments::CONVERGENCE_RESOLUTION.min(cfg.capture.resolution),
                 super::experiments::CONVERGENCE_FRAMES
             ))
