@@ -13,7 +13,7 @@ use super::method::{Method, basis_label, scheme_label};
 use super::outcome::PaperOutcome;
 use super::params::{command, cpu_model, utc_now};
 use super::samples::{AREA, Choice, Key, Metric, Results};
-use super::tables::{control_error, control_estimates, convergence_means};
+use super::tables::{Convergence, control_error, control_estimates, convergence_means};
 use super::tables::{headline_table, headline_table_for, spread_cells};
 
 /// The report of a run.
@@ -173,7 +173,7 @@ pub(crate) fn report_text(
             .table(&triangulation_table(cfg, r))
             .subheading("Does the control converge?")
             .paragraph(format!(
-                "Each scene's control rendered again at {0}×{0} pixels with its D directions, 4D and 16D (spherical Fibonacci lattices, cell-averaged as the run's controls are), lit by {1} frames of each sequence spread over it: eq. 16 of the D and 4D controls against the 16D one, mean over those frames. The first column is one of the estimates the floor rule above uses.",
+                "Each scene's control rendered again at {0}×{0} pixels with its D directions, 4D and 16D (spherical Fibonacci lattices, cell-averaged as the run's controls are), and, where the run's control is importance-sampled (a rotated isocube partition with its bright cells split into exact quarters, refined by every frame of the run), that control too, lit by {1} frames of each sequence spread over it: eq. 16 of each against the uniform 16D one, mean over those frames. The run's control's column (importance-sampled where there is one, else D) is one of the estimates the floor rule above uses.",
                 super::experiments::CONVERGENCE_RESOLUTION.min(cfg.capture.resolution),
                 super::experiments::CONVERGENCE_FRAMES
             ))
@@ -771,16 +771,50 @@ fn coarse_floor_on_frames(
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// One row per setting: the convergence check's eq. 16 of the D and 4D controls against 16D.
+/// One row per setting: the convergence check's eq. 16 of the D, 4D and importance-sampled controls against
+/// the uniform 16D.
 fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
-    let mut t = Table::new(["setting", "D against 16D", "4D against 16D", "ratio"]);
-    for (scene, seq, d, d4) in convergence_means(cfg, r) {
-        t.row([
-            Cell::text(setting_name(scene, seq)),
-            Cell::num(d, 2),
-            Cell::num(d4, 2),
-            Cell::num(d / d4, 2),
+    let means = convergence_means(cfg, r);
+    // The importance-sampled columns only where the run's controls are importance-sampled.
+    let with_importance = means.iter().any(|c| c.importance.is_some());
+    let mut header = vec!["setting", "D against 16D", "4D against 16D", "ratio"];
+    if with_importance {
+        header.extend([
+            "importance-sampled against 16D",
+            "its directions / D",
+            "D's error / its error",
         ]);
+    }
+    let mut t = Table::new(header);
+    let dense = |scene: &str| {
+        cfg.capture
+            .controls
+            .iter()
+            .find(|c| match c.scene {
+                capture::SceneKind::Teapot { .. } => scene == "teapot",
+                capture::SceneKind::Bunny => scene == "bunny",
+                capture::SceneKind::Obj { .. } => false,
+            })
+            .map(|c| c.dense)
+    };
+    for c in means {
+        let (is, cost, gain) = match (c.importance, dense(c.scene)) {
+            (Some((v, n)), Some(d)) => {
+                (Cell::num(v, 2), Cell::num(n as f64 / d as f64, 2), Cell::num(c.d / v, 2))
+            }
+            (Some((v, _)), None) => (Cell::num(v, 2), Cell::empty(), Cell::num(c.d / v, 2)),
+            _ => (Cell::empty(), Cell::empty(), Cell::empty()),
+        };
+        let mut row = vec![
+            Cell::text(setting_name(c.scene, c.seq)),
+            Cell::num(c.d, 2),
+            Cell::num(c.d4, 2),
+            Cell::num(c.d / c.d4, 2),
+        ];
+        if with_importance {
+            row.extend([is, cost, gain]);
+        }
+        t.row(row);
     }
     t
 }
@@ -792,23 +826,36 @@ pub(super) fn convergence_sentence(cfg: &PaperConfig, r: &Results) -> String {
     if means.is_empty() {
         return "The convergence check was not run.".to_owned();
     }
-    let converge = means.iter().filter(|m| m.3 < m.2).count();
+    let converge = means.iter().filter(|m| m.d4 < m.d).count();
     let (mut pass, mut floors) = (0, 0);
-    for &(scene, seq, d, _) in &means {
+    for c in &means {
+        let run = c.importance.map_or(c.d, |i| i.0);
         for method in [Method::IsoSw, Method::Csw] {
-            if let Some(f) = r.floor(scene, seq, method, cfg.n, cfg.coefficient_count()) {
+            if let Some(f) = r.floor(c.scene, c.seq, method, cfg.n, cfg.coefficient_count()) {
                 floors += 1;
-                if f >= 10.0 * d {
+                if f >= 10.0 * run {
                     pass += 1;
                 }
             }
         }
     }
-    format!(
-        "The 4D control is closer to the 16D one than the D control is in {converge} of {} settings; {pass} of {floors} floors at N = {} are at least 10× the D control's distance to 16D.",
-        means.len(),
+    let importance: Vec<&Convergence> = means.iter().filter(|m| m.importance.is_some()).collect();
+    let mut text = format!(
+        "The 4D control is closer to the 16D one than the D control is in {converge} of {} settings",
+        means.len()
+    );
+    if !importance.is_empty() {
+        let better = importance.iter().filter(|m| m.importance.is_some_and(|i| i.0 < m.d)).count();
+        text.push_str(&format!(
+            "; the run's importance-sampled control is closer to it than the uniform D control is in {better} of {}",
+            importance.len()
+        ));
+    }
+    text.push_str(&format!(
+        "; {pass} of {floors} floors at N = {} are at least 10× the run's control's distance to 16D.",
         cfg.n
-    )
+    ));
+    text
 }
 
 /// One row per setting: its triangulation estimates.
