@@ -27,6 +27,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, bail, ensure as check};
+use glam::Vec3;
 use iai_io::picture::ExrPrecision;
 use iai_io::{Channels, EnvMap, IaiHeader, IaiWriter, Image, Mask, SampleType};
 use relight::{Grid, Progress, SphereGrid};

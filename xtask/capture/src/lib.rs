@@ -63,8 +63,7 @@ pub use bench::{BenchOptions, run as bench};
 pub use datasets::{
     CaptureConfig, ControlDataset, ControlSpec, ConvergenceControl, Datasets, IaiDataset, IaiSpec,
     LightingData, PLACEMENT_SEQUENCES, Scale, StageReport, capture_explicit, convergence_controls,
-    ensure,
-    git_revision,
+    ensure, git_revision,
 };
 pub use directions::{DENSE_FULL, DENSE_QUICK, grid_label};
 pub use env::{EnvSpec, MapStats, Sequence, map_stats, read_map};

@@ -47,7 +47,7 @@ pub(crate) enum Metric {
 
 impl Metric {
     /// Every metric (what `results.csv` can hold).
-    pub(crate) const ALL: [Metric; 11] = [
+    pub(crate) const ALL: [Metric; 12] = [
         Metric::LightingGrid,
         Metric::LightingDense,
         Metric::Image,

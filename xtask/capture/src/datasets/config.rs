@@ -41,10 +41,11 @@ pub const PLACEMENT_SEQUENCES: [(&str, f64); 2] =
 pub(crate) const PLACEMENT_FRAMES: usize = 16;
 pub(crate) const PLACEMENT_STEP_DEG: f64 = 22.5;
 
-/// The refinement of the run's controls (`None`: the uniform spherical-Fibonacci lattice). Still `None`:
-/// `Some(Importance::DEFAULT)` is measured better at small sizes (xtask/README.md) but makes both controls new
-/// datasets (about twice the uniform controls' capture time, once) and has not been through a quick run.
-pub(crate) const RUN_IMPORTANCE: Option<Importance> = None;
+/// The refinement of the run's controls (`None` would be the uniform spherical-Fibonacci lattice): the nested,
+/// importance-sampled partition, measured closer to a 16× denser uniform control than the uniform lattice of the
+/// same D at small sizes (xtask/README.md) and in every run by the convergence check. It costs about twice the
+/// uniform control's capture time, once (controls are cached).
+pub(crate) const RUN_IMPORTANCE: Option<Importance> = Some(Importance::DEFAULT);
 
 /// One IAI to capture.
 #[derive(Clone, Debug, PartialEq)]
