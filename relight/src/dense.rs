@@ -11,6 +11,27 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, check_finite_rgb};
 use crate::grid::{Grid, SphereGrid};
 
+/// `count` light directions of an RTI dome: the spherical Fibonacci lattice of the upper hemisphere, light i at
+/// z = 1 − (i + ½)/count and azimuth i × the golden angle π(3 − √5) (evenly spread in solid angle, the lowest
+/// light ½/count above the horizon), unit vectors in the world frame (z up).
+///
+/// ```
+/// let dome = relight::dome_directions(49);
+/// assert_eq!(dome.len(), 49);
+/// assert!(dome.iter().all(|d| d[2] > 0.0));
+/// ```
+pub fn dome_directions(count: usize) -> Vec<[f32; 3]> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..count)
+        .map(|i| {
+            let z = 1.0 - (i as f64 + 0.5) / count as f64;
+            let r = (1.0 - z * z).sqrt();
+            let phi = golden * i as f64;
+            [(r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32]
+        })
+        .collect()
+}
+
 /// A dense, nearly uniform set of directions (the spherical Fibonacci lattice) on which two grids' lighting
 /// approximations are compared fairly: each grid's L̂ is evaluated at the same points (piecewise constant per
 /// texel for Haar) and compared with the environment itself there.

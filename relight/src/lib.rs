@@ -126,7 +126,7 @@ pub use build::{
     BuildOptions, BuildReport, DEFAULT_BLOCK_PIXELS, IAI_SOURCE_KEY, SOURCE_KEY, Shard,
     THRESHOLD_KEY, build_lightmaps, build_shard, merge_shards,
 };
-pub use dense::DenseSet;
+pub use dense::{DenseSet, dome_directions};
 pub use error::{Error, Result};
 pub use grid::{Grid, GridKind, SphereGrid};
 pub use lighting::{

@@ -49,18 +49,10 @@ fn grid() -> Grid {
     Grid::isocube(32).expect("a preset resolution")
 }
 
-/// `count` lights of an RTI dome: the spherical Fibonacci lattice of the upper hemisphere, z = 1 − (i + ½)/count
-/// (evenly spread in solid angle, the lowest light ½/count above the horizon).
+/// `count` lights of an RTI dome: [`relight::dome_directions`], the spherical Fibonacci lattice of the upper
+/// hemisphere.
 pub(crate) fn dome_layout(count: usize) -> Vec<[f32; 3]> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..count)
-        .map(|i| {
-            let z = 1.0 - (i as f64 + 0.5) / count as f64;
-            let r = (1.0 - z * z).sqrt();
-            let phi = golden * i as f64;
-            [(r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32]
-        })
-        .collect()
+    relight::dome_directions(count)
 }
 
 /// One measured case: a scene, a layout and a mode, over every measured frame.

@@ -100,15 +100,7 @@ fn brute_force_on_the_lightmaps_grid_is_their_full_coefficient_relight() {
     use iai_io::{Basis, LmapReader};
     let (dir, path) = scratch("dome.iai");
     // 40 lights on the upper hemisphere (a Fibonacci spiral), as an RTI dome has.
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    let dome: Vec<[f32; 3]> = (0..40)
-        .map(|i| {
-            let z = 1.0 - (i as f64 + 0.5) / 40.0;
-            let r = (1.0 - z * z).sqrt();
-            let phi = golden * i as f64;
-            [(r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32]
-        })
-        .collect();
+    let dome = crate::dome_directions(40);
     write_iai(&path, &Scene::new(DirectionSource::Explicit(dome)), 12);
     let iai = IaiReader::open(&path).unwrap();
     let env = hdr_env(128, [0.3, 0.2, 0.9], 0.2);

@@ -9,15 +9,7 @@ use crate::resample::{ResampleOptions, Resampling};
 
 /// `count` directions of a spherical Fibonacci lattice on the upper hemisphere (z in (0, 1]).
 fn dome(count: usize) -> Vec<[f32; 3]> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..count)
-        .map(|i| {
-            let z = 1.0 - (i as f64 + 0.5) / count as f64;
-            let r = (1.0 - z * z).sqrt();
-            let phi = golden * i as f64;
-            [(r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32]
-        })
-        .collect()
+    crate::dome_directions(count)
 }
 
 fn options(reconstruct: Reconstruction) -> ResampleOptions {
