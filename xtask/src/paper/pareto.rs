@@ -28,9 +28,10 @@ pub(crate) const TIME_BUDGETS_MS: [f64; 6] = [1.0, 2.0, 5.0, 10.0, 20.0, 200.0];
 /// The storage budgets of the judgement, in bytes (decimal megabytes).
 pub(crate) const BYTE_BUDGETS: [f64; 5] = [4e6, 16e6, 64e6, 256e6, 1024e6];
 
-/// Bytes of one coefficient record and of one block-index entry of an `.lmap` (iai-io/FORMAT.md).
-const RECORD_BYTES: u64 = 64;
-const ENTRY_BYTES: u64 = 32;
+/// Bytes of one coefficient record and of one block-index entry of an `.lmap` (iai-io/FORMAT.md): the sizes of
+/// the types iai-io reads them into.
+const RECORD_BYTES: u64 = std::mem::size_of::<iai_io::CoefficientRecord>() as u64;
+const ENTRY_BYTES: u64 = std::mem::size_of::<iai_io::BlockEntry>() as u64;
 
 /// The choice a method's timed frames make: area-weighted for the wavelets, by degree for SH, by rank for PCA,
 /// every light for brute force.
