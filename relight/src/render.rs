@@ -229,8 +229,6 @@ pub struct Renderer<'a> {
     verified: Vec<AtomicBool>,
     /// Covered pixels before each row (height + 1 values).
     row_start: Vec<usize>,
-    /// The kernels' instruction set, as resolved from `options.simd` for this CPU.
-    instruction_set: &'static str,
 }
 
 impl std::fmt::Debug for Renderer<'_> {
@@ -238,7 +236,7 @@ impl std::fmt::Debug for Renderer<'_> {
         f.debug_struct("Renderer")
             .field("lmap", &self.lmap)
             .field("options", &self.options)
-            .field("instruction_set", &self.instruction_set)
+            .field("instruction_set", &self.instruction_set())
             .finish_non_exhaustive()
     }
 }
@@ -254,13 +252,12 @@ impl<'a> Renderer<'a> {
         let h = lmap.header();
         let row_start = row_starts(h.width, h.height, h.mask.as_ref());
         let verified = (0..lmap.lightmap_count()).map(|_| AtomicBool::new(false)).collect();
-        let instruction_set = BlockSum::new(1, options.simd).instruction_set();
-        Renderer { lmap, options, verified, row_start, instruction_set }
+        Renderer { lmap, options, verified, row_start }
     }
 
     /// The instruction set the block kernels run with on this CPU: `"AVX2+FMA+F16C"` or `"baseline"`.
     pub fn instruction_set(&self) -> &'static str {
-        self.instruction_set
+        self.options.simd.instruction_set()
     }
 
     /// The lightmap set.
@@ -371,7 +368,7 @@ impl<'a> Renderer<'a> {
         let (nb, c) = (self.lmap.block_count(), self.lmap.channels() as u64);
         let mut cost = RenderCost { lightmaps: terms.len(), ..RenderCost::default() };
         for &(k, _) in &terms {
-            cost.index_bytes += 32 * nb as u64;
+            cost.index_bytes += (std::mem::size_of::<iai_io::BlockEntry>() * nb) as u64;
             for b in 0..nb {
                 let e = self.lmap.entry(k, b);
                 if e.encoding() != BlockEncoding::Zero {

@@ -196,6 +196,14 @@ impl BlockSum {
     }
 }
 
+impl Simd {
+    /// The instruction set this choice resolves to on the running CPU: `"AVX2+FMA+F16C"` or `"baseline"` (what
+    /// a [`BlockSum`] made with it runs).
+    pub fn instruction_set(self) -> &'static str {
+        Isa::resolve(self).name()
+    }
+}
+
 /// [`sum_terms`] compiled for AVX2 + FMA + F16C. Callers must have detected the three features.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,f16c")]

@@ -17,6 +17,7 @@ fn the_best_instruction_set_is_the_widest_the_cpu_has() {
         let expected = if wide { Isa::Avx2 } else { Isa::Baseline };
         assert_eq!(Isa::resolve(Simd::Best), expected);
         assert_eq!(BlockSum::new(256, Simd::Best).instruction_set(), expected.name());
+        assert_eq!(Simd::Best.instruction_set(), expected.name());
     }
 }
 
