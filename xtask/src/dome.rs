@@ -101,11 +101,7 @@ pub(crate) fn run(
         let spec = config
             .iais
             .iter()
-            .find(|s| match s.scene {
-                capture::SceneKind::Teapot { .. } => scene_name == "teapot",
-                capture::SceneKind::Bunny => scene_name == "bunny",
-                capture::SceneKind::Obj { .. } => false,
-            })
+            .find(|s| s.scene.name() == scene_name)
             .with_context(|| format!("no {scene_name} IAI spec"))?
             .clone();
         let full_path = &datasets.iai(scene_name, grid).context("no full IAI")?.path;

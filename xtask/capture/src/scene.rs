@@ -114,6 +114,20 @@ pub enum SceneKind {
     },
 }
 
+impl SceneKind {
+    /// The scene's name, as datasets are looked up by it: `teapot`, `bunny`, or a user mesh's file stem (`mesh`
+    /// without one).
+    pub fn name(&self) -> String {
+        match self {
+            SceneKind::Teapot { .. } => "teapot".into(),
+            SceneKind::Bunny => "bunny".into(),
+            SceneKind::Obj { path, .. } => {
+                path.file_stem().map_or("mesh".into(), |s| s.to_string_lossy().into_owned())
+            }
+        }
+    }
+}
+
 /// The teapot's default tessellation (quads per patch side): 12 gives 9,120 triangles, 48 segments around
 /// the body (smooth silhouettes at 256²; shading normals are analytic). The per-direction shadow pass costs
 /// time per triangle, so finer is slower.
@@ -144,7 +158,7 @@ impl Scene {
                     .with_context(|| format!("parsing {}", path.display()))?
                     .tessellate(*tessellation)?;
                 Self::standing(
-                    "teapot",
+                    &kind.name(),
                     mesh,
                     TEAPOT_MATERIAL,
                     -65f32.to_radians(),
@@ -153,13 +167,11 @@ impl Scene {
             }
             SceneKind::Bunny => {
                 let mesh = Mesh::from_obj(&data_dir.join("mesh/bunny.obj"), UpAxis::Y)?;
-                Self::standing("bunny", mesh, CLAY, -140f32.to_radians(), 20f32.to_radians())
+                Self::standing(&kind.name(), mesh, CLAY, -140f32.to_radians(), 20f32.to_radians())
             }
             SceneKind::Obj { path, up } => {
                 let mesh = Mesh::from_obj(path, *up)?;
-                let name =
-                    path.file_stem().map_or("mesh".into(), |s| s.to_string_lossy().into_owned());
-                Self::standing(&name, mesh, CLAY, -140f32.to_radians(), 20f32.to_radians())
+                Self::standing(&kind.name(), mesh, CLAY, -140f32.to_radians(), 20f32.to_radians())
             }
         }
     }

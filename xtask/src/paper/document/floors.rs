@@ -67,15 +67,7 @@ pub(super) fn convergence_table(cfg: &PaperConfig, r: &Results) -> Table {
     }
     let mut t = Table::new(header);
     let dense = |scene: &str| {
-        cfg.capture
-            .controls
-            .iter()
-            .find(|c| match c.scene {
-                capture::SceneKind::Teapot { .. } => scene == "teapot",
-                capture::SceneKind::Bunny => scene == "bunny",
-                capture::SceneKind::Obj { .. } => false,
-            })
-            .map(|c| c.dense)
+        cfg.capture.controls.iter().find(|c| c.scene.name() == scene).map(|c| c.dense)
     };
     for c in means {
         let (is, cost, gain) = match (c.importance, dense(c.scene)) {
