@@ -113,6 +113,7 @@ mod resample;
 mod sample;
 mod select;
 pub mod sh;
+mod simd;
 mod terms;
 #[cfg(test)]
 mod testutil;

@@ -658,6 +658,12 @@ fn sum_terms(terms: &[Term], y: &[f64]) -> [f64; 3] {
 }
 
 fn first_non_finite(values: &[[f64; 3]]) -> Option<(usize, usize, f64)> {
+    // A sum of finite magnitudes is finite unless it overflows, and a NaN or an infinity makes it non-finite: the
+    // search runs only when the sum says it may find something.
+    let sum = values.iter().fold([0.0f64; 3], |a, l| std::array::from_fn(|c| a[c] + l[c].abs()));
+    if sum.iter().all(|s| s.is_finite()) {
+        return None;
+    }
     values
         .iter()
         .enumerate()

@@ -568,6 +568,10 @@ pub(crate) fn time_lmap(
 /// Brute force (eq. 3 over every light of the IAI's grid, [`relight::brute_force_into`]) timed over
 /// `brute_timing_frames` frames: median total (grid sampling + eq. 3) and eq. 3 alone.
 ///
+/// The `.iai` is read as `relight brute` reads it, by positioned reads in bounded buffers
+/// (`IaiReader::open_streaming`), so memory stays bounded at any scale; the file has just been verified and
+/// captured, so its pages are normally in the page cache and a frame times the sum, not the disk.
+///
 /// # Errors
 /// If the IAI cannot be read or relit.
 pub(crate) fn time_brute(
@@ -575,8 +579,8 @@ pub(crate) fn time_brute(
     file: &LmapFile,
     seq: &DecodedLighting<'_>,
 ) -> anyhow::Result<Timing> {
-    let iai =
-        IaiReader::open(&file.iai).with_context(|| format!("reading {}", file.iai.display()))?;
+    let iai = IaiReader::open_streaming(&file.iai, &iai_io::ReadOptions::default())
+        .with_context(|| format!("reading {}", file.iai.display()))?;
     let grid = Grid::from_direction_source(&iai.header().directions)
         .context("the IAI is not on a grid")?;
     let basis = LightingBasis::Haar { grid, weighting: Weighting::Lighting };
