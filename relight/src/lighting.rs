@@ -464,13 +464,21 @@ impl LightingTransform {
                     LightingBasis::Haar { weighting: Weighting::Lighting, .. }
                 );
                 out.planes.resize(3 * m, 0.0);
-                for c in 0..3 {
-                    let plane = &mut out.planes[c * m..(c + 1) * m];
-                    for ((p, l), w) in plane.iter_mut().zip(&out.radiance).zip(&self.solid_angles) {
-                        *p = if weigh { l[c] * w } else { l[c] };
-                    }
-                    wb.forward(plane);
+                // One pass over the texels into the three planes, then the planes' transforms in parallel (they
+                // are independent, so the bits do not depend on the threads).
+                let (r, rest) = out.planes.split_at_mut(m);
+                let (g, b) = rest.split_at_mut(m);
+                for ((((pr, pg), pb), l), &w) in r
+                    .iter_mut()
+                    .zip(g.iter_mut())
+                    .zip(b.iter_mut())
+                    .zip(&out.radiance)
+                    .zip(&self.solid_angles)
+                {
+                    let w = if weigh { w } else { 1.0 };
+                    (*pr, *pg, *pb) = (l[0] * w, l[1] * w, l[2] * w);
                 }
+                out.planes.par_chunks_mut(m).for_each(|plane| wb.forward(plane));
                 for (k, mu) in out.coefficients.iter_mut().enumerate() {
                     *mu = std::array::from_fn(|c| out.planes[c * m + k] as f32);
                 }

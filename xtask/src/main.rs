@@ -7,6 +7,7 @@
 //! is only the command line.
 #![allow(clippy::print_stdout)]
 
+mod bench;
 mod dome;
 mod fuzz;
 mod paper;
@@ -117,6 +118,10 @@ enum Command {
     Fuzz(fuzz::FuzzArgs),
     /// Commit a quick run of `paper` into `docs/results/quick/` and rewrite the README's results block from it.
     Publish(publish::PublishArgs),
+    /// Issue 15's frame benchmarks in one run: lighting work against the render at N = 32 and 64 with setup
+    /// times, every encoding's time, bytes and error, and the portable kernels against a native build; writes
+    /// `target/bench-frame/report.md`.
+    BenchFrame(bench::BenchArgs),
 }
 
 fn main() {
@@ -171,6 +176,10 @@ fn run() -> anyhow::Result<()> {
         }
         Command::Fuzz(args) => fuzz::run(&repo_root(), &args)?,
         Command::Publish(args) => publish::run(&repo_root(), &args)?,
+        Command::BenchFrame(args) => {
+            let path = bench::run(&repo_root(), &args)?;
+            println!("wrote {}", path.display());
+        }
     }
     Ok(())
 }
