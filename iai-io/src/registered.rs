@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::types::Metadata;
 
 /// The keys with a defined value, the grammar of each as FORMAT.md states it.
-pub const REGISTERED_KEYS: [(&str, &str); 9] = [
+pub const REGISTERED_KEYS: [(&str, &str); 10] = [
     ("weighting", "`lighting` or `transport`"),
     ("quadrature", "`isocube:N` or `cubemap:N`, N a decimal integer ≥ 1"),
     ("threshold", "a decimal number, finite and ≥ 0"),
@@ -18,6 +18,7 @@ pub const REGISTERED_KEYS: [(&str, &str); 9] = [
     ("reconstruct", "`nearest`, `rbf`, `ptm` or `hsh:ORDER`, ORDER a decimal integer in 0..=8"),
     ("camera", "a JSON object (see \"The `camera` key\"), checked where the camera is used"),
     ("shard", "`I/K`, decimal integers with 0 ≤ I < K"),
+    ("clusters", "a decimal integer ≥ 2"),
 ];
 
 /// Checks every registered key of `metadata`; the error names the file, the key and the grammar.
@@ -30,6 +31,7 @@ pub(crate) fn check_registered(file: &Path, metadata: &Metadata) -> Result<()> {
             }),
             "threshold" => number(value).is_some_and(|t| t >= 0.0),
             "resample_captures" | "resample_dark_texels" => decimal(value).is_some(),
+            "clusters" => decimal(value).is_some_and(|c| c >= 2),
             "resample_max_angle_deg" => number(value).is_some_and(|a| (0.0..=180.0).contains(&a)),
             "reconstruct" => match value.strip_prefix("hsh:") {
                 Some(order) => decimal(order).is_some_and(|o| o <= 8),
@@ -85,6 +87,7 @@ mod tests {
             ("scene", "anything"),
             ("camera", "not checked at open"),
             ("shard", "2/3"),
+            ("clusters", "8"),
         ])
         .unwrap();
         for (key, value) in [
@@ -111,6 +114,9 @@ mod tests {
             ("shard", "1"),
             ("shard", "-1/3"),
             ("shard", "0/0"),
+            ("clusters", "1"),
+            ("clusters", "+8"),
+            ("clusters", "eight"),
         ] {
             let err = check(&[(key, value)]).unwrap_err();
             assert!(

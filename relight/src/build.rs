@@ -16,6 +16,7 @@ use ndarray::{ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;
 
 use crate::basis::WaveletBasis;
+use crate::cpca::{self, CpcaReport};
 use crate::error::{Error, Result};
 use crate::grid::{Grid, SphereGrid};
 use crate::lighting::{QUADRATURE_KEY, Weighting};
@@ -30,6 +31,9 @@ pub const SOURCE_KEY: &str = "source";
 pub const IAI_SOURCE_KEY: &str = "iai_source";
 /// The metadata key of the relative drop threshold ([`BuildOptions::threshold`]).
 pub const THRESHOLD_KEY: &str = "threshold";
+/// The metadata key of a clustered-PCA set's number of clusters C ≥ 2 ([`PcaOptions::clusters`]; absent for
+/// plain PCA).
+pub const CLUSTERS_KEY: &str = "clusters";
 
 /// The default pixels per block (and per tile): 1024 covered pixels, so an RGB accumulator (12 KB) stays in L1
 /// and each tile reads runs of at least a page per reference image.
@@ -136,8 +140,11 @@ pub struct BuildReport {
     /// Tiles held at once (2 × threads: one wave being written while the next is computed), so the buffers'
     /// peak is `tile_bytes × tiles_in_flight`.
     pub tiles_in_flight: usize,
-    /// The factorisation, for a PCA basis.
+    /// The factorisation, for a PCA basis (of a clustered one: the C·K components' σ in stored order, the
+    /// energy summed over the clusters, and every pass the clustering made).
     pub pca: Option<PcaReport>,
+    /// The clustering, for a clustered PCA basis ([`PcaOptions::clusters`] > 1).
+    pub cpca: Option<CpcaReport>,
 }
 
 enum Transform {
@@ -150,6 +157,14 @@ enum Transform {
     Matrix {
         k: usize,
         yw: Vec<f32>,
+    },
+    /// Clustered PCA: a pixel of cluster c gets T·YW_c (M × K_c, f32) in lightmaps `columns[c]` of `k`, zero in
+    /// the others.
+    Clustered {
+        k: usize,
+        labels: Vec<u32>,
+        yw: Vec<Vec<f32>>,
+        columns: Vec<Vec<usize>>,
     },
 }
 
@@ -253,6 +268,10 @@ impl TileSource for PcaTiles<'_> {
         self.tiles.block_count()
     }
 
+    fn first_row(&self, t: usize) -> usize {
+        self.tiles.block_range(t).start * self.tiles.channels
+    }
+
     fn read(&self, t: usize, buf: &mut Vec<f32>) -> Result<usize> {
         let mut stage = Vec::new();
         self.tiles.read_into(t, &mut stage, buf)?;
@@ -304,19 +323,36 @@ impl Context<'_> {
                 let mut c = ArrayViewMut2::from_shape((rows, *k), &mut slot.output[..])
                     .expect("output shape");
                 ndarray::linalg::general_mat_mul(1.0, &a, &y, 0.0, &mut c);
-                if self.threshold == 0.0 {
-                    slot.nonzero = slot.output.iter().filter(|v| **v != 0.0).count() as u64;
-                } else {
-                    slot.scratch.resize(*k, 0.0);
-                    for row in slot.output.chunks_exact_mut(*k) {
-                        let s = &mut slot.scratch;
-                        s.iter_mut().zip(row.iter()).for_each(|(s, &v)| *s = v as f64);
-                        let (d, nz) = drop_small(s, self.threshold);
-                        slot.dropped += d;
-                        slot.nonzero += nz;
-                        row.iter_mut().zip(s.iter()).for_each(|(r, &v)| *r = v as f32);
+                self.drop_in_output(slot, *k);
+            }
+            Transform::Clustered { k, labels, yw, columns } => {
+                slot.output.clear();
+                slot.output.resize(rows * k, 0.0);
+                let channels = tiles.channels;
+                for (c, (yw, columns)) in yw.iter().zip(columns).enumerate() {
+                    let kc = columns.len();
+                    let mine: Vec<usize> = (0..rows)
+                        .filter(|&r| labels[range.start + r / channels] as usize == c)
+                        .collect();
+                    if mine.is_empty() || kc == 0 {
+                        continue;
+                    }
+                    slot.stage.clear();
+                    for &r in &mine {
+                        slot.stage.extend_from_slice(&slot.input[r * m..(r + 1) * m]);
+                    }
+                    let a = ArrayView2::from_shape((mine.len(), m), &slot.stage[..])
+                        .expect("tile shape");
+                    let y = ArrayView2::from_shape((m, kc), &yw[..]).expect("matrix shape");
+                    let mut out = ndarray::Array2::<f32>::zeros((mine.len(), kc));
+                    ndarray::linalg::general_mat_mul(1.0, &a, &y, 0.0, &mut out);
+                    for (i, &r) in mine.iter().enumerate() {
+                        for (j, &col) in columns.iter().enumerate() {
+                            slot.output[r * k + col] = out[(i, j)];
+                        }
                     }
                 }
+                self.drop_in_output(slot, *k);
             }
         }
         let values = slot.values(&self.transform);
@@ -337,11 +373,30 @@ impl Context<'_> {
     }
 }
 
+impl Context<'_> {
+    /// Counts the non-zero entries of a matrix transform's output (rows of `k`) and applies the threshold.
+    fn drop_in_output(&self, slot: &mut Slot, k: usize) {
+        if self.threshold == 0.0 {
+            slot.nonzero = slot.output.iter().filter(|v| **v != 0.0).count() as u64;
+        } else {
+            slot.scratch.resize(k, 0.0);
+            for row in slot.output.chunks_exact_mut(k) {
+                let s = &mut slot.scratch;
+                s.iter_mut().zip(row.iter()).for_each(|(s, &v)| *s = v as f64);
+                let (d, nz) = drop_small(s, self.threshold);
+                slot.dropped += d;
+                slot.nonzero += nz;
+                row.iter_mut().zip(s.iter()).for_each(|(r, &v)| *r = v as f32);
+            }
+        }
+    }
+}
+
 impl Slot {
     fn values(&self, transform: &Transform) -> &[f32] {
         match transform {
             Transform::Haar { .. } => &self.input,
-            Transform::Matrix { .. } => &self.output,
+            Transform::Matrix { .. } | Transform::Clustered { .. } => &self.output,
         }
     }
 }
@@ -596,6 +651,8 @@ fn build_blocks(
     };
     let mut pca_vectors = Vec::new();
     let mut pca_report = None;
+    let mut cpca_report = None;
+    let mut basis = basis;
     let (transform, areas, weighting) = match basis {
         Basis::Sh { order } => {
             if options.weighting != Weighting::Lighting {
@@ -620,7 +677,7 @@ fn build_blocks(
             );
             (Transform::Matrix { k, yw }, vec![(4.0 * std::f64::consts::PI) as f32; k], None)
         }
-        Basis::Pca { rank, .. } => {
+        Basis::Pca { grid: pca_grid, n: pca_n, rank } => {
             if shard.is_some() {
                 // Each shard would repeat the whole factorisation; not supported yet.
                 return Err(Error::argument(
@@ -643,23 +700,88 @@ fn build_blocks(
             let omega = grid.solid_angles();
             let weights = (options.weighting == Weighting::Transport).then(|| omega.clone());
             let source = PcaTiles { tiles: &tiles, weights };
-            let passes = pca::passes(k, m, &options.pca);
-            progress.start(tiles.covered as u64 * (passes as u64 + 1));
-            let mut advance = |rows: usize| progress.advance((rows / tiles.channels) as u64);
-            let factor = pca::factor(&source, k, &options.pca, &mut advance)?;
-            // Lightmap k = T_w v_k: the weights go into the matrix, v_k[i]·ΔΩᵢ under Transport.
-            let mut yw = vec![0.0f32; m * k];
-            for (j, v) in factor.vectors.chunks_exact(m).enumerate() {
-                for (i, &x) in v.iter().enumerate() {
-                    let w = if options.weighting == Weighting::Transport { omega[i] } else { 1.0 };
-                    yw[i * k + j] = (x * w) as f32;
+            // Light vector entry i as the lightmaps' matrix holds it: v_k[i]·ΔΩᵢ under Transport.
+            let weight =
+                |i: usize| if options.weighting == Weighting::Transport { omega[i] } else { 1.0 };
+            let clusters = options.pca.clusters;
+            let transform = if clusters == 1 {
+                let passes = pca::passes(k, m, &options.pca);
+                progress.start(tiles.covered as u64 * (passes as u64 + 1));
+                let mut advance = |rows: usize| progress.advance((rows / tiles.channels) as u64);
+                let factor = pca::factor(&source, k, &options.pca, &mut advance)?;
+                // Lightmap k = T_w v_k: the weights go into the matrix.
+                let mut yw = vec![0.0f32; m * k];
+                for (j, v) in factor.vectors.chunks_exact(m).enumerate() {
+                    for (i, &x) in v.iter().enumerate() {
+                        yw[i * k + j] = (x * weight(i)) as f32;
+                    }
                 }
-            }
-            pca_vectors = factor.vectors.iter().map(|&v| v as f32).collect();
-            pca_report = Some(factor.report);
+                pca_vectors = factor.vectors.iter().map(|&v| v as f32).collect();
+                pca_report = Some(factor.report);
+                Transform::Matrix { k, yw }
+            } else {
+                if clusters == 0 || clusters > tiles.covered {
+                    return Err(Error::argument(format!(
+                        "clustered PCA: {clusters} clusters not in 1..={} (the covered pixels)",
+                        tiles.covered
+                    )));
+                }
+                if clusters.checked_mul(k).is_none_or(|ck| ck > m) {
+                    return Err(Error::argument(format!(
+                        "clustered PCA: {clusters} clusters × {k} components above the {m} a PCA set of the \
+                         grid holds"
+                    )));
+                }
+                let passes = cpca::max_passes(k, m, &options.pca);
+                progress.start(tiles.covered as u64 * (passes as u64 + 1));
+                let mut advance = |rows: usize| progress.advance((rows / tiles.channels) as u64);
+                let found = cpca::cluster(
+                    &source,
+                    tiles.channels,
+                    tiles.covered,
+                    clusters,
+                    k,
+                    &options.pca,
+                    &mut advance,
+                )?;
+                // Every cluster's components in one order of falling σ (ties: cluster, then component), so a
+                // set's first K′ lightmaps are the K′ that keep most of the transport's energy.
+                let mut order: Vec<(usize, usize)> =
+                    (0..clusters).flat_map(|c| (0..k).map(move |j| (c, j))).collect();
+                let sigma = |&(c, j): &(usize, usize)| found.factors[c].report.singular_values[j];
+                order.sort_by(|a, b| sigma(b).total_cmp(&sigma(a)).then(a.cmp(b)));
+                let mut columns = vec![Vec::with_capacity(k); clusters];
+                let mut yw: Vec<Vec<f32>> = vec![Vec::with_capacity(m * k); clusters];
+                let mut singular_values = Vec::with_capacity(order.len());
+                for (col, &(c, j)) in order.iter().enumerate() {
+                    columns[c].push(col);
+                    singular_values.push(sigma(&(c, j)));
+                    let v = &found.factors[c].vectors[j * m..(j + 1) * m];
+                    pca_vectors.extend(v.iter().map(|&x| x as f32));
+                }
+                // YW_c is M × K row-major, its columns in the order of `columns[c]` (falling σ within c).
+                for (c, cols) in columns.iter().enumerate() {
+                    let comps: Vec<usize> = cols.iter().map(|&col| order[col].1).collect();
+                    for i in 0..m {
+                        for &j in &comps {
+                            yw[c].push((found.factors[c].vectors[j * m + i] * weight(i)) as f32);
+                        }
+                    }
+                }
+                pca_report = Some(PcaReport {
+                    singular_values,
+                    energy: found.factors.iter().map(|f| f.report.energy).sum(),
+                    exact: found.factors.iter().all(|f| f.report.exact),
+                    passes: found.passes,
+                });
+                cpca_report = Some(found.report);
+                basis = Basis::Pca { grid: pca_grid, n: pca_n, rank: (clusters * k) as u32 };
+                Transform::Clustered { k: clusters * k, labels: found.labels, yw, columns }
+            };
+            let lightmaps = pca_vectors.len() / m;
             (
-                Transform::Matrix { k, yw },
-                vec![(4.0 * std::f64::consts::PI) as f32; k],
+                transform,
+                vec![(4.0 * std::f64::consts::PI) as f32; lightmaps],
                 Some(options.weighting),
             )
         }
@@ -690,6 +812,9 @@ fn build_blocks(
         None => header.metadata.insert(QUADRATURE_KEY.into(), grid.name()),
     };
     header.metadata.insert(THRESHOLD_KEY.into(), format!("{}", options.threshold));
+    if cpca_report.is_some() {
+        header.metadata.insert(CLUSTERS_KEY.into(), options.pca.clusters.to_string());
+    }
     if let Some(r) = &tiles.resampling {
         header.metadata.extend(r.metadata());
     }
@@ -713,7 +838,7 @@ fn build_blocks(
         * 4
         * (m as u64
             + if tiles.resampling.is_some() { tiles.m_src as u64 } else { 0 }
-            + if matches!(ctx.transform, Transform::Matrix { .. }) { lightmaps as u64 } else { 0 })
+            + if matches!(ctx.transform, Transform::Haar { .. }) { 0 } else { lightmaps as u64 })
         + 8 * m.max(lightmaps) as u64;
 
     let compute = |blocks: Range<usize>, slots: &mut [Slot]| -> Result<()> {
@@ -787,6 +912,7 @@ fn build_blocks(
         tile_bytes,
         tiles_in_flight: 2 * wave,
         pca: pca_report,
+        cpca: cpca_report,
     })
 }
 

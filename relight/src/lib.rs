@@ -29,6 +29,9 @@
 //!   light vector vₖ is stored in the `.lmap`, and μₖ = vₖᵀ(L ∘ ΔΩ) exactly, so a frame's only error is the
 //!   transport's truncation; [`LightingTransform::truncated`] projects on the first K′ only (the exact rank-K′
 //!   truncation of the set, at K′ dot products).
+//! - Clustered PCA ([`PcaOptions::clusters`], Sloan et al. 2003): pixels clustered by transport, K components per
+//!   cluster, stored as a PCA set of C·K components (each zero outside its cluster) in order of falling σ, so
+//!   the renderer, the lighting and the truncation are PCA's ([`CpcaReport`]).
 //! - [`brute_force`]: eq. 3 straight from the `.iai`, the reference.
 //! - [`metrics`]: eq. 15 (on the grid and on a common dense direction set), eq. 16 and the H1 image error.
 //!
@@ -99,6 +102,7 @@
 mod basis;
 mod brute;
 mod build;
+mod cpca;
 mod dense;
 mod error;
 mod grid;
@@ -123,9 +127,10 @@ pub use brute::{
     quadrature_weights,
 };
 pub use build::{
-    BuildOptions, BuildReport, DEFAULT_BLOCK_PIXELS, IAI_SOURCE_KEY, SOURCE_KEY, Shard,
-    THRESHOLD_KEY, build_lightmaps, build_shard, merge_shards,
+    BuildOptions, BuildReport, CLUSTERS_KEY, DEFAULT_BLOCK_PIXELS, IAI_SOURCE_KEY, SOURCE_KEY,
+    Shard, THRESHOLD_KEY, build_lightmaps, build_shard, merge_shards,
 };
+pub use cpca::CpcaReport;
 pub use dense::{DenseSet, dome_directions};
 pub use error::{Error, Result};
 pub use grid::{Grid, GridKind, SphereGrid};

@@ -35,13 +35,26 @@ pub struct PcaOptions {
     pub oversampling: usize,
     /// Power iterations q of the randomized range finder (q + 2 passes over the `.iai`); 2 by default.
     pub power_iterations: usize,
-    /// The seed of the random start matrix.
+    /// The seed of the random start matrix (and of a clustered build's k-means initialisation).
     pub seed: u64,
+    /// Clustered PCA (`relight/src/cpca.rs`): the number of clusters C ≥ 1 the covered pixels are split into by
+    /// their transport, each with its own K components (so C·K lightmaps, each zero outside its cluster). 1 (the
+    /// default) is plain PCA, bit for bit.
+    pub clusters: usize,
+    /// Clustered PCA: the most reassignments of pixels to clusters (each one pass over the `.iai` plus a refit);
+    /// 3 by default.
+    pub cluster_iterations: usize,
 }
 
 impl Default for PcaOptions {
     fn default() -> PcaOptions {
-        PcaOptions { oversampling: 10, power_iterations: 2, seed: 0 }
+        PcaOptions {
+            oversampling: 10,
+            power_iterations: 2,
+            seed: 0,
+            clusters: 1,
+            cluster_iterations: 3,
+        }
     }
 }
 
@@ -65,6 +78,8 @@ pub(crate) trait TileSource: Sync {
     fn columns(&self) -> usize;
     /// The number of tiles.
     fn tiles(&self) -> usize;
+    /// The index of tile `t`'s first row in the whole matrix.
+    fn first_row(&self, t: usize) -> usize;
     /// Reads tile `t` row-major (rows × M) into `buf` (resized), returning its number of rows.
     fn read(&self, t: usize, buf: &mut Vec<f32>) -> Result<usize>;
 }
@@ -73,6 +88,15 @@ pub(crate) trait TileSource: Sync {
 pub(crate) struct Factor {
     pub(crate) vectors: Vec<f64>,
     pub(crate) report: PcaReport,
+}
+
+/// Which cluster each row of a [`TileSource`] belongs to: `of(row)` (the row's index in the whole matrix) is in
+/// 0..`count`.
+pub(crate) struct RowClusters<'a> {
+    /// The number of clusters C ≥ 1.
+    pub(crate) count: usize,
+    /// The cluster of a row.
+    pub(crate) of: &'a (dyn Fn(usize) -> usize + Sync),
 }
 
 /// The passes over the tiles [`factor`] makes: 1 on the exact path, q + 2 on the randomized one.
@@ -87,21 +111,39 @@ pub(crate) fn factor(
     options: &PcaOptions,
     advance: &mut dyn FnMut(usize),
 ) -> Result<Factor> {
+    let one = RowClusters { count: 1, of: &|_| 0 };
+    let mut factors = factor_clusters(src, &one, rank, options, advance)?;
+    Ok(factors.pop().expect("one cluster"))
+}
+
+/// Factors the rows of each cluster of `clusters` separately into its top `rank` components, all clusters in
+/// the same passes over `src` (so the flops are those of one factorisation of `src`): factor c is the
+/// factorisation of the matrix of cluster c's rows, as [`factor`] would compute it from those rows alone (the
+/// same start matrix for every cluster, the same sums in tile order). A cluster without rows gets zero vectors
+/// and singular values. One cluster is [`factor`] exactly.
+pub(crate) fn factor_clusters(
+    src: &dyn TileSource,
+    clusters: &RowClusters<'_>,
+    rank: usize,
+    options: &PcaOptions,
+    advance: &mut dyn FnMut(usize),
+) -> Result<Vec<Factor>> {
     let m = src.columns();
     if rank == 0 || rank > m {
         return Err(Error::argument(format!("PCA rank {rank} not in 1..={m} (the grid's texels)")));
     }
     if passes(rank, m, options) == 1 {
-        exact(src, rank, advance)
+        exact(src, clusters, rank, advance)
     } else {
-        randomized(src, rank, options, advance)
+        randomized(src, clusters, rank, options, advance)
     }
 }
 
-/// Runs `work` on every tile (a wave of one tile per thread at a time) and folds the results in tile order.
-fn each_tile<T: Send>(
+/// Runs `work(tile, rows, first_row)` on every tile (a wave of one tile per thread at a time) and folds the
+/// results in tile order.
+pub(crate) fn each_tile<T: Send>(
     src: &dyn TileSource,
-    work: &(dyn Fn(&[f32], usize) -> T + Sync),
+    work: &(dyn Fn(&[f32], usize, usize) -> T + Sync),
     fold: &mut dyn FnMut(T),
     advance: &mut dyn FnMut(usize),
 ) -> Result<()> {
@@ -114,7 +156,7 @@ fn each_tile<T: Send>(
             .into_par_iter()
             .map_init(Vec::new, |buf, t| {
                 let rows = src.read(t, buf)?;
-                Ok((work(&buf[..rows * src.columns()], rows), rows))
+                Ok((work(&buf[..rows * src.columns()], rows, src.first_row(t)), rows))
             })
             .collect();
         for r in results {
@@ -127,30 +169,86 @@ fn each_tile<T: Send>(
     Ok(())
 }
 
-fn exact(src: &dyn TileSource, rank: usize, advance: &mut dyn FnMut(usize)) -> Result<Factor> {
+/// Runs `src`'s tiles through [`each_tile`] and `work` per cluster present in a tile (its rows gathered in
+/// order, rows × M row-major; the tile itself when there is one cluster), folding per cluster in tile order.
+pub(crate) fn each_cluster_tile<T: Send>(
+    src: &dyn TileSource,
+    clusters: &RowClusters<'_>,
+    work: &(dyn Fn(usize, &[f32], usize) -> T + Sync),
+    fold: &mut dyn FnMut(usize, T),
+    advance: &mut dyn FnMut(usize),
+) -> Result<()> {
     let m = src.columns();
-    let mut gram = Mat::<f64>::zeros(m, m);
-    let mut energy = 0.0;
-    let work = |tile: &[f32], rows: usize| {
+    let per_tile = |tile: &[f32], rows: usize, first: usize| -> Vec<(usize, T)> {
+        if clusters.count == 1 {
+            return vec![(0, work(0, tile, rows))];
+        }
+        let mut gathered: Vec<Vec<f32>> = vec![Vec::new(); clusters.count];
+        for (i, row) in tile.chunks_exact(m).take(rows).enumerate() {
+            gathered[(clusters.of)(first + i)].extend_from_slice(row);
+        }
+        gathered
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| !g.is_empty())
+            .map(|(c, g)| (c, work(c, g, g.len() / m)))
+            .collect()
+    };
+    each_tile(
+        src,
+        &per_tile,
+        &mut |results| results.into_iter().for_each(|(c, value)| fold(c, value)),
+        advance,
+    )
+}
+
+fn exact(
+    src: &dyn TileSource,
+    clusters: &RowClusters<'_>,
+    rank: usize,
+    advance: &mut dyn FnMut(usize),
+) -> Result<Vec<Factor>> {
+    let m = src.columns();
+    let mut grams: Vec<Mat<f64>> = (0..clusters.count).map(|_| Mat::<f64>::zeros(m, m)).collect();
+    let work = |_: usize, tile: &[f32], rows: usize| {
         let t = Mat::<f64>::from_fn(rows, m, |i, j| tile[i * m + j] as f64);
         let mut g = Mat::<f64>::zeros(m, m);
         matmul(g.as_mut(), Accum::Replace, t.transpose(), t.as_ref(), 1.0, Par::Seq);
         g
     };
-    each_tile(src, &work, &mut |g| gram += g, advance)?;
-    for j in 0..m {
-        energy += gram[(j, j)];
-    }
-    let (vectors, singular_values) = top_eigenvectors(gram.as_ref(), None, rank)?;
-    Ok(Factor { vectors, report: PcaReport { singular_values, energy, exact: true, passes: 1 } })
+    each_cluster_tile(src, clusters, &work, &mut |c, g| grams[c] += g, advance)?;
+    grams
+        .iter()
+        .map(|gram| {
+            let mut energy = 0.0;
+            for j in 0..m {
+                energy += gram[(j, j)];
+            }
+            let (vectors, singular_values) = top_eigenvectors(gram.as_ref(), None, rank)?;
+            Ok(Factor {
+                vectors,
+                report: PcaReport { singular_values, energy, exact: true, passes: 1 },
+            })
+        })
+        .collect()
+}
+
+/// The per-cluster state of the randomized range finder: Q, and the sums of one pass.
+struct Sketch {
+    q: Mat<f64>,
+    y: Mat<f64>,
+    c: Mat<f64>,
+    energy: f64,
+    rows: usize,
 }
 
 fn randomized(
     src: &dyn TileSource,
+    clusters: &RowClusters<'_>,
     rank: usize,
     options: &PcaOptions,
     advance: &mut dyn FnMut(usize),
-) -> Result<Factor> {
+) -> Result<Vec<Factor>> {
     let m = src.columns();
     let l = (rank + options.oversampling).min(m);
     let mut rng = rand_pcg::Pcg64::seed_from_u64(options.seed);
@@ -161,16 +259,25 @@ fn randomized(
             start[(i, j)] = rng.random_range(-1.0..1.0);
         }
     }
-    let mut q = orthonormal(start.as_ref())?;
+    let q0 = orthonormal(start.as_ref())?;
+    let mut sketches: Vec<Sketch> = (0..clusters.count)
+        .map(|_| Sketch {
+            q: q0.clone(),
+            y: Mat::zeros(m, l),
+            c: Mat::zeros(l, l),
+            energy: 0.0,
+            rows: 0,
+        })
+        .collect();
     let passes = options.power_iterations + 2;
-    let mut energy = 0.0;
     for pass in 0..passes {
-        let q32 = Mat::<f32>::from_fn(m, l, |i, j| q[(i, j)] as f32);
+        let q32: Vec<Mat<f32>> =
+            sketches.iter().map(|s| Mat::<f32>::from_fn(m, l, |i, j| s.q[(i, j)] as f32)).collect();
         let last = pass + 1 == passes;
-        let work = |tile: &[f32], rows: usize| {
+        let work = |cluster: usize, tile: &[f32], rows: usize| {
             let t = MatRef::from_row_major_slice(tile, rows, m);
             let mut z = Mat::<f32>::zeros(rows, l);
-            matmul(z.as_mut(), Accum::Replace, t, q32.as_ref(), 1.0, Par::Seq);
+            matmul(z.as_mut(), Accum::Replace, t, q32[cluster].as_ref(), 1.0, Par::Seq);
             let z64 = Mat::<f64>::from_fn(rows, l, |i, j| z[(i, j)] as f64);
             let mut c = Mat::<f64>::zeros(l, l);
             matmul(c.as_mut(), Accum::Replace, z64.transpose(), z64.as_ref(), 1.0, Par::Seq);
@@ -180,30 +287,54 @@ fn randomized(
                 y
             });
             let e = if pass == 0 { tile.iter().map(|&v| v as f64 * v as f64).sum() } else { 0.0 };
-            (y, c, e)
+            (y, c, e, rows)
         };
-        let mut y = Mat::<f64>::zeros(m, l);
-        let mut c = Mat::<f64>::zeros(l, l);
-        each_tile(
+        for s in &mut sketches {
+            s.y = Mat::zeros(m, l);
+            s.c = Mat::zeros(l, l);
+        }
+        each_cluster_tile(
             src,
+            clusters,
             &work,
-            &mut |(yt, ct, e): (Option<Mat<f32>>, Mat<f64>, f64)| {
+            &mut |cluster, (yt, ct, e, rows): (Option<Mat<f32>>, Mat<f64>, f64, usize)| {
+                let s = &mut sketches[cluster];
                 if let Some(yt) = yt {
-                    y += Mat::<f64>::from_fn(m, l, |i, j| yt[(i, j)] as f64);
+                    s.y += Mat::<f64>::from_fn(m, l, |i, j| yt[(i, j)] as f64);
                 }
-                c += ct;
-                energy += e;
+                s.c += ct;
+                s.energy += e;
+                if pass == 0 {
+                    s.rows += rows;
+                }
             },
             advance,
         )?;
         if last {
-            let (vectors, singular_values) = top_eigenvectors(c.as_ref(), Some(q.as_ref()), rank)?;
-            return Ok(Factor {
-                vectors,
-                report: PcaReport { singular_values, energy, exact: false, passes },
-            });
+            return sketches
+                .iter()
+                .map(|s| {
+                    let report = |singular_values| PcaReport {
+                        singular_values,
+                        energy: s.energy,
+                        exact: false,
+                        passes,
+                    };
+                    if s.rows == 0 {
+                        return Ok(Factor {
+                            vectors: vec![0.0; rank * m],
+                            report: report(vec![0.0; rank]),
+                        });
+                    }
+                    let (vectors, singular_values) =
+                        top_eigenvectors(s.c.as_ref(), Some(s.q.as_ref()), rank)?;
+                    Ok(Factor { vectors, report: report(singular_values) })
+                })
+                .collect();
         }
-        q = orthonormal(y.as_ref())?;
+        for s in sketches.iter_mut().filter(|s| s.rows > 0) {
+            s.q = orthonormal(s.y.as_ref())?;
+        }
     }
     unreachable!("at least two passes")
 }

@@ -759,7 +759,7 @@ fn bad_input_exits_non_zero_names_the_file_and_writes_nothing() {
     fails(
         d,
         &["build", "scene.iai", "-o", "a.lmap", "--basis", "wavelets"],
-        &["isohaar, cubehaar, sh:ORDER or pca:K"],
+        &["isohaar, cubehaar, sh:ORDER, pca:K (K ≥ 1) or cpca:C:K"],
     );
     fails(
         d,
@@ -1217,6 +1217,80 @@ fn pca_builds_the_librarys_lightmaps_and_renders_all_components_as_brute_force()
     fails(d, &["build", "scene.iai", "-o", "bad.lmap", "--basis", "pca:0"], &["pca:K (K ≥ 1)"]);
     fails(d, &["build", "scene.iai", "-o", "bad.lmap", "--basis", "pca:97"], &["PCA rank 97"]);
     assert!(!d.join("bad.lmap").exists());
+}
+
+/// `--basis cpca:C:K`: with K at least the transport's rows every cluster is exact, so the render of every
+/// component equals brute force; cpca:1:K is pca:K byte for byte; `info` names the clusters; bad C and K exit
+/// non-zero and write nothing.
+#[test]
+fn cpca_renders_all_components_as_brute_force_and_one_cluster_is_pca() {
+    let dir = workspace();
+    let d = dir.path();
+    let env = read_env(&d.join("sky.exr"), None);
+    // A 2 × 2 crop of the scene: 12 rows, so 12 components per cluster hold each cluster exactly.
+    let small = {
+        let iai = IaiReader::open(d.join("scene.iai")).unwrap();
+        let (w, h) = (2u32, 2u32);
+        let mut header =
+            IaiHeader::new(w, h, Channels::Rgb, SampleType::F32, iai.header().directions.clone());
+        header.metadata.insert("scene".into(), "cpca crop".into());
+        let mut out = IaiWriter::create(d.join("small.iai"), &header).unwrap();
+        for i in 0..iai.direction_count() {
+            let image: Vec<f32> =
+                (0..w * h * 3).map(|j| ((i * 7 + j as usize * 13) % 17) as f32 * 0.1).collect();
+            out.write_image(&image).unwrap();
+        }
+        out.finish().unwrap();
+        "small.iai"
+    };
+    succeeds(
+        d,
+        &["build", small, "-o", "s.lmap", "--basis", "cpca:3:12", "--precision", "f32", "-q"],
+    );
+    succeeds(d, &["render", "s.lmap", "--env", "sky.exr", "--rotate", "30", "-o", "all.exr"]);
+    succeeds(
+        d,
+        &["brute", small, "--env", "sky.exr", "--like", "s.lmap", "--rotate", "30", "-o", "b.exr"],
+    );
+    let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("b.exr")));
+    let err = relative_l2(all.pixels(), brute.pixels());
+    assert!(err < 1e-5, "cpca:3:12: {err:e}");
+    // The scene: the file is the library's, and fewer terms than components render the transport priority's
+    // subset as the library does.
+    succeeds(d, &["build", "scene.iai", "-o", "c.lmap", "--basis", "cpca:2:48", "-q"]);
+    let write = LmapWriteOptions { codec: Codec::F16, ..LmapWriteOptions::default() };
+    let basis = Basis::Pca { grid: PcaGrid::Isocube, n: 4, rank: 48 };
+    let pca = relight::PcaOptions { clusters: 2, ..relight::PcaOptions::default() };
+    let options = BuildOptions { basis: Some(basis), write, pca, ..BuildOptions::default() };
+    assert!(
+        std::fs::read(d.join("c.lmap")).unwrap() == library_build(d, "scene.iai", &options),
+        "cpca:2:48 is not the library's file"
+    );
+    let info = succeeds(d, &["info", "c.lmap"]);
+    assert!(info.contains("N = 4: 96 of 96 (M = 96 lightmaps)"), "{info}");
+    assert!(info.contains("clusters:    2 (clustered PCA"), "{info}");
+    // Fewer terms than components: the transport priority's subset, as the library renders it.
+    succeeds(d, &["render", "c.lmap", "--env", "sky.exr", "--coeffs", "10", "-o", "c10.exr"]);
+    let cli = read_rgb(&d.join("c10.exr")).pixels().to_vec();
+    let library = library_frame(&d.join("c.lmap"), &env, 10, Priority::Transport, Sampling::Area);
+    assert_same_frame(&cli, &library, "cpca:2:48, 10 terms");
+
+    succeeds(d, &["build", "scene.iai", "-o", "one.lmap", "--basis", "cpca:1:8", "-q"]);
+    succeeds(d, &["build", "scene.iai", "-o", "pca8.lmap", "--basis", "pca:8", "-q"]);
+    assert!(
+        std::fs::read(d.join("one.lmap")).unwrap() == std::fs::read(d.join("pca8.lmap")).unwrap(),
+        "cpca:1:8 is not pca:8"
+    );
+    for (basis, message) in [
+        ("cpca:0:4", "cpca:C:K with C ≥ 1"),
+        ("cpca:2:0", "cpca:C:K with C ≥ 1"),
+        ("cpca:2", "cpca:C:K"),
+        ("cpca:4:25", "4 clusters × 25 components"),
+        ("cpca:100000:1", "100000 clusters not in"),
+    ] {
+        fails(d, &["build", "scene.iai", "-o", "bad.lmap", "--basis", basis], &[message]);
+        assert!(!d.join("bad.lmap").exists(), "{basis}");
+    }
 }
 
 /// `relight build --reconstruct` interpolates (rbf) or fits (hsh, ptm) each pixel's reflectance between

@@ -681,3 +681,134 @@ fn bad_pca_ranks_are_errors() {
         assert!(!path.exists());
     }
 }
+
+/// Builds clustered PCA lightmaps (`clusters` × `rank`) of a `width` × `height` unmasked scene on `grid`.
+fn cpca_build(
+    dir: &Path,
+    grid: Grid,
+    (width, height, channels): (u32, u32, Channels),
+    clusters: usize,
+    rank: u32,
+    weighting: Weighting,
+) -> Result<(LmapReader, IaiReader, BuildReport)> {
+    let (iai_path, lmap_path) = (dir.join("c.iai"), dir.join(format!("c{clusters}x{rank}.lmap")));
+    if !iai_path.exists() {
+        let scene =
+            Scene { width, height, channels, masked: false, ..Scene::new(grid.direction_source()) };
+        write_iai(&iai_path, &scene, 17);
+    }
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let basis = LightingBasis::Pca { grid, rank, weighting }.basis();
+    let options = BuildOptions {
+        basis: Some(basis),
+        weighting,
+        block_pixels: 4,
+        pca: PcaOptions { clusters, ..PcaOptions::default() },
+        ..BuildOptions::default()
+    };
+    let report = build_lightmaps(&iai, &lmap_path, &options, &mut NoProgress)?;
+    Ok((LmapReader::open(&lmap_path).unwrap(), iai, report))
+}
+
+/// With K components per cluster at least the transport's rows, every cluster is reproduced exactly, so the
+/// relight of every component is eq. 3 (on both grids and weightings, through the exact and the randomized
+/// factorisation); the components are in order of falling σ, ‖λ_j‖ = σ_j, and each pixel is non-zero in at
+/// most K of the C·K lightmaps (its cluster's).
+#[test]
+fn full_rank_clustered_pca_reproduces_eq3() {
+    for kind in GridKind::ALL {
+        for (n, channels, clusters, rank) in [(2, Channels::Mono, 2, 12), (4, Channels::Rgb, 4, 24)]
+        {
+            for weighting in [Weighting::Lighting, Weighting::Transport] {
+                let dir = tempfile::tempdir().unwrap();
+                let grid = Grid::new(kind, n).unwrap();
+                let (lmap, iai, report) =
+                    cpca_build(dir.path(), grid, (3, 2, channels), clusters, rank, weighting)
+                        .unwrap();
+                let what = format!("{grid} {weighting} {channels:?}");
+                assert_eq!(report.lightmaps, clusters * rank as usize, "{what}");
+                assert_eq!(lmap.header().metadata[CLUSTERS_KEY], clusters.to_string());
+                let cpca = report.cpca.as_ref().unwrap();
+                assert_eq!(cpca.pixels.iter().sum::<usize>(), 6, "{what}");
+                let sigma = &report.pca.as_ref().unwrap().singular_values;
+                assert!(sigma.windows(2).all(|w| w[0] >= w[1]), "{what}: {sigma:?}");
+                for (j, r) in lmap.coefficients().iter().enumerate() {
+                    let norm = r.l2.iter().map(|&x| x as f64 * x as f64).sum::<f64>().sqrt();
+                    assert!((norm - sigma[j]).abs() <= 1e-4 * sigma[0], "{what}: ‖λ_{j}‖ {norm}");
+                }
+                let c = channels.count();
+                let mut values = vec![0.0; 6 * c];
+                let mut nonzero = [0usize; 6];
+                for j in 0..lmap.lightmap_count() {
+                    lmap.block(j, 0).decode_into(&mut values[..4 * c]);
+                    lmap.block(j, 1).decode_into(&mut values[4 * c..]);
+                    for (p, px) in values.chunks_exact(c).enumerate() {
+                        nonzero[p] += px.iter().any(|&v| v != 0.0) as usize;
+                    }
+                }
+                assert!(nonzero.iter().all(|&z| z <= rank as usize), "{what}: {nonzero:?}");
+                let e = pca_error(&lmap, &iai, 0.3);
+                assert!(e <= 1e-5, "{what}: relative L2 {e:e}");
+            }
+        }
+    }
+}
+
+/// One cluster is plain PCA, byte for byte; more are byte-identical for any thread count.
+#[test]
+fn clustered_pca_of_one_cluster_is_pca_and_any_is_deterministic() {
+    let (dir, iai_path) = scratch("s.iai");
+    write_iai(&iai_path, &Scene::new(DirectionSource::Isocube { n: 4 }), 32);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let basis = Basis::Pca { grid: PcaGrid::Isocube, n: 4, rank: 6 };
+    let build = |clusters: usize, threads: usize, name: &str| {
+        let options = BuildOptions {
+            basis: Some(basis),
+            block_pixels: 5,
+            pca: PcaOptions { clusters, ..PcaOptions::default() },
+            ..BuildOptions::default()
+        };
+        let path = dir.path().join(name);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let report =
+            pool.install(|| build_lightmaps(&iai, &path, &options, &mut NoProgress)).unwrap();
+        (std::fs::read(&path).unwrap(), report)
+    };
+    let (plain, _) = build(1, 2, "plain.lmap");
+    let pca = {
+        let options =
+            BuildOptions { basis: Some(basis), block_pixels: 5, ..BuildOptions::default() };
+        let path = dir.path().join("pca.lmap");
+        build_lightmaps(&iai, &path, &options, &mut NoProgress).unwrap();
+        std::fs::read(&path).unwrap()
+    };
+    assert!(plain == pca, "clusters = 1 is not plain PCA");
+    let files: Vec<(Vec<u8>, BuildReport)> =
+        [1, 2, 3].iter().map(|&t| build(3, t, &format!("c{t}.lmap"))).collect();
+    let report = &files[0].1;
+    assert_eq!(report.basis, Basis::Pca { grid: PcaGrid::Isocube, n: 4, rank: 18 });
+    assert!(files.iter().all(|f| f.0 == files[0].0), "the file depends on the thread count");
+    let objective = &report.cpca.as_ref().unwrap().objective;
+    assert!(objective.last() <= objective.first(), "{objective:?}");
+}
+
+#[test]
+fn bad_clustered_pca_arguments_are_errors_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = Grid::isocube(2).unwrap();
+    // 0 clusters, more clusters than the 6 pixels, more components than the 24 texels, 0 components.
+    for (clusters, rank) in [(0, 4), (7, 1), (3, 9), (2, 0)] {
+        let err = cpca_build(
+            dir.path(),
+            grid,
+            (3, 2, Channels::Rgb),
+            clusters,
+            rank,
+            Weighting::Lighting,
+        )
+        .err()
+        .unwrap_or_else(|| panic!("{clusters} × {rank} built"));
+        assert!(matches!(err, Error::Argument { .. }), "{err}");
+        assert!(!dir.path().join(format!("c{clusters}x{rank}.lmap")).exists());
+    }
+}

@@ -15,7 +15,8 @@ use super::common::{GridArgs, Progress, ReadArgs, check_folder, open_iai, open_l
 /// Each covered pixel's transport over the M light directions is transformed (Haar on each of the six faces of
 /// the grid, or projected on SH) and coefficient k goes into lightmap k; or the whole transport is factored into
 /// its K principal components (pca:K: lightmap k is the eigen-image σ_k·u_k, and its light vector v_k is stored
-/// beside it). An `.iai` already on the basis's grid is
+/// beside it), or per cluster of pixels (cpca:C:K: C·K eigen-images, each zero outside its cluster, in order of
+/// falling σ). An `.iai` already on the basis's grid is
 /// used as is; one with explicit directions (a light stage, an RTI dome) or on another grid is resampled onto the
 /// grid by nearest direction (or by --reconstruct rbf, hsh:ORDER or ptm, interpolating each pixel's reflectance
 /// between the captures), leaving dark the texels farther than --max-angle-deg from every capture.
@@ -112,7 +113,11 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
         write: write_options(a.precision),
         block_pixels: a.block_pixels,
         resample,
-        pca: PcaOptions { power_iterations: a.pca_power_iterations, ..PcaOptions::default() },
+        pca: PcaOptions {
+            power_iterations: a.pca_power_iterations,
+            clusters: a.grid.clusters(),
+            ..PcaOptions::default()
+        },
     };
     let start = Instant::now();
     let mut bar = Bar(progress.bar(iai.covered_pixels() as u64, "building"));
@@ -160,6 +165,17 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
             p.singular_values.len().saturating_sub(1),
             p.singular_values.last().copied().unwrap_or(0.0),
             100.0 * kept / p.energy.max(f64::MIN_POSITIVE)
+        );
+    }
+    if let Some(c) = &report.cpca {
+        eprintln!(
+            "  clustered PCA: {} clusters of {:?} pixels after {} reassignments; residual energy {:.4e} after the \
+             first fit, {:.4e} at the end",
+            c.pixels.len(),
+            c.pixels,
+            c.iterations,
+            c.objective.first().copied().unwrap_or(0.0),
+            c.objective.last().copied().unwrap_or(0.0)
         );
     }
     if let Some(r) = &report.resample {

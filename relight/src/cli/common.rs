@@ -252,9 +252,10 @@ pub(crate) fn parse_sampling_arg(s: &str) -> Result<Sampling, String> {
 #[derive(Debug, Args)]
 pub(crate) struct GridArgs {
     /// The basis: `isohaar` (Haar wavelets on the equal-area isocube), `cubehaar` (on the cube map),
-    /// `sh:ORDER` (real spherical harmonics of degree 0..=ORDER) or `pca:K` (the K principal components, or
-    /// eigen-images, of the transport on the .iai's grid kind; the isocube for explicit directions) [default:
-    /// Haar on the .iai's own grid; isohaar for explicit directions].
+    /// `sh:ORDER` (real spherical harmonics of degree 0..=ORDER), `pca:K` (the K principal components, or
+    /// eigen-images, of the transport on the .iai's grid kind; the isocube for explicit directions) or
+    /// `cpca:C:K` (clustered PCA: the pixels split into C clusters by their transport, K components each, stored
+    /// as C·K ≤ 6N² components) [default: Haar on the .iai's own grid; isohaar for explicit directions].
     #[arg(long, value_parser = parse_basis, value_name = "BASIS")]
     basis: Option<BasisArg>,
     /// Texels per face edge N of the Haar grid (M = 6N², a power of two) or of the PCA grid (any N ≥ 1)
@@ -297,7 +298,7 @@ impl GridArgs {
             Some(BasisArg::IsoHaar) => Some(Basis::IsoHaar { n }),
             Some(BasisArg::CubeHaar) => Some(Basis::CubeHaar { n }),
             Some(BasisArg::Sh(order)) => Some(Basis::Sh { order }),
-            Some(BasisArg::Pca(rank)) => Some(Basis::Pca {
+            Some(BasisArg::Pca(rank) | BasisArg::Cpca(_, rank)) => Some(Basis::Pca {
                 grid: match own {
                     Some(Grid::Cubemap(_)) => PcaGrid::Cubemap,
                     _ => PcaGrid::Isocube,
@@ -318,6 +319,14 @@ impl GridArgs {
         };
         Ok((basis, quadrature, resample))
     }
+
+    /// The clusters C of a `cpca:C:K` basis; 1 for every other.
+    pub(crate) fn clusters(&self) -> usize {
+        match self.basis {
+            Some(BasisArg::Cpca(clusters, _)) => clusters as usize,
+            _ => 1,
+        }
+    }
 }
 
 /// The `--basis` values.
@@ -327,6 +336,8 @@ enum BasisArg {
     CubeHaar,
     Sh(u32),
     Pca(u32),
+    /// C clusters of K components.
+    Cpca(u32, u32),
 }
 
 fn parse_basis(s: &str) -> Result<BasisArg, String> {
@@ -336,10 +347,19 @@ fn parse_basis(s: &str) -> Result<BasisArg, String> {
         other => match (
             other.strip_prefix("sh:").map(str::parse::<u32>),
             other.strip_prefix("pca:").map(str::parse::<u32>),
+            other.strip_prefix("cpca:").and_then(|ck| ck.split_once(':')),
         ) {
-            (Some(Ok(order)), _) => Ok(BasisArg::Sh(order)),
-            (_, Some(Ok(rank))) if rank >= 1 => Ok(BasisArg::Pca(rank)),
-            _ => Err(format!("expected isohaar, cubehaar, sh:ORDER or pca:K (K ≥ 1), found {s:?}")),
+            (Some(Ok(order)), _, _) => Ok(BasisArg::Sh(order)),
+            (_, Some(Ok(rank)), _) if rank >= 1 => Ok(BasisArg::Pca(rank)),
+            (_, _, Some((c, k))) => match (c.parse::<u32>(), k.parse::<u32>()) {
+                (Ok(c), Ok(k)) if c >= 1 && k >= 1 => Ok(BasisArg::Cpca(c, k)),
+                _ => Err(format!(
+                    "expected cpca:C:K with C ≥ 1 clusters and K ≥ 1 components, found {s:?}"
+                )),
+            },
+            _ => Err(format!(
+                "expected isohaar, cubehaar, sh:ORDER, pca:K (K ≥ 1) or cpca:C:K (C, K ≥ 1), found {s:?}"
+            )),
         },
     }
 }

@@ -151,6 +151,12 @@ fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String>
             sigma.last().copied().unwrap_or(0.0),
             bytes(4 * h.light_vectors.len() as u64)
         );
+        if let Some(c) = h.metadata.get(relight::CLUSTERS_KEY) {
+            let _ = writeln!(
+                s,
+                "clusters:    {c} (clustered PCA: each component is one cluster's, zero elsewhere)"
+            );
+        }
     }
     let _ = writeln!(
         s,

@@ -25,6 +25,10 @@ impl TileSource for Dense {
         self.rows.div_ceil(self.tile_rows)
     }
 
+    fn first_row(&self, t: usize) -> usize {
+        t * self.tile_rows
+    }
+
     fn read(&self, t: usize, buf: &mut Vec<f32>) -> Result<usize> {
         let r = t * self.tile_rows..((t + 1) * self.tile_rows).min(self.rows);
         buf.clear();
