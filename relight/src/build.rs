@@ -838,6 +838,8 @@ fn build_blocks(
         * 4
         * (m as u64
             + if tiles.resampling.is_some() { tiles.m_src as u64 } else { 0 }
+            // Clustered PCA gathers each cluster's rows of the tile.
+            + if matches!(ctx.transform, Transform::Clustered { .. }) { m as u64 } else { 0 }
             + if matches!(ctx.transform, Transform::Haar { .. }) { 0 } else { lightmaps as u64 })
         + 8 * m.max(lightmaps) as u64;
 
