@@ -117,7 +117,6 @@ mod resample;
 mod sample;
 mod select;
 pub mod sh;
-mod simd;
 mod terms;
 #[cfg(test)]
 mod testutil;

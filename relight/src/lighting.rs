@@ -464,21 +464,13 @@ impl LightingTransform {
                     LightingBasis::Haar { weighting: Weighting::Lighting, .. }
                 );
                 out.planes.resize(3 * m, 0.0);
-                // One pass over the texels into the three planes, then the planes' transforms in parallel (they
-                // are independent, so the bits do not depend on the threads).
-                let (r, rest) = out.planes.split_at_mut(m);
-                let (g, b) = rest.split_at_mut(m);
-                for ((((pr, pg), pb), l), &w) in r
-                    .iter_mut()
-                    .zip(g.iter_mut())
-                    .zip(b.iter_mut())
-                    .zip(&out.radiance)
-                    .zip(&self.solid_angles)
-                {
-                    let w = if weigh { w } else { 1.0 };
-                    (*pr, *pg, *pb) = (l[0] * w, l[1] * w, l[2] * w);
+                for c in 0..3 {
+                    let plane = &mut out.planes[c * m..(c + 1) * m];
+                    for ((p, l), w) in plane.iter_mut().zip(&out.radiance).zip(&self.solid_angles) {
+                        *p = if weigh { l[c] * w } else { l[c] };
+                    }
+                    wb.forward(plane);
                 }
-                out.planes.par_chunks_mut(m).for_each(|plane| wb.forward(plane));
                 for (k, mu) in out.coefficients.iter_mut().enumerate() {
                     *mu = std::array::from_fn(|c| out.planes[c * m + k] as f32);
                 }
@@ -666,12 +658,6 @@ fn sum_terms(terms: &[Term], y: &[f64]) -> [f64; 3] {
 }
 
 fn first_non_finite(values: &[[f64; 3]]) -> Option<(usize, usize, f64)> {
-    // A sum of finite magnitudes is finite unless it overflows, and a NaN or an infinity makes it non-finite: the
-    // search runs only when the sum says it may find something.
-    let sum = values.iter().fold([0.0f64; 3], |a, l| std::array::from_fn(|c| a[c] + l[c].abs()));
-    if sum.iter().all(|s| s.is_finite()) {
-        return None;
-    }
     values
         .iter()
         .enumerate()

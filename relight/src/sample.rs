@@ -192,20 +192,9 @@ impl GridSampler {
     /// [`Error::NonFinite`] naming the texel if a value is not finite (impossible for maps `iai-io` accepts, but
     /// checked).
     pub fn sample_into(&self, rotation: f64, out: &mut [[f64; 3]]) -> Result<()> {
-        self.sample_with(rotation, crate::Simd::Best, out)
-    }
-
-    /// [`GridSampler::sample_into`] with the area sampler's loop compiled for the instruction set `simd` resolves
-    /// to (the same bits with either; for tests).
-    pub(crate) fn sample_with(
-        &self,
-        rotation: f64,
-        simd: crate::Simd,
-        out: &mut [[f64; 3]],
-    ) -> Result<()> {
         check_out(&self.grid, rotation, out)?;
         match &self.method {
-            Method::LatLong(table) => table.sample(&self.env, rotation, simd, out),
+            Method::LatLong(table) => table.sample(&self.env, rotation, out),
             Method::Bilinear(table) => table.sample(rotation, out),
             Method::Directions(dirs) => {
                 let (s, c) = (-rotation).sin_cos();
@@ -286,12 +275,6 @@ fn check_out(grid: &Grid, rotation: f64, out: &[[f64; 3]]) -> Result<()> {
 }
 
 fn check_finite(out: &[[f64; 3]]) -> Result<()> {
-    // A sum of finite values is finite unless it overflows, and a NaN or an infinity makes it non-finite: one
-    // vectorised pass decides the common case, the search below runs only if the sum is not finite.
-    let sum = out.iter().fold([0.0f64; 3], |a, l| std::array::from_fn(|c| a[c] + l[c].abs()));
-    if sum.iter().all(|s| s.is_finite()) {
-        return Ok(());
-    }
     match out.iter().enumerate().find(|(_, l)| !l.iter().all(|v| v.is_finite())) {
         None => Ok(()),
         Some((t, l)) => {

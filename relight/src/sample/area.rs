@@ -8,9 +8,7 @@ use iai_io::{EnvLayout, EnvMap};
 use rayon::prelude::*;
 
 use super::rotation::{rotate_z, z_rotation};
-use crate::Simd;
 use crate::grid::{Grid, GridKind, SphereGrid};
-use crate::simd::{self, Isa};
 
 /// The box integral of a lat-long map over each texel, with texel regions resolved below a pixel.
 ///
@@ -31,19 +29,13 @@ use crate::simd::{self, Isa};
 /// each into its own accumulator, added in order (results do not depend on the thread count). Each texel's value
 /// is its integral divided by its region's solid angle Ω̃ᵢ, so a constant map is exact, and Σᵢ LᵢΩ̃ᵢ is the
 /// map's total power for every rotation.
-///
-/// A frame is bound by its instructions, about 28 per lookup in the AVX2 build (the tables are in the last-level
-/// cache): entries are RGB plus a zero lane, so that a lookup is one 4-lane vector operation per step in the
-/// AVX2 build of the loop ([`simd`]; the baseline build gives the same bits), and each band's wrap-around is a
-/// split of its runs rather than a branch per lookup.
 #[derive(Clone)]
 pub(super) struct LatLongArea {
     w: usize,
     beta: f64,
-    /// Prefix tables of `w + 1` RGB sums each (and a fourth lane, always 0), table j's entry x at
-    /// `tables[j·(w + 1) + x]`: a single band's row prefix (the band's solid angle per column as its weight), or a
-    /// merged sum of weighted rows.
-    tables: Vec<[f64; 4]>,
+    /// Prefix tables of `w + 1` RGB sums each, table j's entry x at `tables[j·(w + 1) + x]`: a single band's
+    /// row prefix (the band's solid angle per column as its weight), or a merged sum of weighted rows.
+    tables: Vec<[f64; 3]>,
     /// The bands (merged where their runs agree), in order: each a table, a weight and a range of `runs`.
     bands: Vec<Band>,
     /// The runs of every band, left to right from column 0: each its texel and its end column x₁ = `column` +
@@ -55,20 +47,6 @@ pub(super) struct LatLongArea {
     pub(super) inv_area: Vec<f64>,
     /// Texels without a region (maps much coarser than the grid), point-sampled at their centres.
     pub(super) point_texels: Vec<(u32, DVec3)>,
-    /// The two accumulators of a frame (2 × texels entries), kept between frames; a frame that finds them in use
-    /// (frames sampled in parallel) makes its own.
-    scratch: Scratch,
-}
-
-/// A frame's accumulators, reused from frame to frame: a lock that is only ever tried, never waited on.
-#[derive(Default)]
-struct Scratch(std::sync::Mutex<Vec<[f64; 4]>>);
-
-impl Clone for Scratch {
-    /// A clone starts with no buffer of its own.
-    fn clone(&self) -> Scratch {
-        Scratch::default()
-    }
 }
 
 /// Sub-bands per band: a boundary running nearly along a row is placed within half a sub-band. The isocube's
@@ -405,7 +383,7 @@ impl LatLongArea {
         }
         // Tables: one per single-row group's row (shared), one per merged group.
         let stride = w + 1;
-        let row_prefix = |y: usize, weight: f64, out: &mut [[f64; 4]]| {
+        let row_prefix = |y: usize, weight: f64, out: &mut [[f64; 3]]| {
             let mut acc = [0.0f64; 3];
             for x in 0..w {
                 for c in 0..3 {
@@ -457,7 +435,7 @@ impl LatLongArea {
             }
             frame_bands.push(Band { base, weight, runs: start..runs.len() });
         }
-        let mut tables = vec![[0.0f64; 4]; specs.len() * stride];
+        let mut tables = vec![[0.0f64; 3]; specs.len() * stride];
         tables.par_chunks_mut(stride).zip(&specs).for_each(|(table, rows)| {
             for &(y, omega) in rows.iter() {
                 row_prefix(y, omega, table);
@@ -488,7 +466,6 @@ impl LatLongArea {
             chunks,
             inv_area,
             point_texels,
-            scratch: Scratch::default(),
         })
     }
 
@@ -500,9 +477,7 @@ impl LatLongArea {
         }
     }
 
-    /// The texel averages at `rotation`, computed with the instruction set `simd` resolves to (the same bits
-    /// with either).
-    pub(super) fn sample(&self, env: &EnvMap, rotation: f64, simd: Simd, out: &mut [[f64; 3]]) {
+    pub(super) fn sample(&self, env: &EnvMap, rotation: f64, out: &mut [[f64; 3]]) {
         let w = self.w;
         let wf = w as f64;
         let turns = (rotation + self.beta) / TAU;
@@ -511,95 +486,50 @@ impl LatLongArea {
             s -= wf;
         }
         let k = (s as usize).min(w - 1);
-        let frame = Frame { tables: &self.tables, runs: &self.runs, w, k, f: s - k as f64 };
-        let isa = Isa::resolve(simd);
-        let chunk = |bands: &[Band], acc: &mut [[f64; 4]]| {
-            simd::run(
-                isa,
-                #[inline(always)]
-                || sum_bands(&frame, bands, acc),
-            )
+        let f = s - k as f64;
+        let tables = &self.tables[..];
+        // The periodic prefix integral of `band`'s table at native column `column + frac + s` (< 2w since
+        // column + frac ≤ w and s < w, so that after one wrap the entry is below w).
+        let integral = |band: &Band, column: usize, frac: f64| -> [f64; 3] {
+            let (mut i, mut r) = (column + k, frac + f);
+            if r >= 1.0 {
+                (i, r) = (i + 1, r - 1.0);
+            }
+            let wrap = i >= w;
+            if wrap {
+                i -= w;
+            }
+            let (p, q) = (tables[band.base + i], tables[band.base + i + 1]);
+            let total = if wrap { tables[band.base + w] } else { [0.0; 3] };
+            std::array::from_fn(|c| p[c] + r * (q[c] - p[c]) + total[c])
         };
-        let m = out.len();
-        let mut own = Vec::new();
-        let mut shared = self.scratch.0.try_lock().ok();
-        let acc = shared.as_deref_mut().unwrap_or(&mut own);
-        acc.clear();
-        acc.resize(2 * m, [0.0; 4]);
-        let (first_acc, second_acc) = acc.split_at_mut(m);
+        let chunk = |bands: &[Band], acc: &mut [[f64; 3]]| {
+            for band in bands {
+                let mut a = integral(band, 0, 0.0);
+                for end in &self.runs[band.runs.clone()] {
+                    let b = integral(band, end.column as usize, end.frac);
+                    let o = &mut acc[end.texel as usize];
+                    for c in 0..3 {
+                        o[c] += band.weight * (b[c] - a[c]);
+                    }
+                    a = b;
+                }
+            }
+        };
+        let mut other = vec![[0.0f64; 3]; out.len()];
+        out.fill([0.0; 3]);
         let [first, second] = &self.chunks;
         rayon::join(
-            || chunk(&self.bands[first.clone()], first_acc),
-            || chunk(&self.bands[second.clone()], second_acc),
+            || chunk(&self.bands[first.clone()], out),
+            || chunk(&self.bands[second.clone()], &mut other),
         );
-        for (((o, p), q), &inv) in
-            out.iter_mut().zip(&*first_acc).zip(&*second_acc).zip(&self.inv_area)
-        {
-            *o = std::array::from_fn(|c| (p[c] + q[c]) * inv);
+        for ((o, p), &inv) in out.iter_mut().zip(&other).zip(&self.inv_area) {
+            *o = std::array::from_fn(|c| (o[c] + p[c]) * inv);
         }
-        drop(shared);
         let (sr, cr) = (-rotation).sin_cos();
         for &(t, d) in &self.point_texels {
             let r = rotate_z(d, sr, cr);
             out[t as usize] = env.radiance(r.to_array()).map(f64::from);
-        }
-    }
-}
-
-/// What every band of a frame shares: the tables and runs, the map's width w, and the frame's shift s = k + f
-/// in columns (k whole, f ∈ [0, 1)).
-struct Frame<'a> {
-    tables: &'a [[f64; 4]],
-    runs: &'a [RunEnd],
-    w: usize,
-    k: usize,
-    f: f64,
-}
-
-/// Adds the runs of `bands` into `acc` (per texel, RGB and the zero lane): each run's integral
-/// F(x₁ + s) − F(x₀ + s) times its band's weight, F(x) = P(⌊x⌋) + (x − ⌊x⌋)·(P(⌊x⌋ + 1) − P(⌊x⌋)) for the
-/// band's table P, and P(i − w) + P(w) for i ≥ w (the periodic continuation).
-#[inline(always)]
-fn sum_bands(frame: &Frame<'_>, bands: &[Band], acc: &mut [[f64; 4]]) {
-    let (w, k, f) = (frame.w, frame.k, frame.f);
-    // The entry a run end at `column + frac` reads after the shift (before the wrap), and the fraction into it.
-    let at = |column: usize, frac: f64| -> (usize, f64) {
-        let r = frac + f;
-        if r >= 1.0 { (column + k + 1, r - 1.0) } else { (column + k, r) }
-    };
-    #[inline(always)]
-    fn value(p: [f64; 4], q: [f64; 4], r: f64, total: [f64; 4]) -> [f64; 4] {
-        std::array::from_fn(|c| p[c] + r * (q[c] - p[c]) + total[c])
-    }
-    let zero = [0.0; 4];
-    for band in bands {
-        let table = &frame.tables[band.base..][..=w];
-        let total = table[w];
-        let runs = &frame.runs[band.runs.clone()];
-        // Ends are increasing, so the runs before `split` read entries below w and the rest wrap (column + frac ≤
-        // w and s < w, so that after one wrap the entry is below w).
-        let split = runs.partition_point(|e| at(e.column as usize, e.frac).0 < w);
-        let (i, r) = at(0, 0.0);
-        let mut a = if i < w {
-            value(table[i], table[i + 1], r, zero)
-        } else {
-            value(table[i - w], table[i - w + 1], r, total)
-        };
-        let mut add = |texel: u32, b: [f64; 4], a: [f64; 4]| {
-            let o = &mut acc[texel as usize];
-            *o = std::array::from_fn(|c| o[c] + band.weight * (b[c] - a[c]));
-        };
-        for end in &runs[..split] {
-            let (i, r) = at(end.column as usize, end.frac);
-            let b = value(table[i], table[i + 1], r, zero);
-            add(end.texel, b, a);
-            a = b;
-        }
-        for end in &runs[split..] {
-            let (i, r) = at(end.column as usize, end.frac);
-            let b = value(table[i - w], table[i - w + 1], r, total);
-            add(end.texel, b, a);
-            a = b;
         }
     }
 }

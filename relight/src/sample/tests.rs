@@ -398,29 +398,3 @@ fn a_map_much_coarser_than_the_grid_keeps_its_power() {
         }
     }
 }
-
-#[test]
-fn area_sampling_gives_the_same_bits_with_every_instruction_set() {
-    // A sun on a smooth sky, on a map wider than the grid needs and one narrower, at rotations that wrap.
-    let env = EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, |d| {
-        let s = smooth(d);
-        let sun = if d[0] > 0.99 { 1e5 } else { 0.0 };
-        s.map(|v| v + sun)
-    })
-    .unwrap();
-    for kind in GridKind::ALL {
-        for n in [3, 8, 32] {
-            let s = GridSampler::new(Grid::new(kind, n).unwrap(), &env, Sampling::Area).unwrap();
-            for rotation in [0.0, 0.3, -2.9, 6.2] {
-                let mut wide = vec![[0.0; 3]; s.grid().texel_count()];
-                let mut base = wide.clone();
-                s.sample_with(rotation, crate::Simd::Best, &mut wide).unwrap();
-                s.sample_with(rotation, crate::Simd::Baseline, &mut base).unwrap();
-                let bits = |v: &[[f64; 3]]| -> Vec<u64> {
-                    v.iter().flatten().map(|x| x.to_bits()).collect()
-                };
-                assert_eq!(bits(&wide), bits(&base), "{kind}:{n} at {rotation}");
-            }
-        }
-    }
-}
