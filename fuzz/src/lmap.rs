@@ -193,8 +193,9 @@ pub fn lmap_file(data: &[u8]) {
 }
 
 fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, Vec<Vec<f32>>)> {
-    let basis = match u.int_in_range(0..=3u8)? {
+    let basis = match u.int_in_range(0..=4u8)? {
         0 => Basis::IsoHaar { n: *u.choose(&[1, 2])? },
+        4 => Basis::OctaHaar { n: *u.choose(&[1, 2, 4])? },
         1 => Basis::CubeHaar { n: *u.choose(&[1, 2])? },
         2 => Basis::Sh { order: u.int_in_range(0..=3)? },
         _ => {

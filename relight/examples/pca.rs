@@ -58,6 +58,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let pca_grid = match grid {
             Grid::Isocube(_) => PcaGrid::Isocube,
             Grid::Cubemap(_) => PcaGrid::Cubemap,
+            Grid::Octahedral(_) => {
+                return Err("PCA on the octahedral square has no .lmap basis".into());
+            }
         };
         let basis = Basis::Pca { grid: pca_grid, n: grid.n(), rank: k };
         let path = dir.path().join(format!("pca{k}.lmap"));

@@ -1,5 +1,5 @@
-//! The spherical Haar wavelet basis: `haar2d` on each of the six faces of a grid, with the spherical area of every
-//! basis function.
+//! The spherical Haar wavelet basis: `haar2d` on each face of a grid (six, or the octahedral square's one), with
+//! the spherical area of every basis function.
 
 use haar2d::{Haar2d, Kind, Sample, Support};
 use iai_io::Basis;
@@ -7,8 +7,8 @@ use iai_io::Basis;
 use crate::error::{Error, Result};
 use crate::grid::{Grid, SphereGrid};
 
-/// The Haar basis of a grid (IsoSW on the isocube, CSW on the cube map): the nonstandard 2D Haar transform of
-/// `haar2d` on each face, coefficient index k = face·N² + row·N + column in the Mallat layout of each face
+/// The Haar basis of a grid (IsoSW on the isocube, CSW on the cube map, and on the octahedral square's one face):
+/// the nonstandard 2D Haar transform of `haar2d` on each face, coefficient index k = face·N² + row·N + column in the Mallat layout of each face
 /// (haar2d's x = column = the mappings' i, y = row = j).
 ///
 /// Holds, computed once, each texel's solid angle ΔΩᵢ and each basis function's spherical area
@@ -65,6 +65,7 @@ impl WaveletBasis {
         let grid = match basis {
             Basis::IsoHaar { n } => Grid::isocube(n)?,
             Basis::CubeHaar { n } => Grid::cubemap(n)?,
+            Basis::OctaHaar { n } => Grid::octahedral(n)?,
             Basis::Sh { .. } => {
                 return Err(Error::Unsupported { what: "SH is not a wavelet basis".into() });
             }
@@ -95,17 +96,17 @@ impl WaveletBasis {
         self.haar.n()
     }
 
-    /// The number of coefficients M = 6N².
+    /// The number of coefficients M = F·N² (F faces).
     pub fn len(&self) -> usize {
         self.areas.len()
     }
 
-    /// Always `false`: a basis has at least six functions.
+    /// Always `false`: a basis has at least one function.
     pub fn is_empty(&self) -> bool {
         false
     }
 
-    /// The face (0–5) of coefficient `k`.
+    /// The face (0..F) of coefficient `k`.
     ///
     /// # Panics
     /// If `k >= len()`.
@@ -182,7 +183,7 @@ impl WaveletBasis {
         self.haar.basis_value(self.local(k), local % n, local / n)
     }
 
-    /// Transforms M texel values (grid order) into M coefficients in place: six faces of `haar2d`'s forward
+    /// Transforms M texel values (grid order) into M coefficients in place: F faces of `haar2d`'s forward
     /// transform.
     ///
     /// # Panics

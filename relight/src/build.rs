@@ -96,6 +96,7 @@ impl BuildOptions {
             Basis::CubeHaar { n } | Basis::Pca { grid: PcaGrid::Cubemap, n, .. } => {
                 Grid::cubemap(n)?
             }
+            Basis::OctaHaar { n } => Grid::octahedral(n)?,
             Basis::Sh { .. } => match (self.quadrature, source_grid) {
                 (Some(g), _) | (None, Some(g)) => g,
                 (None, None) => Grid::isocube(32)?,

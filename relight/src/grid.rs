@@ -1,4 +1,5 @@
-//! The spherical grids the lighting is sampled on: the isocube and the cube map behind one trait and one value.
+//! The spherical grids the lighting is sampled on: the isocube, the cube map and the octahedral square behind one
+//! trait and one value.
 
 use std::fmt;
 use std::str::FromStr;
@@ -9,20 +10,26 @@ use iai_io::{Basis, DirectionSource, PcaGrid};
 use isocube::Isocube;
 
 use crate::error::{Error, Result};
+use crate::octahedral::Octahedral;
 
-/// A spherical grid of six N×N faces: what lighting projection, lightmap construction and the error metrics need
-/// of a mapping.
+/// A spherical grid of F faces of N×N texels (F = 6 on the isocube and the cube map, 1 on the octahedral square):
+/// what lighting projection, lightmap construction and the error metrics need of a mapping.
 ///
-/// Implemented for [`Isocube`], [`Cubemap`] and [`Grid`] (the runtime choice of the two). Texel index
-/// `face·N² + row·N + column` with the column along u (`i`) and the row along v (`j`), as in both mapping crates;
+/// Implemented for [`Isocube`], [`Cubemap`], [`Octahedral`] and [`Grid`] (the runtime choice of them). Texel index
+/// `face·N² + row·N + column` with the column along u (`i`) and the row along v (`j`), as in the mapping crates;
 /// the wavelet coefficient k of the same number lives on the same face (see [`WaveletBasis`](crate::WaveletBasis)).
 pub trait SphereGrid {
     /// N, texels along each side of a face.
     fn n(&self) -> u32;
 
-    /// The number of texels M = 6N².
+    /// The number of faces F: 6 unless a grid says otherwise.
+    fn face_count(&self) -> usize {
+        6
+    }
+
+    /// The number of texels M = F·N².
     fn texel_count(&self) -> usize {
-        6 * self.n() as usize * self.n() as usize
+        self.face_count() * self.n() as usize * self.n() as usize
     }
 
     /// The index of the texel containing `dir` (any length; zero and NaN map to +z as in the mapping crates).
@@ -34,40 +41,49 @@ pub trait SphereGrid {
     /// If `index >= texel_count()`.
     fn texel_center(&self, index: usize) -> DVec3;
 
-    /// The solid angle ΔΩ of texel `index` in steradians (exact: 4π/(6N²) on the isocube, two Van
-    /// Oosterom–Strackee triangles on the cube map).
+    /// The solid angle ΔΩ of texel `index` in steradians (exact: 4π/(6N²) on the isocube, 4π/N² on the octahedral
+    /// square, two Van Oosterom–Strackee triangles on the cube map).
     ///
     /// # Panics
     /// If `index >= texel_count()`.
     fn texel_solid_angle(&self, index: usize) -> f64;
 
-    /// The face (0–5) of `dir` and its face coordinates (u, v) ∈ [0, 1]², continuous across texels: texel
+    /// The face (0..F) of `dir` and its face coordinates (u, v) ∈ [0, 1]², continuous across texels: texel
     /// (column, row) = (⌊uN⌋, ⌊vN⌋) clamped to 0..N (the mapping crates' `face_uv`). Zero and NaN map to +z.
     fn face_uv(&self, dir: DVec3) -> (u8, DVec2);
 
-    /// The unit direction of face coordinates `uv` ∈ [0, 1]² on `face` (0–5): any point of a texel, for
+    /// The unit direction of face coordinates `uv` ∈ [0, 1]² on `face` (0..F): any point of a texel, for
     /// supersampling. `uv` is clamped.
     ///
     /// # Panics
-    /// If `face >= 6`.
+    /// If `face >= F`.
     fn dir(&self, face: u8, uv: DVec2) -> DVec3;
 
     /// Which mapping this is.
     fn kind(&self) -> GridKind;
 
-    /// The Haar basis on this grid as `.lmap` files name it (`IsoHaar { n }` or `CubeHaar { n }`).
+    /// The Haar basis on this grid as `.lmap` files name it (`IsoHaar { n }`, `CubeHaar { n }` or
+    /// `OctaHaar { n }`).
     fn basis(&self) -> Basis {
         match self.kind() {
             GridKind::Isocube => Basis::IsoHaar { n: self.n() },
             GridKind::Cubemap => Basis::CubeHaar { n: self.n() },
+            GridKind::Octahedral => Basis::OctaHaar { n: self.n() },
         }
     }
 
-    /// The light directions of an `.iai` captured on this grid (`Isocube { n }` or `Cubemap { n }`).
+    /// The light directions of an `.iai` captured on this grid (`Isocube { n }` or `Cubemap { n }`; on the
+    /// octahedral square, which `.iai` files do not name, its texel centres as `Explicit` directions in texel
+    /// order, which lightmap construction resamples onto the square by nearest capture, the identity).
     fn direction_source(&self) -> DirectionSource {
         match self.kind() {
             GridKind::Isocube => DirectionSource::Isocube { n: self.n() },
             GridKind::Cubemap => DirectionSource::Cubemap { n: self.n() },
+            GridKind::Octahedral => DirectionSource::Explicit(
+                (0..self.texel_count())
+                    .map(|t| self.texel_center(t).as_vec3().to_array())
+                    .collect(),
+            ),
         }
     }
 }
@@ -100,6 +116,42 @@ impl SphereGrid for Isocube {
 
     fn kind(&self) -> GridKind {
         GridKind::Isocube
+    }
+}
+
+impl SphereGrid for Octahedral {
+    fn n(&self) -> u32 {
+        Octahedral::n(self)
+    }
+
+    fn face_count(&self) -> usize {
+        1
+    }
+
+    fn texel_index(&self, dir: DVec3) -> usize {
+        Octahedral::texel_index(self, dir)
+    }
+
+    fn texel_center(&self, index: usize) -> DVec3 {
+        Octahedral::texel_center(self, index)
+    }
+
+    fn texel_solid_angle(&self, index: usize) -> f64 {
+        assert!(index < self.len(), "texel {index} out of range 0..{}", self.len());
+        Octahedral::texel_solid_angle(self)
+    }
+
+    fn face_uv(&self, dir: DVec3) -> (u8, DVec2) {
+        (0, Octahedral::face_uv(self, dir))
+    }
+
+    fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
+        assert!(face == 0, "face {face} of the octahedral square's one");
+        Octahedral::dir(self, uv)
+    }
+
+    fn kind(&self) -> GridKind {
+        GridKind::Octahedral
     }
 }
 
@@ -140,17 +192,23 @@ pub enum GridKind {
     Isocube,
     /// The GPU cube map (CSW, Ng et al. 2003).
     Cubemap,
+    /// The equal-area octahedral square (Clarberg 2008), one face (see [`Octahedral`]).
+    Octahedral,
 }
 
 impl GridKind {
-    /// Both kinds, isocube first.
+    /// The two six-face grids of the paper, isocube first: what its experiments capture and compare.
     pub const ALL: [GridKind; 2] = [GridKind::Isocube, GridKind::Cubemap];
 
-    /// The command-line name of the Haar basis on this grid: `isohaar` or `cubehaar`.
+    /// Every kind: [`GridKind::ALL`] and then the octahedral square.
+    pub const EVERY: [GridKind; 3] = [GridKind::Isocube, GridKind::Cubemap, GridKind::Octahedral];
+
+    /// The command-line name of the Haar basis on this grid: `isohaar`, `cubehaar` or `octahaar`.
     pub fn basis_name(self) -> &'static str {
         match self {
             GridKind::Isocube => "isohaar",
             GridKind::Cubemap => "cubehaar",
+            GridKind::Octahedral => "octahaar",
         }
     }
 }
@@ -160,6 +218,7 @@ impl fmt::Display for GridKind {
         f.write_str(match self {
             GridKind::Isocube => "isocube",
             GridKind::Cubemap => "cubemap",
+            GridKind::Octahedral => "octahedral",
         })
     }
 }
@@ -167,17 +226,21 @@ impl fmt::Display for GridKind {
 impl FromStr for GridKind {
     type Err = Error;
 
-    /// Accepts `isohaar`, `isocube`, `iso` and `cubehaar`, `cubemap`, `cube` (ASCII case-insensitive).
+    /// Accepts `isohaar`, `isocube`, `iso`; `cubehaar`, `cubemap`, `cube`; and `octahaar`, `octahedral`, `octa`
+    /// (ASCII case-insensitive).
     fn from_str(s: &str) -> Result<GridKind> {
         match s.to_ascii_lowercase().as_str() {
             "isohaar" | "isocube" | "iso" => Ok(GridKind::Isocube),
             "cubehaar" | "cubemap" | "cube" => Ok(GridKind::Cubemap),
-            _ => Err(Error::argument(format!("unknown grid {s:?} (expected isohaar or cubehaar)"))),
+            "octahaar" | "octahedral" | "octa" => Ok(GridKind::Octahedral),
+            _ => Err(Error::argument(format!(
+                "unknown grid {s:?} (expected isohaar, cubehaar or octahaar)"
+            ))),
         }
     }
 }
 
-/// A spherical grid chosen at run time: an isocube or a cube map of resolution N.
+/// A spherical grid chosen at run time: an isocube, a cube map or an octahedral square of resolution N.
 ///
 /// A `Copy` value; all of the crate's functions take it. It implements [`SphereGrid`] by delegating to the
 /// mapping crates.
@@ -197,6 +260,8 @@ pub enum Grid {
     Isocube(Isocube),
     /// The cube map of resolution N.
     Cubemap(Cubemap),
+    /// The octahedral square of N×N texels.
+    Octahedral(Octahedral),
 }
 
 impl Grid {
@@ -209,6 +274,7 @@ impl Grid {
         Ok(match kind {
             GridKind::Isocube => Grid::Isocube(Isocube::new(n).map_err(|_| bad())?),
             GridKind::Cubemap => Grid::Cubemap(Cubemap::new(n).map_err(|_| bad())?),
+            GridKind::Octahedral => Grid::Octahedral(Octahedral::new(n)?),
         })
     }
 
@@ -228,7 +294,15 @@ impl Grid {
         Grid::new(GridKind::Cubemap, n)
     }
 
-    /// The grid of a Haar or PCA basis (`IsoHaar`/`CubeHaar`, `Pca`); `None` for SH.
+    /// The octahedral square of `n`×`n` texels.
+    ///
+    /// # Errors
+    /// As [`Grid::new`].
+    pub fn octahedral(n: u32) -> Result<Grid> {
+        Grid::new(GridKind::Octahedral, n)
+    }
+
+    /// The grid of a Haar or PCA basis (`IsoHaar`/`CubeHaar`/`OctaHaar`, `Pca`); `None` for SH.
     pub fn from_basis(basis: Basis) -> Option<Grid> {
         match basis {
             Basis::IsoHaar { n } | Basis::Pca { grid: PcaGrid::Isocube, n, .. } => {
@@ -237,11 +311,13 @@ impl Grid {
             Basis::CubeHaar { n } | Basis::Pca { grid: PcaGrid::Cubemap, n, .. } => {
                 Grid::cubemap(n).ok()
             }
+            Basis::OctaHaar { n } => Grid::octahedral(n).ok(),
             Basis::Sh { .. } => None,
         }
     }
 
-    /// The grid an `.iai` was captured on; `None` for explicit directions.
+    /// The grid an `.iai` was captured on; `None` for explicit directions (also those of an octahedral square's
+    /// centres: see [`SphereGrid::direction_source`]).
     pub fn from_direction_source(source: &DirectionSource) -> Option<Grid> {
         match *source {
             DirectionSource::Isocube { n } => Grid::isocube(n).ok(),
@@ -251,7 +327,7 @@ impl Grid {
     }
 
     /// The same grid at `factor` times the resolution: each texel of `self` is exactly the union of
-    /// `factor × factor` texels of the result (both mappings subdivide (u, v) uniformly).
+    /// `factor × factor` texels of the result (every mapping subdivides (u, v) uniformly).
     ///
     /// # Errors
     /// [`Error::Resolution`] if `n · factor` is 0 or above 2¹⁴.
@@ -265,6 +341,7 @@ impl Grid {
         match self {
             Grid::Isocube(c) => vec![c.texel_solid_angle(); c.len()],
             Grid::Cubemap(c) => c.texel_iter().map(|t| c.texel_solid_angle(t)).collect(),
+            Grid::Octahedral(c) => vec![c.texel_solid_angle(); c.len()],
         }
     }
 
@@ -273,7 +350,7 @@ impl Grid {
         (0..self.texel_count()).map(|t| self.texel_center(t)).collect()
     }
 
-    /// A short name such as `isocube:32` or `cubemap:8`, as written in `.lmap` metadata.
+    /// A short name such as `isocube:32`, `cubemap:8` or `octahedral:64`, as written in `.lmap` metadata.
     pub fn name(&self) -> String {
         format!("{}:{}", self.kind(), self.n())
     }
@@ -297,6 +374,14 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(c) => c.n(),
             Grid::Cubemap(c) => c.n(),
+            Grid::Octahedral(c) => c.n(),
+        }
+    }
+
+    fn face_count(&self) -> usize {
+        match self {
+            Grid::Isocube(_) | Grid::Cubemap(_) => 6,
+            Grid::Octahedral(_) => 1,
         }
     }
 
@@ -304,6 +389,7 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(c) => c.texel_index(dir),
             Grid::Cubemap(c) => c.texel_index(dir),
+            Grid::Octahedral(c) => c.texel_index(dir),
         }
     }
 
@@ -311,6 +397,7 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(c) => SphereGrid::texel_center(c, index),
             Grid::Cubemap(c) => SphereGrid::texel_center(c, index),
+            Grid::Octahedral(c) => SphereGrid::texel_center(c, index),
         }
     }
 
@@ -318,6 +405,7 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(c) => SphereGrid::texel_solid_angle(c, index),
             Grid::Cubemap(c) => SphereGrid::texel_solid_angle(c, index),
+            Grid::Octahedral(c) => SphereGrid::texel_solid_angle(c, index),
         }
     }
 
@@ -325,6 +413,7 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(c) => c.face_uv(dir),
             Grid::Cubemap(c) => c.face_uv(dir),
+            Grid::Octahedral(c) => SphereGrid::face_uv(c, dir),
         }
     }
 
@@ -332,6 +421,7 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(c) => c.dir(face, uv),
             Grid::Cubemap(c) => c.dir(face, uv),
+            Grid::Octahedral(c) => SphereGrid::dir(c, face, uv),
         }
     }
 
@@ -339,6 +429,7 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(_) => GridKind::Isocube,
             Grid::Cubemap(_) => GridKind::Cubemap,
+            Grid::Octahedral(_) => GridKind::Octahedral,
         }
     }
 }

@@ -14,7 +14,8 @@
 //!      \approx \sum_{j=1}^{M'} \lambda_{\pi_j}(x)\, \mu_{\pi_j} \quad\text{(eq. 14)}
 //! ```
 //!
-//! - [`Grid`] / [`SphereGrid`]: the isocube or the cube map of resolution N, M = 6N² texels, ΔΩᵢ per texel.
+//! - [`Grid`] / [`SphereGrid`]: the isocube or the cube map of resolution N, M = 6N² texels, or the equal-area
+//!   octahedral square ([`Octahedral`], Clarberg 2008), M = N² texels on one face; ΔΩᵢ per texel.
 //! - [`WaveletBasis`]: Haar on each face, coefficient k's face, level, support and spherical area A_k.
 //! - [`GridSampler`], [`Projector`], [`project_lighting`]: an environment map sampled on the grid (point or
 //!   area-averaged, [`Sampling`]) for any rotation about +z, projected to coefficients μₖ (eq. 9), with ΔΩ on
@@ -104,6 +105,7 @@ mod error;
 mod grid;
 mod lighting;
 pub mod metrics;
+pub mod octahedral;
 mod pca;
 mod progress;
 mod reconstruct;
@@ -133,6 +135,7 @@ pub use lighting::{
     Lighting, LightingBasis, LightingTransform, Projector, QUADRATURE_KEY, Weighting,
     project_lighting,
 };
+pub use octahedral::Octahedral;
 pub use pca::{PcaOptions, PcaReport};
 pub use progress::{CountingProgress, NoProgress, Progress};
 pub use reconstruct::{MAX_INTERPOLATED_CAPTURES, RBF_WIDTH_FACTOR, Reconstruction};

@@ -125,6 +125,10 @@ impl LightingBasis {
                 grid: Grid::cubemap(n)?,
                 weighting: Weighting::from_metadata(&header.metadata)?,
             }),
+            Basis::OctaHaar { n } => Ok(LightingBasis::Haar {
+                grid: Grid::octahedral(n)?,
+                weighting: Weighting::from_metadata(&header.metadata)?,
+            }),
             Basis::Sh { order } => {
                 let quadrature = match header.metadata.get(QUADRATURE_KEY) {
                     Some(name) => Grid::parse_name(name)?,
@@ -147,6 +151,9 @@ impl LightingBasis {
     }
 
     /// The `.lmap` basis.
+    ///
+    /// # Panics
+    /// For a PCA basis on the octahedral square, which `.lmap` files cannot name (no `.lmap` or build makes one).
     pub fn basis(&self) -> Basis {
         match *self {
             LightingBasis::Haar { grid, .. } => grid.basis(),
@@ -155,6 +162,9 @@ impl LightingBasis {
                 grid: match grid {
                     Grid::Isocube(_) => PcaGrid::Isocube,
                     Grid::Cubemap(_) => PcaGrid::Cubemap,
+                    Grid::Octahedral(_) => {
+                        panic!("PCA on the octahedral square has no .lmap basis")
+                    }
                 },
                 n: grid.n(),
                 rank,

@@ -48,6 +48,12 @@ pub enum Basis {
         /// The number of components K, 1..=6n².
         rank: u32,
     },
+    /// Haar wavelets on the one face of the equal-area octahedral square of resolution n (Clarberg 2008; M = n²),
+    /// k = row·n + column in the Mallat layout of the face.
+    OctaHaar {
+        /// Texels per edge of the square, a power of two ≥ 1.
+        n: u32,
+    },
 }
 
 /// The grid of a [`Basis::Pca`]'s light vectors: the texel order of the `isocube` or `cubemap` crate.
@@ -66,6 +72,7 @@ impl Basis {
             Basis::IsoHaar { n } | Basis::CubeHaar { n } => grid_texels(n),
             Basis::Sh { order } => (order as u64 + 1).checked_mul(order as u64 + 1),
             Basis::Pca { rank, .. } => Some(rank as u64),
+            Basis::OctaHaar { n } => (n as u64).checked_mul(n as u64),
         }
     }
 
@@ -85,6 +92,7 @@ impl Basis {
             Basis::Sh { order } => (2, order),
             Basis::Pca { grid: PcaGrid::Isocube, n, .. } => (3, n),
             Basis::Pca { grid: PcaGrid::Cubemap, n, .. } => (4, n),
+            Basis::OctaHaar { n } => (5, n),
         }
     }
 
@@ -102,6 +110,7 @@ impl Basis {
             2 => Some(Basis::Sh { order: param }),
             3 => pca(PcaGrid::Isocube),
             4 => pca(PcaGrid::Cubemap),
+            5 if param.is_power_of_two() => Some(Basis::OctaHaar { n: param }),
             _ => None,
         }
     }
@@ -221,7 +230,9 @@ impl LmapHeader {
             return arg(format!("block_pixels {} not in 1..=65536", self.block_pixels));
         }
         match self.basis {
-            Basis::IsoHaar { n } | Basis::CubeHaar { n } if !n.is_power_of_two() => {
+            Basis::IsoHaar { n } | Basis::CubeHaar { n } | Basis::OctaHaar { n }
+                if !n.is_power_of_two() =>
+            {
                 return arg(format!("Haar resolution {n} is not a power of two"));
             }
             Basis::Pca { n, rank, .. } if !self.basis.is_valid_pca() => {

@@ -239,6 +239,7 @@ proptest! {
             Just(Basis::CubeHaar { n: 2 }),
             Just(Basis::Pca { grid: PcaGrid::Isocube, n: 3, rank: 5 }),
             Just(Basis::Pca { grid: PcaGrid::Cubemap, n: 1, rank: 6 }),
+            Just(Basis::OctaHaar { n: 4 }),
         ],
     ) {
         let (_d, path) = scratch("p.lmap");
@@ -335,6 +336,27 @@ fn pca_headers_are_validated_by_the_writer() {
         assert!(matches!(err, Some(crate::Error::Argument { .. })), "{what}: {err:?}");
     }
     LmapWriter::create(&path, &good, &LmapWriteOptions::default()).unwrap();
+}
+
+/// The octahedral Haar basis is kind 5 with n as its parameter and M = n²; the writer refuses and the reader
+/// rejects a resolution that is not a power of two.
+#[test]
+fn octahedral_haar_is_kind_5_with_m_n_squared() {
+    let (_d, path) = scratch("octa.lmap");
+    let hd = header(Basis::OctaHaar { n: 4 }, 5, 2, Channels::Mono, 4, None);
+    assert_eq!(hd.lightmap_count(), 16);
+    let maps = random_maps(3, 16, hd.covered_pixels(), 1, 0.5);
+    write(&path, &hd, &LmapWriteOptions::default(), &maps);
+    let mut bytes = std::fs::read(&path).unwrap();
+    assert_eq!(&bytes[28..36], &[5, 0, 0, 0, 4, 0, 0, 0]);
+    assert_eq!(field_u64(&bytes, 40), 16);
+    assert_eq!(LmapReader::from_bytes(&bytes).unwrap().header(), &hd);
+    let mut odd = hd.clone();
+    odd.basis = Basis::OctaHaar { n: 3 };
+    let err = LmapWriter::create(&path, &odd, &LmapWriteOptions::default()).err();
+    assert!(matches!(err, Some(crate::Error::Argument { .. })), "{err:?}");
+    patch(&mut bytes, 32, &3u32.to_le_bytes());
+    assert!(LmapReader::from_bytes(&bytes).is_err());
 }
 
 pub(super) fn field_u64(b: &[u8], at: usize) -> u64 {

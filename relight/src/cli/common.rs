@@ -251,13 +251,13 @@ pub(crate) fn parse_sampling_arg(s: &str) -> Result<Sampling, String> {
 /// The grid options `build` and `brute` share: the basis, its grid size and the resampling of captures.
 #[derive(Debug, Args)]
 pub(crate) struct GridArgs {
-    /// The basis: `isohaar` (Haar wavelets on the equal-area isocube), `cubehaar` (on the cube map),
-    /// `sh:ORDER` (real spherical harmonics of degree 0..=ORDER) or `pca:K` (the K principal components, or
+    /// The basis: `isohaar` (Haar wavelets on the equal-area isocube), `cubehaar` (on the cube map), `octahaar`
+    /// (on the equal-area octahedral square, one N×N face, M = N²; captures are resampled onto it), `sh:ORDER` (real spherical harmonics of degree 0..=ORDER) or `pca:K` (the K principal components, or
     /// eigen-images, of the transport on the .iai's grid kind; the isocube for explicit directions) [default:
     /// Haar on the .iai's own grid; isohaar for explicit directions].
     #[arg(long, value_parser = parse_basis, value_name = "BASIS")]
     basis: Option<BasisArg>,
-    /// Texels per face edge N of the Haar grid (M = 6N², a power of two) or of the PCA grid (any N ≥ 1)
+    /// Texels per face edge N of the Haar grid (M = 6N², N² for octahaar, a power of two) or of the PCA grid (any N ≥ 1)
     /// [default: the .iai's N; 32 for explicit directions]. For SH, the quadrature grid of explicit-direction
     /// captures.
     #[arg(long, value_name = "N")]
@@ -296,6 +296,7 @@ impl GridArgs {
             }),
             Some(BasisArg::IsoHaar) => Some(Basis::IsoHaar { n }),
             Some(BasisArg::CubeHaar) => Some(Basis::CubeHaar { n }),
+            Some(BasisArg::OctaHaar) => Some(Basis::OctaHaar { n }),
             Some(BasisArg::Sh(order)) => Some(Basis::Sh { order }),
             Some(BasisArg::Pca(rank)) => Some(Basis::Pca {
                 grid: match own {
@@ -325,6 +326,7 @@ impl GridArgs {
 enum BasisArg {
     IsoHaar,
     CubeHaar,
+    OctaHaar,
     Sh(u32),
     Pca(u32),
 }
@@ -333,13 +335,16 @@ fn parse_basis(s: &str) -> Result<BasisArg, String> {
     match s.to_ascii_lowercase().as_str() {
         "isohaar" => Ok(BasisArg::IsoHaar),
         "cubehaar" => Ok(BasisArg::CubeHaar),
+        "octahaar" => Ok(BasisArg::OctaHaar),
         other => match (
             other.strip_prefix("sh:").map(str::parse::<u32>),
             other.strip_prefix("pca:").map(str::parse::<u32>),
         ) {
             (Some(Ok(order)), _) => Ok(BasisArg::Sh(order)),
             (_, Some(Ok(rank))) if rank >= 1 => Ok(BasisArg::Pca(rank)),
-            _ => Err(format!("expected isohaar, cubehaar, sh:ORDER or pca:K (K ≥ 1), found {s:?}")),
+            _ => Err(format!(
+                "expected isohaar, cubehaar, octahaar, sh:ORDER or pca:K (K ≥ 1), found {s:?}"
+            )),
         },
     }
 }

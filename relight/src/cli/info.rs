@@ -113,6 +113,9 @@ pub(crate) fn describe_basis(basis: Basis) -> String {
     match basis {
         Basis::IsoHaar { n } => format!("Haar wavelets on the isocube, N = {n}"),
         Basis::CubeHaar { n } => format!("Haar wavelets on the cube map, N = {n}"),
+        Basis::OctaHaar { n } => {
+            format!("Haar wavelets on the octahedral square, N = {n} (M = {})", n as u64 * n as u64)
+        }
         Basis::Sh { order } => format!("real spherical harmonics up to degree {order}"),
         Basis::Pca { grid, n, rank } => format!(
             "principal components (eigen-images) on the {} grid, N = {n}: {rank} of {}",

@@ -47,11 +47,15 @@ impl Method {
         matches!(self, Method::IsoSw | Method::Csw)
     }
 
-    /// The wavelet method on a grid: IsoSW on the isocube, CSW on the cube map.
+    /// The wavelet method on a grid of the paper: IsoSW on the isocube, CSW on the cube map.
+    ///
+    /// # Panics
+    /// For the octahedral square, which the paper's experiments (over `GridKind::ALL`) do not use.
     pub(crate) fn wavelets_on(kind: GridKind) -> Method {
         match kind {
             GridKind::Isocube => Method::IsoSw,
             GridKind::Cubemap => Method::Csw,
+            GridKind::Octahedral => panic!("the paper has no method on the octahedral square"),
         }
     }
 
@@ -71,6 +75,7 @@ impl Method {
         match self.grid_kind() {
             Some(GridKind::Isocube) => "isocube",
             Some(GridKind::Cubemap) => "cube map",
+            Some(GridKind::Octahedral) => "octahedral square",
             None => "either grid",
         }
     }
@@ -112,6 +117,7 @@ pub(crate) fn basis_label(basis: Basis) -> String {
     match basis {
         Basis::IsoHaar { .. } => GridKind::Isocube.basis_name().to_owned(),
         Basis::CubeHaar { .. } => GridKind::Cubemap.basis_name().to_owned(),
+        Basis::OctaHaar { .. } => GridKind::Octahedral.basis_name().to_owned(),
         Basis::Sh { order } => format!("sh{order}"),
         Basis::Pca { rank, .. } => format!("pca{rank}"),
     }
