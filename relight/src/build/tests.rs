@@ -7,7 +7,9 @@ use iai_io::{
 };
 
 use super::*;
-use crate::brute::{brute_force, brute_force_env, quadrature_weights};
+use crate::brute::{
+    BruteGrid, brute_force, brute_force_env, brute_force_env_on, quadrature_weights,
+};
 use crate::grid::GridKind;
 use crate::lighting::{LightingBasis, Projector};
 use crate::progress::{CountingProgress, NoProgress};
@@ -26,22 +28,30 @@ fn full_relight_error(grid: Grid, weighting: Weighting, channels: Channels, rota
     let scene = Scene { channels, ..Scene::new(grid.direction_source()) };
     write_iai(&iai_path, &scene, 31);
     let iai = IaiReader::open(&iai_path).unwrap();
-    let options = BuildOptions { weighting, block_pixels: 7, ..BuildOptions::default() };
+    // The grid's own basis: the default on the six-face grids, whose .iai names them; the octahedral square's
+    // .iai holds its texel centres as explicit directions, resampled onto it (each texel its own capture).
+    let basis = Some(grid.basis());
+    let options = BuildOptions { basis, weighting, block_pixels: 7, ..BuildOptions::default() };
     let report = build_lightmaps(&iai, &lmap_path, &options, &mut NoProgress).unwrap();
     assert_eq!(report.weighting, Some(weighting));
+    if let Some(r) = report.resample {
+        assert_eq!((r.dark_texels, r.unused_captures), (0, 0), "{grid}: {r:?}");
+    }
     let lmap = LmapReader::open(&lmap_path).unwrap();
     // A sun of 1e6 on a sky of 0.01–1.
     let env = hdr_env(512, [0.5, 0.2, 0.6], 0.03);
     let projector = Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap();
     let lighting = projector.project(rotation).unwrap();
     let wavelet = naive_relight(&lmap, &lighting.all_terms());
-    let brute = brute_force_env(&iai, &env, rotation, Sampling::Area).unwrap();
+    let on = BruteGrid::like_lmap(&iai, lmap.header()).unwrap();
+    assert_eq!(on.grid, grid);
+    let brute = brute_force_env_on(&iai, &env, rotation, Sampling::Area, &on).unwrap();
     rel_l2(&wavelet, &f64s(&brute))
 }
 
 #[test]
-fn all_coefficients_reproduce_eq3_on_both_grids_and_weightings() {
-    for kind in GridKind::ALL {
+fn all_coefficients_reproduce_eq3_on_every_grid_and_weighting() {
+    for kind in GridKind::EVERY {
         for n in [2, 4, 8] {
             for weighting in [Weighting::Lighting, Weighting::Transport] {
                 for channels in [Channels::Rgb, Channels::Mono] {

@@ -30,7 +30,9 @@ fn scene(dir: &Path, directions: DirectionSource) -> PathBuf {
             let g = cubemap::Cubemap::new(n).unwrap();
             g.texel_iter().map(|t| g.texel_center(t)).collect()
         }
-        DirectionSource::Explicit(_) => unreachable!("grid scenes only"),
+        DirectionSource::Explicit(ref d) => {
+            d.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect()
+        }
     };
     let mut header = IaiHeader::new(W, H, Channels::Rgb, SampleType::F32, directions.clone());
     let mask = Mask::from_fn(W, H, |x, y| !(x < 2 && y < 2));
@@ -40,7 +42,11 @@ fn scene(dir: &Path, directions: DirectionSource) -> PathBuf {
         r#"{"model":"pinhole","eye":[0.5,-2,2],"target":[0.5,0.5,0],"up":[0,0,1],"vfov_deg":40}"#
             .into(),
     );
-    let kind = if matches!(directions, DirectionSource::Isocube { .. }) { "iso" } else { "cube" };
+    let kind = match directions {
+        DirectionSource::Isocube { .. } => "iso",
+        DirectionSource::Cubemap { .. } => "cube",
+        DirectionSource::Explicit(_) => "explicit",
+    };
     let path = dir.join(format!("scene-{kind}-{}.iai", dirs.len()));
     let mut w = IaiWriter::create(&path, &header).unwrap();
     let pixels: Vec<(DVec3, DVec3, [f64; 3])> = mask
@@ -125,6 +131,32 @@ fn all_terms_reproduce_brute_force_for_a_dynamic_range_of_a_million_on_both_grid
                 let err = relative_l2_error(&wavelet, &brute).unwrap();
                 assert!(err <= 1e-5, "{source:?} {weighting:?} rotation {rotation}: {err:e}");
             }
+        }
+    }
+}
+
+/// The same on the octahedral square (S = 16, M = 256): its `.iai` holds the texel centres as explicit
+/// directions, the build resamples them onto the square (the identity), and brute force sums over them.
+#[test]
+fn all_terms_reproduce_brute_force_on_the_octahedral_square() {
+    let dir = tempfile::tempdir().unwrap();
+    let env = hdr_sky();
+    let grid = crate::Grid::octahedral(16).unwrap();
+    let iai_path = scene(dir.path(), crate::SphereGrid::direction_source(&grid));
+    let iai = IaiReader::open(&iai_path).unwrap();
+    for weighting in [Weighting::Lighting, Weighting::Transport] {
+        let basis = Some(iai_io::Basis::OctaHaar { n: 16 });
+        let (_d, lmap_path) =
+            build(&iai_path, &BuildOptions { basis, weighting, ..Default::default() });
+        let lmap = LmapReader::open(&lmap_path).unwrap();
+        assert_eq!(lmap.lightmap_count(), 256);
+        let on = crate::BruteGrid::like_lmap(&iai, lmap.header()).unwrap();
+        for rotation in [0.0, 1.3] {
+            let brute =
+                crate::brute_force_env_on(&iai, &env, rotation, Sampling::Area, &on).unwrap();
+            let wavelet = relight_all(&lmap, &env, rotation);
+            let err = relative_l2_error(&wavelet, &brute).unwrap();
+            assert!(err <= 1e-5, "{weighting:?} rotation {rotation}: {err:e}");
         }
     }
 }
