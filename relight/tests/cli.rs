@@ -197,6 +197,67 @@ fn build_render_and_brute_agree_with_all_terms_on_both_grids() {
     }
 }
 
+/// The octahedral square through the command: an `.iai` whose lights are its S = 8 texel centres (explicit
+/// directions) builds with `--basis octahaar --n 8`, renders with all 64 terms as brute force to rounding (by
+/// `--compare-brute` and by `brute --like`), plays as a sequence, and `info` names the basis; an isocube `.iai`
+/// resamples onto the square as any explicit capture does.
+#[test]
+fn octahaar_builds_renders_and_equals_brute_force_with_all_terms() {
+    let dir = workspace();
+    let d = dir.path();
+    let grid = relight::Grid::octahedral(8).unwrap();
+    write_iai(&d.join("octa.iai"), relight::SphereGrid::direction_source(&grid));
+    let build = ["build", "octa.iai", "--basis", "octahaar", "--n", "8", "--precision", "f32"];
+    succeeds(d, &[&build[..], &["-o", "octa.lmap", "-q"]].concat());
+    assert_eq!(
+        LmapReader::open(&d.join("octa.lmap")).unwrap().header().basis,
+        Basis::OctaHaar { n: 8 }
+    );
+    let out = relight(
+        d,
+        &["render", "octa.lmap", "--env", "sky.exr", "--coeffs", "64", "--rotate", "30"]
+            .into_iter()
+            .chain(["--compare-brute", "octa.iai", "-o", "all.exr"])
+            .collect::<Vec<_>>(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let error: f64 = stderr
+        .split("relative L2 error against brute force over ")
+        .nth(1)
+        .and_then(|s| s.split(": ").nth(1))
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no error printed: {stderr}"));
+    assert!(error < 1e-5, "{error}");
+    succeeds(
+        d,
+        &["brute", "octa.iai", "--env", "sky.exr", "--rotate", "30", "--like", "octa.lmap"]
+            .into_iter()
+            .chain(["-o", "brute.exr", "-q"])
+            .collect::<Vec<_>>(),
+    );
+    let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("brute.exr")));
+    assert!(relative_l2(all.pixels(), brute.pixels()) < 1e-5);
+    succeeds(
+        d,
+        &["brute", "octa.iai", "--env", "sky.exr", "--rotate", "30", "--basis", "octahaar"]
+            .into_iter()
+            .chain(["--n", "8", "-o", "n8.exr", "-q"])
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(read_rgb(&d.join("n8.exr")).pixels(), brute.pixels());
+    let frames = ["sequence", "octa.lmap", "--env", "sky.exr", "--frames", "2", "--step-deg", "90"];
+    succeeds(d, &[&frames[..], &["-o", "frames", "-q"]].concat());
+    assert_eq!(std::fs::read_dir(d.join("frames")).unwrap().count(), 2);
+    let info = succeeds(d, &["info", "octa.lmap"]);
+    assert!(info.contains("Haar wavelets on the octahedral square, N = 8 (M = 64)"), "{info}");
+    // Any .iai resamples onto the square: the isocube scene's 96 lights onto 64 texels.
+    succeeds(d, &["build", "scene.iai", "--basis", "octahaar", "--n", "8", "-o", "iso.lmap", "-q"]);
+    assert_eq!(LmapReader::open(&d.join("iso.lmap")).unwrap().lightmap_count(), 64);
+    fails(d, &["build", "octa.iai", "--basis", "octahaar", "--n", "6", "-o", "x.lmap"], &["6"]);
+}
+
 /// Reads an environment map file as the command does by default (negative samples clamped, layout from the
 /// aspect ratio unless given).
 fn read_env(path: &Path, layout: Option<EnvLayout>) -> EnvMap {
@@ -759,7 +820,7 @@ fn bad_input_exits_non_zero_names_the_file_and_writes_nothing() {
     fails(
         d,
         &["build", "scene.iai", "-o", "a.lmap", "--basis", "wavelets"],
-        &["isohaar, cubehaar, sh:ORDER or pca:K"],
+        &["isohaar, cubehaar, octahaar, sh:ORDER or pca:K"],
     );
     fails(
         d,
