@@ -210,7 +210,7 @@ fn octahaar_builds_renders_and_equals_brute_force_with_all_terms() {
     let build = ["build", "octa.iai", "--basis", "octahaar", "--n", "8", "--precision", "f32"];
     succeeds(d, &[&build[..], &["-o", "octa.lmap", "-q"]].concat());
     assert_eq!(
-        LmapReader::open(&d.join("octa.lmap")).unwrap().header().basis,
+        LmapReader::open(d.join("octa.lmap")).unwrap().header().basis,
         Basis::OctaHaar { n: 8 }
     );
     let out = relight(
@@ -254,7 +254,7 @@ fn octahaar_builds_renders_and_equals_brute_force_with_all_terms() {
     assert!(info.contains("Haar wavelets on the octahedral square, N = 8 (M = 64)"), "{info}");
     // Any .iai resamples onto the square: the isocube scene's 96 lights onto 64 texels.
     succeeds(d, &["build", "scene.iai", "--basis", "octahaar", "--n", "8", "-o", "iso.lmap", "-q"]);
-    assert_eq!(LmapReader::open(&d.join("iso.lmap")).unwrap().lightmap_count(), 64);
+    assert_eq!(LmapReader::open(d.join("iso.lmap")).unwrap().lightmap_count(), 64);
     fails(d, &["build", "octa.iai", "--basis", "octahaar", "--n", "6", "-o", "x.lmap"], &["6"]);
 }
 
