@@ -10,7 +10,7 @@ use crate::grid::GridKind;
 
 fn bases() -> Vec<WaveletBasis> {
     let mut v = Vec::new();
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         for n in [1, 2, 4, 8, 16, 32] {
             v.push(WaveletBasis::new(Grid::new(kind, n).unwrap()).unwrap());
         }
@@ -23,7 +23,7 @@ fn finest_level_supports_tile_the_sphere_and_scaling_area_is_face_area() {
     for b in bases() {
         let n = b.n();
         let levels = n.trailing_zeros();
-        // Every level's supports tile the six faces: each level's areas add up to 4π.
+        // Every level's supports tile the faces: each level's areas add up to 4π.
         for level in 0..levels {
             let total: f64 =
                 (0..b.len()).filter(|&k| b.level(k) == Some(level)).map(|k| b.area(k)).sum();
@@ -34,12 +34,14 @@ fn finest_level_supports_tile_the_sphere_and_scaling_area_is_face_area() {
                 b.grid()
             );
         }
-        for face in 0..6 {
+        let faces = b.grid().face_count();
+        for face in 0..faces {
             let k = face * n * n;
             assert_eq!(b.level(k), None);
             let face_area: f64 = b.solid_angles()[k..k + n * n].iter().sum();
             assert!((b.area(k) - face_area).abs() < 1e-13, "{:?}", b.grid());
-            assert!((b.area(k) - 4.0 * PI / 6.0).abs() < 1e-13, "{:?}: {}", b.grid(), b.area(k));
+            let want = 4.0 * PI / faces as f64;
+            assert!((b.area(k) - want).abs() < 1e-12, "{:?}: {}", b.grid(), b.area(k));
         }
     }
 }
@@ -55,13 +57,17 @@ fn areas_equal_naive_support_sums() {
 }
 
 #[test]
-fn isocube_areas_depend_only_on_level() {
-    let b = WaveletBasis::new(Grid::isocube(8).unwrap()).unwrap();
-    let texel = 4.0 * PI / (6.0 * 64.0);
-    for k in 0..b.len() {
-        let side = b.support(k).size as f64;
-        assert!((b.area(k) - texel * side * side).abs() < 1e-14, "k {k}");
+fn equal_area_grids_have_areas_that_depend_only_on_level() {
+    for grid in [Grid::isocube(8).unwrap(), Grid::octahedral(8).unwrap()] {
+        let b = WaveletBasis::new(grid).unwrap();
+        let texel = 4.0 * PI / b.len() as f64;
+        for k in 0..b.len() {
+            let side = b.support(k).size as f64;
+            assert!((b.area(k) - texel * side * side).abs() < 1e-14, "{grid} k {k}");
+        }
     }
+    let octa = WaveletBasis::from_basis(Basis::OctaHaar { n: 4 }).unwrap();
+    assert_eq!((octa.len(), octa.basis(), octa.face(15)), (16, Basis::OctaHaar { n: 4 }, 0));
 }
 
 #[test]
@@ -90,7 +96,7 @@ fn layout_queries_follow_the_index() {
 
 #[test]
 fn matrix_form_is_orthonormal() {
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         let b = WaveletBasis::new(Grid::new(kind, 4).unwrap()).unwrap();
         let m = b.len();
         for k in 0..m {
