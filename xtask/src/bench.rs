@@ -95,8 +95,8 @@ pub(crate) fn run(root: &Path, args: &BenchArgs) -> anyhow::Result<PathBuf> {
          compare rows of this run, not runs.\n",
         if args.skip_render { " --skip-render" } else { "" },
         if args.rounds == 3 { String::new() } else { format!(" --rounds {}", args.rounds) },
-        chrono_now(),
-        cpu_model(),
+        crate::paper::params::utc_now(),
+        crate::paper::params::cpu_model(),
         std::thread::available_parallelism().map_or(0, usize::from),
         start.elapsed().as_secs_f64()
     );
@@ -219,29 +219,6 @@ fn portable_table(
         ratios.len()
     );
     s
-}
-
-/// The UTC date and time, from `date -u` (the xtask has no clock crate).
-fn chrono_now() -> String {
-    Command::new("date")
-        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
-        .output()
-        .ok()
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
-        .unwrap_or_else(|| "an unknown time".into())
-}
-
-/// The CPU's model name from `/proc/cpuinfo`, or "an unknown CPU".
-fn cpu_model() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_owned())
-        })
-        .unwrap_or_else(|| "an unknown CPU".into())
 }
 
 #[cfg(test)]

@@ -28,7 +28,7 @@ mod figures;
 mod lightmaps;
 mod method;
 mod outcome;
-mod params;
+pub(crate) mod params;
 mod pareto;
 mod plots;
 mod samples;
