@@ -3,13 +3,14 @@
 //! Run `cargo xtask --help` for the commands. The work lives in three parts, each with its own narrow surface:
 //! the ray caster (the `capture` crate, `xtask/capture`), the report toolkit (the `report` crate,
 //! `xtask/report`) and the paper's experiments ([`paper`], which uses both; [`dome`], the sparse-light-set
-//! experiment, too); [`fuzz`] drives cargo-fuzz. This file
+//! experiment, and [`grids`], the equal-area-grids experiment, too); [`fuzz`] drives cargo-fuzz. This file
 //! is only the command line.
 #![allow(clippy::print_stdout)]
 
 mod bench;
 mod dome;
 mod fuzz;
+mod grids;
 mod paper;
 mod publish;
 
@@ -100,6 +101,20 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// The equal-area-grids experiment (issue 17): Haar lightmaps of TEAPOT and BUNNY on the isocube, the cube map
+    /// and the octahedral square, error against the dense control versus median frame time at shared budgets M′;
+    /// writes `target/grids/report.md`. Reuses the quick run's cached datasets and caches its own captures.
+    Grids {
+        /// The quick run's dataset folder (default: `<repo>/target/paper/data`; missing datasets are captured).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Output directory (default: `<repo>/target/grids`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Hide the progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Radiance statistics of the shipped environment maps (energy above the horizon, compactness).
     EnvStats,
     /// Benchmark the scene capture: shadow rays/s (fast pass vs per-ray obvhs) and stage wall times.
@@ -158,6 +173,11 @@ fn run() -> anyhow::Result<()> {
             let root = repo_root();
             let out = out.unwrap_or_else(|| root.join("target").join("dome"));
             dome::run(&root, data, &out, quiet)?;
+        }
+        Command::Grids { data, out, quiet } => {
+            let root = repo_root();
+            let out = out.unwrap_or_else(|| root.join("target").join("grids"));
+            grids::run(&root, data, &out, quiet)?;
         }
         Command::EnvStats => env_stats()?,
         Command::BenchCapture { quick, frames, progress } => {
