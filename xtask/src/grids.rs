@@ -363,6 +363,41 @@ fn floor_table(o: &Outcome) -> Table {
     t
 }
 
+/// How the brute-force floors of the grids compare, per scene: the largest ratio of a grid's floor to the
+/// isocube's at the same scene and the sentence saying which grid it is and why the octahedral square's is high.
+pub(crate) fn floor_sentence(o: &Outcome) -> String {
+    let mut parts = Vec::new();
+    for scene in SCENES {
+        let Some(iso) = o
+            .floors
+            .iter()
+            .filter(|(s, g, _)| s == scene && g.kind() == GridKind::Isocube)
+            .min_by_key(|(_, g, _)| g.n())
+        else {
+            continue;
+        };
+        for (_, g, f) in
+            o.floors.iter().filter(|(s, g, _)| s == scene && g.kind() != GridKind::Isocube)
+        {
+            parts.push(format!(
+                "{scene} {}: {} × the isocube N = {}'s",
+                grid_label(g),
+                report::format_sig(f / iso.2, 3),
+                iso.1.n()
+            ));
+        }
+    }
+    format!(
+        "Brute-force floors (every light of the capture) relative to the isocube's: {}. The octahedral square's \
+         equator (the horizon of the scenes' ground plane, which blocks every light at or below it) runs along its \
+         inner diamond through 2S texel centres: those lights are blocked although half of each texel is sky, a \
+         first-order quadrature error the isocube and the cube map, whose equators are texel boundaries, do not \
+         have. Its floor, not its wavelets, limits the octahedral square here; a scene without a horizon at the \
+         fold would test equal area more fairly.",
+        parts.join("; ")
+    )
+}
+
 /// The point of lowest error among `points` whose median frame time is within `budget_ms`.
 fn best_within<'a>(points: &[&'a Point], budget_ms: f64) -> Option<&'a Point> {
     points
@@ -373,8 +408,8 @@ fn best_within<'a>(points: &[&'a Point], budget_ms: f64) -> Option<&'a Point> {
 }
 
 /// The sentences the data supports, per scene and sampling: which grid reaches the lowest error within each
-/// frame-time budget of [`TIME_BUDGETS_MS`], and whether the equal-area grids beat the cube map at equal time
-/// (for each cube-map point, whether some equal-area point is at most as slow and has a lower error).
+/// frame-time budget of [`TIME_BUDGETS_MS`], and whether each equal-area grid kind beats the cube map at equal
+/// time (for each cube-map point, whether some point of that kind is at most as slow and has a lower error).
 pub(crate) fn sentences(o: &Outcome) -> Vec<String> {
     let mut out = Vec::new();
     for scene in SCENES {
@@ -402,30 +437,38 @@ pub(crate) fn sentences(o: &Outcome) -> Vec<String> {
                 best.join("; ")
             };
             text += ".";
-            let equal: Vec<&Point> =
-                points.iter().copied().filter(|p| is_equal_area(p.grid.kind())).collect();
             let cube: Vec<&Point> =
                 points.iter().copied().filter(|p| p.grid.kind() == GridKind::Cubemap).collect();
-            let beaten = cube
-                .iter()
-                .filter(|c| best_within(&equal, c.median_ms).is_some_and(|e| e.error < c.error))
-                .count();
-            text += &format!(
-                " The equal-area grids {} the cube map at equal time: at {beaten} of its {} points an \
-                 equal-area configuration at most as slow has a lower error.",
-                if cube.is_empty() {
-                    "cannot be compared with"
-                } else if beaten == cube.len() {
-                    "beat"
-                } else if beaten * 2 > cube.len() {
-                    "mostly beat"
-                } else if beaten > 0 {
-                    "mostly do not beat"
-                } else {
-                    "do not beat"
-                },
-                cube.len()
-            );
+            let mut kinds: Vec<GridKind> = Vec::new();
+            for p in &points {
+                if is_equal_area(p.grid.kind()) && !kinds.contains(&p.grid.kind()) {
+                    kinds.push(p.grid.kind());
+                }
+            }
+            for kind in kinds {
+                let equal: Vec<&Point> =
+                    points.iter().copied().filter(|p| p.grid.kind() == kind).collect();
+                let beaten = cube
+                    .iter()
+                    .filter(|c| best_within(&equal, c.median_ms).is_some_and(|e| e.error < c.error))
+                    .count();
+                text += &format!(
+                    " The {kind} grid {} the cube map at equal time: at {beaten} of its {} points a configuration on it \
+                     at most as slow has a lower error.",
+                    if cube.is_empty() {
+                        "cannot be compared with"
+                    } else if beaten == cube.len() {
+                        "beats"
+                    } else if beaten * 2 > cube.len() {
+                        "mostly beats"
+                    } else if beaten > 0 {
+                        "mostly does not beat"
+                    } else {
+                        "does not beat"
+                    },
+                    cube.len()
+                );
+            }
             out.push(text);
         }
     }
@@ -506,6 +549,7 @@ fn write_report(
     for s in sentences(o) {
         findings = findings.paragraph(s);
     }
+    findings = findings.paragraph(floor_sentence(o));
     report.push(findings);
     report.push(
         Section::new("Results")
@@ -562,14 +606,17 @@ mod tests {
         assert_eq!(octa.len(), 2);
         assert!(octa[0].contains("within 1 ms octahedral"), "{}", octa[0]);
         assert!(
-            octa[0].contains("grids beat the cube map") && octa[0].contains("at 6 of its 6"),
+            octa[0].contains("The octahedral grid beats the cube map")
+                && octa[0].contains("at 6 of its 6"),
             "{}",
             octa[0]
         );
+        assert!(octa[0].contains("The isocube grid does not beat the cube map"), "{}", octa[0]);
         let cube = sentences(&outcome(2.0));
         assert!(cube[0].contains("within 1 ms cubemap"), "{}", cube[0]);
         assert!(
-            cube[0].contains("do not beat") && cube[0].contains("at 0 of its 6"),
+            cube[0].contains("The octahedral grid does not beat")
+                && cube[0].contains("at 0 of its 6"),
             "{}",
             cube[0]
         );
