@@ -224,13 +224,12 @@ fn write_key(path: &Path, key: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One lighting sequence of the run: its definition, its map and its measured (frame, control image) pairs.
+type Lit<'a> = (&'a capture::LightingData, iai_io::EnvMap, Vec<(usize, Vec<f32>)>);
+
 /// The mean eq. 16 error against the control of brute force (eq. 3 over every light of the capture at
 /// `iai_path`, on `grid`'s quadrature with `Sampling::Area`) over every [`FLOOR_STRIDE`]-th measured frame.
-fn brute_floor(
-    grid: Grid,
-    iai_path: &Path,
-    lightings: &[(&capture::LightingData, iai_io::EnvMap, Vec<(usize, Vec<f32>)>)],
-) -> anyhow::Result<f64> {
+fn brute_floor(grid: Grid, iai_path: &Path, lightings: &[Lit<'_>]) -> anyhow::Result<f64> {
     let iai = IaiReader::open_streaming(iai_path, &iai_io::ReadOptions::default())
         .with_context(|| format!("reading {}", iai_path.display()))?;
     let (mut sum, mut frames) = (0.0, 0usize);
@@ -253,7 +252,7 @@ fn measure(
     grid: Grid,
     sampling: Sampling,
     lmap: &LmapReader,
-    lightings: &[(&capture::LightingData, iai_io::EnvMap, Vec<(usize, Vec<f32>)>)],
+    lightings: &[Lit<'_>],
 ) -> anyhow::Result<Vec<Point>> {
     let builder =
         Relighter::builder().select(Priority::Area).sampling(sampling).skip_zero_lightmaps(true);
@@ -564,7 +563,11 @@ fn write_report(
     );
     report.push(Section::new("Run").paragraph(format!(
         "`cargo xtask grids`: {seconds:.1} s wall on {} threads ({capture_seconds:.1} s capturing, \
-         {build_seconds:.1} s building lightmaps; 0 when cached). The data: `results.csv`.",
+         {build_seconds:.1} s building lightmaps; 0 when cached). The data: `results.csv`. The errors are \
+         deterministic; the frame times are medians on a 2-core machine shared with other jobs, measured one \
+         grid after another, and moved by up to about 3× between runs of this command (e.g. the octahedral \
+         square S = 64 at M′ = 10: 13.6 ms in one run, 4.7 ms in the next), so the curves' vertical order is \
+         the result and their horizontal positions, and the time-budget sentences, are indicative.",
         rayon::current_num_threads()
     )));
     report.write(out.join("report.md"))?;
