@@ -193,9 +193,10 @@ pub fn lmap_file(data: &[u8]) {
 }
 
 fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, Vec<Vec<f32>>)> {
-    let basis = match u.int_in_range(0..=4u8)? {
+    let basis = match u.int_in_range(0..=5u8)? {
         0 => Basis::IsoHaar { n: *u.choose(&[1, 2])? },
         4 => Basis::OctaHaar { n: *u.choose(&[1, 2, 4])? },
+        5 => Basis::HealpixHaar { nside: *u.choose(&[1, 2])? },
         1 => Basis::CubeHaar { n: *u.choose(&[1, 2])? },
         2 => Basis::Sh { order: u.int_in_range(0..=3)? },
         _ => {

@@ -66,6 +66,7 @@ impl WaveletBasis {
             Basis::IsoHaar { n } => Grid::isocube(n)?,
             Basis::CubeHaar { n } => Grid::cubemap(n)?,
             Basis::OctaHaar { n } => Grid::octahedral(n)?,
+            Basis::HealpixHaar { nside } => Grid::healpix(nside)?,
             Basis::Sh { .. } => {
                 return Err(Error::Unsupported { what: "SH is not a wavelet basis".into() });
             }

@@ -101,6 +101,7 @@ impl BuildOptions {
                 Grid::cubemap(n)?
             }
             Basis::OctaHaar { n } => Grid::octahedral(n)?,
+            Basis::HealpixHaar { nside } => Grid::healpix(nside)?,
             Basis::Sh { .. } => match (self.quadrature, source_grid) {
                 (Some(g), _) | (None, Some(g)) => g,
                 (None, None) => Grid::isocube(32)?,

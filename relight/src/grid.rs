@@ -1,5 +1,5 @@
-//! The spherical grids the lighting is sampled on: the isocube, the cube map and the octahedral square behind one
-//! trait and one value.
+//! The spherical grids the lighting is sampled on: the isocube, the cube map, the octahedral square and HEALPix
+//! behind one trait and one value.
 
 use std::fmt;
 use std::str::FromStr;
@@ -10,12 +10,14 @@ use iai_io::{Basis, DirectionSource, PcaGrid};
 use isocube::Isocube;
 
 use crate::error::{Error, Result};
+use crate::healpix::Healpix;
 use crate::octahedral::Octahedral;
 
-/// A spherical grid of F faces of N×N texels (F = 6 on the isocube and the cube map, 1 on the octahedral square):
+/// A spherical grid of F faces of N×N texels (F = 6 on the isocube and the cube map, 1 on the octahedral square,
+/// 12 on HEALPix):
 /// what lighting projection, lightmap construction and the error metrics need of a mapping.
 ///
-/// Implemented for [`Isocube`], [`Cubemap`], [`Octahedral`] and [`Grid`] (the runtime choice of them). Texel index
+/// Implemented for [`Isocube`], [`Cubemap`], [`Octahedral`], [`Healpix`] and [`Grid`] (the runtime choice of them). Texel index
 /// `face·N² + row·N + column` with the column along u (`i`) and the row along v (`j`), as in the mapping crates;
 /// the wavelet coefficient k of the same number lives on the same face (see [`WaveletBasis`](crate::WaveletBasis)).
 pub trait SphereGrid {
@@ -42,7 +44,7 @@ pub trait SphereGrid {
     fn texel_center(&self, index: usize) -> DVec3;
 
     /// The solid angle ΔΩ of texel `index` in steradians (exact: 4π/(6N²) on the isocube, 4π/N² on the octahedral
-    /// square, two Van Oosterom–Strackee triangles on the cube map).
+    /// square, 4π/(12N²) on HEALPix, two Van Oosterom–Strackee triangles on the cube map).
     ///
     /// # Panics
     /// If `index >= texel_count()`.
@@ -62,24 +64,25 @@ pub trait SphereGrid {
     /// Which mapping this is.
     fn kind(&self) -> GridKind;
 
-    /// The Haar basis on this grid as `.lmap` files name it (`IsoHaar { n }`, `CubeHaar { n }` or
-    /// `OctaHaar { n }`).
+    /// The Haar basis on this grid as `.lmap` files name it (`IsoHaar { n }`, `CubeHaar { n }`, `OctaHaar { n }`
+    /// or `HealpixHaar { nside }`).
     fn basis(&self) -> Basis {
         match self.kind() {
             GridKind::Isocube => Basis::IsoHaar { n: self.n() },
             GridKind::Cubemap => Basis::CubeHaar { n: self.n() },
             GridKind::Octahedral => Basis::OctaHaar { n: self.n() },
+            GridKind::Healpix => Basis::HealpixHaar { nside: self.n() },
         }
     }
 
     /// The light directions of an `.iai` captured on this grid (`Isocube { n }` or `Cubemap { n }`; on the
-    /// octahedral square, which `.iai` files do not name, its texel centres as `Explicit` directions in texel
-    /// order, which lightmap construction resamples onto the square by nearest capture, the identity).
+    /// octahedral square and HEALPix, which `.iai` files do not name, their texel centres as `Explicit` directions
+    /// in texel order, which lightmap construction resamples onto the grid by nearest capture, the identity).
     fn direction_source(&self) -> DirectionSource {
         match self.kind() {
             GridKind::Isocube => DirectionSource::Isocube { n: self.n() },
             GridKind::Cubemap => DirectionSource::Cubemap { n: self.n() },
-            GridKind::Octahedral => DirectionSource::Explicit(
+            GridKind::Octahedral | GridKind::Healpix => DirectionSource::Explicit(
                 (0..self.texel_count())
                     .map(|t| self.texel_center(t).as_vec3().to_array())
                     .collect(),
@@ -155,6 +158,41 @@ impl SphereGrid for Octahedral {
     }
 }
 
+impl SphereGrid for Healpix {
+    fn n(&self) -> u32 {
+        Healpix::n(self)
+    }
+
+    fn face_count(&self) -> usize {
+        crate::healpix::HEALPIX_FACES
+    }
+
+    fn texel_index(&self, dir: DVec3) -> usize {
+        Healpix::texel_index(self, dir)
+    }
+
+    fn texel_center(&self, index: usize) -> DVec3 {
+        Healpix::texel_center(self, index)
+    }
+
+    fn texel_solid_angle(&self, index: usize) -> f64 {
+        assert!(index < self.len(), "texel {index} out of range 0..{}", self.len());
+        Healpix::texel_solid_angle(self)
+    }
+
+    fn face_uv(&self, dir: DVec3) -> (u8, DVec2) {
+        Healpix::face_uv(self, dir)
+    }
+
+    fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
+        Healpix::dir(self, face, uv)
+    }
+
+    fn kind(&self) -> GridKind {
+        GridKind::Healpix
+    }
+}
+
 impl SphereGrid for Cubemap {
     fn n(&self) -> u32 {
         Cubemap::n(self)
@@ -194,21 +232,26 @@ pub enum GridKind {
     Cubemap,
     /// The equal-area octahedral square (Clarberg 2008), one face (see [`Octahedral`]).
     Octahedral,
+    /// The equal-area HEALPix grid (Górski et al. 2005), nested: 12 faces of Nside × Nside (see [`Healpix`]).
+    Healpix,
 }
 
 impl GridKind {
     /// The two six-face grids of the paper, isocube first: what its experiments capture and compare.
     pub const ALL: [GridKind; 2] = [GridKind::Isocube, GridKind::Cubemap];
 
-    /// Every kind: [`GridKind::ALL`] and then the octahedral square.
-    pub const EVERY: [GridKind; 3] = [GridKind::Isocube, GridKind::Cubemap, GridKind::Octahedral];
+    /// Every kind: [`GridKind::ALL`] and then the octahedral square and HEALPix.
+    pub const EVERY: [GridKind; 4] =
+        [GridKind::Isocube, GridKind::Cubemap, GridKind::Octahedral, GridKind::Healpix];
 
-    /// The command-line name of the Haar basis on this grid: `isohaar`, `cubehaar` or `octahaar`.
+    /// The command-line name of the Haar basis on this grid: `isohaar`, `cubehaar`, `octahaar` or
+    /// `healpixhaar`.
     pub fn basis_name(self) -> &'static str {
         match self {
             GridKind::Isocube => "isohaar",
             GridKind::Cubemap => "cubehaar",
             GridKind::Octahedral => "octahaar",
+            GridKind::Healpix => "healpixhaar",
         }
     }
 }
@@ -219,6 +262,7 @@ impl fmt::Display for GridKind {
             GridKind::Isocube => "isocube",
             GridKind::Cubemap => "cubemap",
             GridKind::Octahedral => "octahedral",
+            GridKind::Healpix => "healpix",
         })
     }
 }
@@ -226,21 +270,23 @@ impl fmt::Display for GridKind {
 impl FromStr for GridKind {
     type Err = Error;
 
-    /// Accepts `isohaar`, `isocube`, `iso`; `cubehaar`, `cubemap`, `cube`; and `octahaar`, `octahedral`, `octa`
-    /// (ASCII case-insensitive).
+    /// Accepts `isohaar`, `isocube`, `iso`; `cubehaar`, `cubemap`, `cube`; `octahaar`, `octahedral`, `octa`; and
+    /// `healpixhaar`, `healpix`, `hpx` (ASCII case-insensitive).
     fn from_str(s: &str) -> Result<GridKind> {
         match s.to_ascii_lowercase().as_str() {
             "isohaar" | "isocube" | "iso" => Ok(GridKind::Isocube),
             "cubehaar" | "cubemap" | "cube" => Ok(GridKind::Cubemap),
             "octahaar" | "octahedral" | "octa" => Ok(GridKind::Octahedral),
+            "healpixhaar" | "healpix" | "hpx" => Ok(GridKind::Healpix),
             _ => Err(Error::argument(format!(
-                "unknown grid {s:?} (expected isohaar, cubehaar or octahaar)"
+                "unknown grid {s:?} (expected isohaar, cubehaar, octahaar or healpixhaar)"
             ))),
         }
     }
 }
 
-/// A spherical grid chosen at run time: an isocube, a cube map or an octahedral square of resolution N.
+/// A spherical grid chosen at run time: an isocube, a cube map, an octahedral square or a HEALPix grid of
+/// resolution N.
 ///
 /// A `Copy` value; all of the crate's functions take it. It implements [`SphereGrid`] by delegating to the
 /// mapping crates.
@@ -262,19 +308,22 @@ pub enum Grid {
     Cubemap(Cubemap),
     /// The octahedral square of N×N texels.
     Octahedral(Octahedral),
+    /// HEALPix with Nside = N.
+    Healpix(Healpix),
 }
 
 impl Grid {
     /// The grid of `kind` with N×N texels per face.
     ///
     /// # Errors
-    /// [`Error::Resolution`] if `n` is 0 or above 2¹⁴ (the mapping crates' limit).
+    /// [`Error::Resolution`] if `n` is 0 or above 2¹⁴ (the mapping crates' limit; 2¹³ on HEALPix).
     pub fn new(kind: GridKind, n: u32) -> Result<Grid> {
         let bad = || Error::Resolution { n, reason: "the mappings support 1..=16384" };
         Ok(match kind {
             GridKind::Isocube => Grid::Isocube(Isocube::new(n).map_err(|_| bad())?),
             GridKind::Cubemap => Grid::Cubemap(Cubemap::new(n).map_err(|_| bad())?),
             GridKind::Octahedral => Grid::Octahedral(Octahedral::new(n)?),
+            GridKind::Healpix => Grid::Healpix(Healpix::new(n)?),
         })
     }
 
@@ -302,7 +351,15 @@ impl Grid {
         Grid::new(GridKind::Octahedral, n)
     }
 
-    /// The grid of a Haar or PCA basis (`IsoHaar`/`CubeHaar`/`OctaHaar`, `Pca`); `None` for SH.
+    /// HEALPix with Nside = `nside`.
+    ///
+    /// # Errors
+    /// As [`Grid::new`].
+    pub fn healpix(nside: u32) -> Result<Grid> {
+        Grid::new(GridKind::Healpix, nside)
+    }
+
+    /// The grid of a Haar or PCA basis (`IsoHaar`/`CubeHaar`/`OctaHaar`/`HealpixHaar`, `Pca`); `None` for SH.
     pub fn from_basis(basis: Basis) -> Option<Grid> {
         match basis {
             Basis::IsoHaar { n } | Basis::Pca { grid: PcaGrid::Isocube, n, .. } => {
@@ -312,12 +369,13 @@ impl Grid {
                 Grid::cubemap(n).ok()
             }
             Basis::OctaHaar { n } => Grid::octahedral(n).ok(),
+            Basis::HealpixHaar { nside } => Grid::healpix(nside).ok(),
             Basis::Sh { .. } => None,
         }
     }
 
     /// The grid an `.iai` was captured on; `None` for explicit directions (also those of an octahedral square's
-    /// centres: see [`SphereGrid::direction_source`]).
+    /// centres or HEALPix's: see [`SphereGrid::direction_source`]).
     pub fn from_direction_source(source: &DirectionSource) -> Option<Grid> {
         match *source {
             DirectionSource::Isocube { n } => Grid::isocube(n).ok(),
@@ -342,6 +400,7 @@ impl Grid {
             Grid::Isocube(c) => vec![c.texel_solid_angle(); c.len()],
             Grid::Cubemap(c) => c.texel_iter().map(|t| c.texel_solid_angle(t)).collect(),
             Grid::Octahedral(c) => vec![c.texel_solid_angle(); c.len()],
+            Grid::Healpix(c) => vec![c.texel_solid_angle(); c.len()],
         }
     }
 
@@ -350,7 +409,8 @@ impl Grid {
         (0..self.texel_count()).map(|t| self.texel_center(t)).collect()
     }
 
-    /// A short name such as `isocube:32`, `cubemap:8` or `octahedral:64`, as written in `.lmap` metadata.
+    /// A short name such as `isocube:32`, `cubemap:8`, `octahedral:64` or `healpix:16`, as written in `.lmap`
+    /// metadata.
     pub fn name(&self) -> String {
         format!("{}:{}", self.kind(), self.n())
     }
@@ -375,6 +435,7 @@ impl SphereGrid for Grid {
             Grid::Isocube(c) => c.n(),
             Grid::Cubemap(c) => c.n(),
             Grid::Octahedral(c) => c.n(),
+            Grid::Healpix(c) => c.n(),
         }
     }
 
@@ -382,6 +443,7 @@ impl SphereGrid for Grid {
         match self {
             Grid::Isocube(_) | Grid::Cubemap(_) => 6,
             Grid::Octahedral(_) => 1,
+            Grid::Healpix(_) => crate::healpix::HEALPIX_FACES,
         }
     }
 
@@ -390,6 +452,7 @@ impl SphereGrid for Grid {
             Grid::Isocube(c) => c.texel_index(dir),
             Grid::Cubemap(c) => c.texel_index(dir),
             Grid::Octahedral(c) => c.texel_index(dir),
+            Grid::Healpix(c) => c.texel_index(dir),
         }
     }
 
@@ -398,6 +461,7 @@ impl SphereGrid for Grid {
             Grid::Isocube(c) => SphereGrid::texel_center(c, index),
             Grid::Cubemap(c) => SphereGrid::texel_center(c, index),
             Grid::Octahedral(c) => SphereGrid::texel_center(c, index),
+            Grid::Healpix(c) => SphereGrid::texel_center(c, index),
         }
     }
 
@@ -406,6 +470,7 @@ impl SphereGrid for Grid {
             Grid::Isocube(c) => SphereGrid::texel_solid_angle(c, index),
             Grid::Cubemap(c) => SphereGrid::texel_solid_angle(c, index),
             Grid::Octahedral(c) => SphereGrid::texel_solid_angle(c, index),
+            Grid::Healpix(c) => SphereGrid::texel_solid_angle(c, index),
         }
     }
 
@@ -414,6 +479,7 @@ impl SphereGrid for Grid {
             Grid::Isocube(c) => c.face_uv(dir),
             Grid::Cubemap(c) => c.face_uv(dir),
             Grid::Octahedral(c) => SphereGrid::face_uv(c, dir),
+            Grid::Healpix(c) => c.face_uv(dir),
         }
     }
 
@@ -422,6 +488,7 @@ impl SphereGrid for Grid {
             Grid::Isocube(c) => c.dir(face, uv),
             Grid::Cubemap(c) => c.dir(face, uv),
             Grid::Octahedral(c) => SphereGrid::dir(c, face, uv),
+            Grid::Healpix(c) => c.dir(face, uv),
         }
     }
 
@@ -430,6 +497,7 @@ impl SphereGrid for Grid {
             Grid::Isocube(_) => GridKind::Isocube,
             Grid::Cubemap(_) => GridKind::Cubemap,
             Grid::Octahedral(_) => GridKind::Octahedral,
+            Grid::Healpix(_) => GridKind::Healpix,
         }
     }
 }

@@ -107,6 +107,7 @@ mod cpca;
 mod dense;
 mod error;
 mod grid;
+pub mod healpix;
 mod lighting;
 pub mod metrics;
 pub mod octahedral;
@@ -136,6 +137,7 @@ pub use cpca::CpcaReport;
 pub use dense::{DenseSet, dome_directions};
 pub use error::{Error, Result};
 pub use grid::{Grid, GridKind, SphereGrid};
+pub use healpix::Healpix;
 pub use lighting::{
     Lighting, LightingBasis, LightingTransform, Projector, QUADRATURE_KEY, Weighting,
     project_lighting,

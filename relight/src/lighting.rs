@@ -129,6 +129,10 @@ impl LightingBasis {
                 grid: Grid::octahedral(n)?,
                 weighting: Weighting::from_metadata(&header.metadata)?,
             }),
+            Basis::HealpixHaar { nside } => Ok(LightingBasis::Haar {
+                grid: Grid::healpix(nside)?,
+                weighting: Weighting::from_metadata(&header.metadata)?,
+            }),
             Basis::Sh { order } => {
                 let quadrature = match header.metadata.get(QUADRATURE_KEY) {
                     Some(name) => Grid::parse_name(name)?,
@@ -153,7 +157,8 @@ impl LightingBasis {
     /// The `.lmap` basis.
     ///
     /// # Panics
-    /// For a PCA basis on the octahedral square, which `.lmap` files cannot name (no `.lmap` or build makes one).
+    /// For a PCA basis on the octahedral square or HEALPix, which `.lmap` files cannot name (no `.lmap` or build
+    /// makes one).
     pub fn basis(&self) -> Basis {
         match *self {
             LightingBasis::Haar { grid, .. } => grid.basis(),
@@ -162,8 +167,8 @@ impl LightingBasis {
                 grid: match grid {
                     Grid::Isocube(_) => PcaGrid::Isocube,
                     Grid::Cubemap(_) => PcaGrid::Cubemap,
-                    Grid::Octahedral(_) => {
-                        panic!("PCA on the octahedral square has no .lmap basis")
+                    Grid::Octahedral(_) | Grid::Healpix(_) => {
+                        panic!("PCA on the octahedral square or HEALPix has no .lmap basis")
                     }
                 },
                 n: grid.n(),

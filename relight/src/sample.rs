@@ -48,8 +48,8 @@ pub enum Sampling {
     /// 64·N columns are first reduced by 2×2 averaging with solid-angle weights (power kept exactly) to between
     /// 32·N and 64·N columns, at least 8 pixels across a texel. A texel without a pixel (maps much coarser than
     /// the grid) is point-sampled. Other layouts, other orientations, analytic lighting and the grids other than
-    /// the isocube and the cube map (the octahedral square) use `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`,
-    /// so `Area` works on every grid.
+    /// the isocube and the cube map (the octahedral square, HEALPix) use
+    /// `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`, so `Area` works on every grid.
     #[default]
     Area,
 }

@@ -54,6 +54,13 @@ pub enum Basis {
         /// Texels per edge of the square, a power of two ≥ 1.
         n: u32,
     },
+    /// Haar wavelets on each of the 12 base pixels of the nested HEALPix grid (Górski et al. 2005; M = 12·Nside²),
+    /// k = face·Nside² + row·Nside + column in the Mallat layout of each face (column along the base pixel's
+    /// south→east axis, row along its south→west axis).
+    HealpixHaar {
+        /// Cells per edge of a base pixel, a power of two ≥ 1.
+        nside: u32,
+    },
 }
 
 /// The grid of a [`Basis::Pca`]'s light vectors: the texel order of the `isocube` or `cubemap` crate.
@@ -73,6 +80,9 @@ impl Basis {
             Basis::Sh { order } => (order as u64 + 1).checked_mul(order as u64 + 1),
             Basis::Pca { rank, .. } => Some(rank as u64),
             Basis::OctaHaar { n } => (n as u64).checked_mul(n as u64),
+            Basis::HealpixHaar { nside } => {
+                (nside as u64).checked_mul(nside as u64).and_then(|s| s.checked_mul(12))
+            }
         }
     }
 
@@ -93,6 +103,7 @@ impl Basis {
             Basis::Pca { grid: PcaGrid::Isocube, n, .. } => (3, n),
             Basis::Pca { grid: PcaGrid::Cubemap, n, .. } => (4, n),
             Basis::OctaHaar { n } => (5, n),
+            Basis::HealpixHaar { nside } => (6, nside),
         }
     }
 
@@ -111,6 +122,7 @@ impl Basis {
             3 => pca(PcaGrid::Isocube),
             4 => pca(PcaGrid::Cubemap),
             5 if param.is_power_of_two() => Some(Basis::OctaHaar { n: param }),
+            6 if param.is_power_of_two() => Some(Basis::HealpixHaar { nside: param }),
             _ => None,
         }
     }
@@ -230,7 +242,10 @@ impl LmapHeader {
             return arg(format!("block_pixels {} not in 1..=65536", self.block_pixels));
         }
         match self.basis {
-            Basis::IsoHaar { n } | Basis::CubeHaar { n } | Basis::OctaHaar { n }
+            Basis::IsoHaar { n }
+            | Basis::CubeHaar { n }
+            | Basis::OctaHaar { n }
+            | Basis::HealpixHaar { nside: n }
                 if !n.is_power_of_two() =>
             {
                 return arg(format!("Haar resolution {n} is not a power of two"));

@@ -240,6 +240,7 @@ proptest! {
             Just(Basis::Pca { grid: PcaGrid::Isocube, n: 3, rank: 5 }),
             Just(Basis::Pca { grid: PcaGrid::Cubemap, n: 1, rank: 6 }),
             Just(Basis::OctaHaar { n: 4 }),
+            Just(Basis::HealpixHaar { nside: 2 }),
         ],
     ) {
         let (_d, path) = scratch("p.lmap");
@@ -357,6 +358,30 @@ fn octahedral_haar_is_kind_5_with_m_n_squared() {
     assert!(matches!(err, Some(crate::Error::Argument { .. })), "{err:?}");
     patch(&mut bytes, 32, &3u32.to_le_bytes());
     assert!(LmapReader::from_bytes(&bytes).is_err());
+}
+
+/// The HEALPix Haar basis is kind 6 with Nside as its parameter and M = 12·Nside²; the writer refuses and the
+/// reader rejects an Nside that is not a power of two.
+#[test]
+fn healpix_haar_is_kind_6_with_m_twelve_nside_squared() {
+    let (_d, path) = scratch("healpix.lmap");
+    let hd = header(Basis::HealpixHaar { nside: 2 }, 5, 2, Channels::Mono, 4, None);
+    assert_eq!(hd.lightmap_count(), 48);
+    let maps = random_maps(3, 48, hd.covered_pixels(), 1, 0.5);
+    write(&path, &hd, &LmapWriteOptions::default(), &maps);
+    let mut bytes = std::fs::read(&path).unwrap();
+    assert_eq!(&bytes[28..36], &[6, 0, 0, 0, 2, 0, 0, 0]);
+    assert_eq!(field_u64(&bytes, 40), 48);
+    assert_eq!(LmapReader::from_bytes(&bytes).unwrap().header(), &hd);
+    let mut odd = hd.clone();
+    odd.basis = Basis::HealpixHaar { nside: 3 };
+    let err = LmapWriter::create(&path, &odd, &LmapWriteOptions::default()).err();
+    assert!(matches!(err, Some(crate::Error::Argument { .. })), "{err:?}");
+    patch(&mut bytes, 32, &3u32.to_le_bytes());
+    assert!(LmapReader::from_bytes(&bytes).is_err());
+    let mut kind7 = std::fs::read(&path).unwrap();
+    patch(&mut kind7, 28, &7u32.to_le_bytes());
+    assert!(LmapReader::from_bytes(&kind7).is_err());
 }
 
 pub(super) fn field_u64(b: &[u8], at: usize) -> u64 {

@@ -252,14 +252,17 @@ pub(crate) fn parse_sampling_arg(s: &str) -> Result<Sampling, String> {
 #[derive(Debug, Args)]
 pub(crate) struct GridArgs {
     /// The basis: `isohaar` (Haar wavelets on the equal-area isocube), `cubehaar` (on the cube map), `octahaar`
-    /// (on the equal-area octahedral square, one N×N face, M = N²; captures are resampled onto it), `sh:ORDER`
+    /// (on the equal-area octahedral square, one N×N face, M = N²; captures are resampled onto it),
+    /// `healpixhaar` (on the 12 base pixels of the equal-area nested HEALPix grid, Nside = N, M = 12N²; captures
+    /// are resampled onto it), `sh:ORDER`
     /// (real spherical harmonics of degree 0..=ORDER), `pca:K` (the K principal components, or eigen-images, of
     /// the transport on the .iai's grid kind; the isocube for explicit directions) or `cpca:C:K` (clustered PCA:
     /// the pixels split into C clusters by their transport, K components each, stored as C·K ≤ 6N² components)
     /// [default: Haar on the .iai's own grid; isohaar for explicit directions].
     #[arg(long, value_parser = parse_basis, value_name = "BASIS")]
     basis: Option<BasisArg>,
-    /// Texels per face edge N of the Haar grid (M = 6N², N² for octahaar, a power of two) or of the PCA grid (any N ≥ 1)
+    /// Texels per face edge N of the Haar grid (M = 6N², N² for octahaar, 12N² for healpixhaar, a power of two) or
+    /// of the PCA grid (any N ≥ 1)
     /// [default: the .iai's N; 32 for explicit directions]. For SH, the quadrature grid of explicit-direction
     /// captures.
     #[arg(long, value_name = "N")]
@@ -299,6 +302,7 @@ impl GridArgs {
             Some(BasisArg::IsoHaar) => Some(Basis::IsoHaar { n }),
             Some(BasisArg::CubeHaar) => Some(Basis::CubeHaar { n }),
             Some(BasisArg::OctaHaar) => Some(Basis::OctaHaar { n }),
+            Some(BasisArg::HealpixHaar) => Some(Basis::HealpixHaar { nside: n }),
             Some(BasisArg::Sh(order)) => Some(Basis::Sh { order }),
             Some(BasisArg::Pca(rank) | BasisArg::Cpca(_, rank)) => Some(Basis::Pca {
                 grid: match own {
@@ -337,6 +341,7 @@ enum BasisArg {
     IsoHaar,
     CubeHaar,
     OctaHaar,
+    HealpixHaar,
     Sh(u32),
     Pca(u32),
     /// C clusters of K components.
@@ -348,6 +353,7 @@ fn parse_basis(s: &str) -> Result<BasisArg, String> {
         "isohaar" => Ok(BasisArg::IsoHaar),
         "cubehaar" => Ok(BasisArg::CubeHaar),
         "octahaar" => Ok(BasisArg::OctaHaar),
+        "healpixhaar" => Ok(BasisArg::HealpixHaar),
         other => match (
             other.strip_prefix("sh:").map(str::parse::<u32>),
             other.strip_prefix("pca:").map(str::parse::<u32>),
@@ -362,7 +368,7 @@ fn parse_basis(s: &str) -> Result<BasisArg, String> {
                 )),
             },
             _ => Err(format!(
-                "expected isohaar, cubehaar, octahaar, sh:ORDER, pca:K (K ≥ 1) or cpca:C:K (C, K ≥ 1), found {s:?}"
+                "expected isohaar, cubehaar, octahaar, healpixhaar, sh:ORDER, pca:K (K ≥ 1) or cpca:C:K (C, K ≥ 1), found {s:?}"
             )),
         },
     }

@@ -113,6 +113,10 @@ pub(crate) fn describe_basis(basis: Basis) -> String {
     match basis {
         Basis::IsoHaar { n } => format!("Haar wavelets on the isocube, N = {n}"),
         Basis::CubeHaar { n } => format!("Haar wavelets on the cube map, N = {n}"),
+        Basis::HealpixHaar { nside } => format!(
+            "Haar wavelets on the HEALPix base pixels, Nside = {nside} (M = {})",
+            12 * nside as u64 * nside as u64
+        ),
         Basis::OctaHaar { n } => {
             format!("Haar wavelets on the octahedral square, N = {n} (M = {})", n as u64 * n as u64)
         }

@@ -136,6 +136,7 @@ fn basis_label(basis: iai_io::Basis) -> &'static str {
         iai_io::Basis::IsoHaar { .. } => "IsoSW",
         iai_io::Basis::CubeHaar { .. } => "CSW",
         iai_io::Basis::OctaHaar { .. } => "OctaSW",
+        iai_io::Basis::HealpixHaar { .. } => "HpxSW",
         iai_io::Basis::Sh { .. } => "SH",
         iai_io::Basis::Pca { .. } => "PCA",
     }

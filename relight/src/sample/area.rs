@@ -55,7 +55,7 @@ pub(super) struct LatLongArea {
 fn sub_bands(kind: GridKind) -> usize {
     match kind {
         GridKind::Isocube => 1,
-        GridKind::Cubemap | GridKind::Octahedral => 4,
+        GridKind::Cubemap | GridKind::Octahedral | GridKind::Healpix => 4,
     }
 }
 
@@ -102,7 +102,7 @@ fn latitude_boundaries(grid: &Grid) -> Vec<f64> {
             theta
         }
         // Not integrated exactly (LatLongArea::new declines it): no cuts.
-        GridKind::Octahedral => Vec::new(),
+        GridKind::Octahedral | GridKind::Healpix => Vec::new(),
         GridKind::Cubemap => {
             // The extreme latitudes of the gnomonic boundary lines c = 2j/N − 1: on the equatorial faces
             // z = c·x (polar angle π/2 ∓ atan|c|, at the face's centre meridian), on the caps x = c·z
@@ -323,8 +323,8 @@ const MERGE_TOLERANCE: f64 = 1e-9;
 
 impl LatLongArea {
     /// `None` if the map is not lat-long, its orientation is not a rotation about z, or the grid is not one of
-    /// the six-face grids (the octahedral square's texel edges are neither circles of latitude nor great circles,
-    /// which the bands are cut for).
+    /// the six-face grids (the octahedral square's and HEALPix's texel edges are neither circles of latitude nor
+    /// great circles, which the bands are cut for).
     pub(super) fn new(grid: &Grid, env: &EnvMap) -> Option<LatLongArea> {
         if env.layout() != EnvLayout::LatLong || !GridKind::ALL.contains(&grid.kind()) {
             return None;

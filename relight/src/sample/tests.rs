@@ -268,7 +268,7 @@ fn area_regions_match_texel_solid_angles() {
             let (worst_bound, mean_bound) = match kind {
                 GridKind::Isocube => (5e-4, 5e-5),
                 GridKind::Cubemap => (1e-2, 1e-3),
-                GridKind::Octahedral => unreachable!("not in GridKind::ALL"),
+                GridKind::Octahedral | GridKind::Healpix => unreachable!("not in GridKind::ALL"),
             };
             assert!(
                 worst < worst_bound && mean < mean_bound,

@@ -118,6 +118,7 @@ pub(crate) fn basis_label(basis: Basis) -> String {
         Basis::IsoHaar { .. } => GridKind::Isocube.basis_name().to_owned(),
         Basis::CubeHaar { .. } => GridKind::Cubemap.basis_name().to_owned(),
         Basis::OctaHaar { .. } => GridKind::Octahedral.basis_name().to_owned(),
+        Basis::HealpixHaar { .. } => GridKind::Healpix.basis_name().to_owned(),
         Basis::Sh { order } => format!("sh{order}"),
         Basis::Pca { rank, .. } => format!("pca{rank}"),
     }
