@@ -10,7 +10,10 @@ use crate::types::Metadata;
 /// The keys with a defined value, the grammar of each as FORMAT.md states it.
 pub const REGISTERED_KEYS: [(&str, &str); 10] = [
     ("weighting", "`lighting` or `transport`"),
-    ("quadrature", "`isocube:N`, `cubemap:N` or `octahedral:N`, N a decimal integer ≥ 1"),
+    (
+        "quadrature",
+        "`isocube:N`, `cubemap:N`, `octahedral:N` or `healpix:N`, N a decimal integer ≥ 1",
+    ),
     ("threshold", "a decimal number, finite and ≥ 0"),
     ("resample_captures", "a decimal integer ≥ 0"),
     ("resample_dark_texels", "a decimal integer ≥ 0"),
@@ -27,7 +30,7 @@ pub(crate) fn check_registered(file: &Path, metadata: &Metadata) -> Result<()> {
         let ok = match key.as_str() {
             "weighting" => matches!(value.as_str(), "lighting" | "transport"),
             "quadrature" => value.split_once(':').is_some_and(|(kind, n)| {
-                matches!(kind, "isocube" | "cubemap" | "octahedral")
+                matches!(kind, "isocube" | "cubemap" | "octahedral" | "healpix")
                     && decimal(n).is_some_and(|n| n >= 1)
             }),
             "threshold" => number(value).is_some_and(|t| t >= 0.0),

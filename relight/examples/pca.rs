@@ -58,8 +58,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let pca_grid = match grid {
             Grid::Isocube(_) => PcaGrid::Isocube,
             Grid::Cubemap(_) => PcaGrid::Cubemap,
-            Grid::Octahedral(_) => {
-                return Err("PCA on the octahedral square has no .lmap basis".into());
+            Grid::Octahedral(_) | Grid::Healpix(_) => {
+                return Err("PCA on the octahedral square or HEALPix has no .lmap basis".into());
             }
         };
         let basis = Basis::Pca { grid: pca_grid, n: grid.n(), rank: k };

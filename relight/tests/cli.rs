@@ -258,6 +258,73 @@ fn octahaar_builds_renders_and_equals_brute_force_with_all_terms() {
     fails(d, &["build", "octa.iai", "--basis", "octahaar", "--n", "6", "-o", "x.lmap"], &["6"]);
 }
 
+/// HEALPix through the command: an `.iai` whose lights are its Nside = 2 texel centres (explicit directions)
+/// builds with `--basis healpixhaar --n 2`, renders with all 48 terms as brute force to rounding (by
+/// `--compare-brute` and by `brute --like`), plays as a sequence, and `info` names the basis; an isocube `.iai`
+/// resamples onto it, and an Nside that is not a power of two is refused.
+#[test]
+fn healpixhaar_builds_renders_and_equals_brute_force_with_all_terms() {
+    let dir = workspace();
+    let d = dir.path();
+    let grid = relight::Grid::healpix(2).unwrap();
+    write_iai(&d.join("hpx.iai"), relight::SphereGrid::direction_source(&grid));
+    let build = ["build", "hpx.iai", "--basis", "healpixhaar", "--n", "2", "--precision", "f32"];
+    succeeds(d, &[&build[..], &["-o", "hpx.lmap", "-q"]].concat());
+    assert_eq!(
+        LmapReader::open(d.join("hpx.lmap")).unwrap().header().basis,
+        Basis::HealpixHaar { nside: 2 }
+    );
+    let out = relight(
+        d,
+        &["render", "hpx.lmap", "--env", "sky.exr", "--coeffs", "48", "--rotate", "30"]
+            .into_iter()
+            .chain(["--compare-brute", "hpx.iai", "-o", "all.exr"])
+            .collect::<Vec<_>>(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let error: f64 = stderr
+        .split("relative L2 error against brute force over ")
+        .nth(1)
+        .and_then(|s| s.split(": ").nth(1))
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no error printed: {stderr}"));
+    assert!(error < 1e-5, "{error}");
+    succeeds(
+        d,
+        &["brute", "hpx.iai", "--env", "sky.exr", "--rotate", "30", "--like", "hpx.lmap"]
+            .into_iter()
+            .chain(["-o", "brute.exr", "-q"])
+            .collect::<Vec<_>>(),
+    );
+    let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("brute.exr")));
+    assert!(relative_l2(all.pixels(), brute.pixels()) < 1e-5);
+    succeeds(
+        d,
+        &["brute", "hpx.iai", "--env", "sky.exr", "--rotate", "30", "--basis", "healpixhaar"]
+            .into_iter()
+            .chain(["--n", "2", "-o", "n2.exr", "-q"])
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(read_rgb(&d.join("n2.exr")).pixels(), brute.pixels());
+    let frames = ["sequence", "hpx.lmap", "--env", "sky.exr", "--frames", "2", "--step-deg", "90"];
+    succeeds(d, &[&frames[..], &["-o", "frames", "-q"]].concat());
+    assert_eq!(std::fs::read_dir(d.join("frames")).unwrap().count(), 2);
+    let info = succeeds(d, &["info", "hpx.lmap"]);
+    assert!(
+        info.contains("Haar wavelets on the HEALPix base pixels, Nside = 2 (M = 48)"),
+        "{info}"
+    );
+    // Any .iai resamples onto HEALPix: the isocube scene's 96 lights onto 48 texels.
+    succeeds(
+        d,
+        &["build", "scene.iai", "--basis", "healpixhaar", "--n", "2", "-o", "iso.lmap", "-q"],
+    );
+    assert_eq!(LmapReader::open(d.join("iso.lmap")).unwrap().lightmap_count(), 48);
+    fails(d, &["build", "hpx.iai", "--basis", "healpixhaar", "--n", "3", "-o", "x.lmap"], &["3"]);
+}
+
 /// Reads an environment map file as the command does by default (negative samples clamped, layout from the
 /// aspect ratio unless given).
 fn read_env(path: &Path, layout: Option<EnvLayout>) -> EnvMap {
@@ -820,7 +887,7 @@ fn bad_input_exits_non_zero_names_the_file_and_writes_nothing() {
     fails(
         d,
         &["build", "scene.iai", "-o", "a.lmap", "--basis", "wavelets"],
-        &["isohaar, cubehaar, octahaar, sh:ORDER, pca:K (K ≥ 1) or cpca:C:K"],
+        &["isohaar, cubehaar, octahaar, healpixhaar, sh:ORDER, pca:K (K ≥ 1) or cpca:C:K"],
     );
     fails(
         d,

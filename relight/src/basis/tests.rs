@@ -58,7 +58,8 @@ fn areas_equal_naive_support_sums() {
 
 #[test]
 fn equal_area_grids_have_areas_that_depend_only_on_level() {
-    for grid in [Grid::isocube(8).unwrap(), Grid::octahedral(8).unwrap()] {
+    for grid in [Grid::isocube(8).unwrap(), Grid::octahedral(8).unwrap(), Grid::healpix(8).unwrap()]
+    {
         let b = WaveletBasis::new(grid).unwrap();
         let texel = 4.0 * PI / b.len() as f64;
         for k in 0..b.len() {
@@ -68,6 +69,8 @@ fn equal_area_grids_have_areas_that_depend_only_on_level() {
     }
     let octa = WaveletBasis::from_basis(Basis::OctaHaar { n: 4 }).unwrap();
     assert_eq!((octa.len(), octa.basis(), octa.face(15)), (16, Basis::OctaHaar { n: 4 }, 0));
+    let hpx = WaveletBasis::from_basis(Basis::HealpixHaar { nside: 4 }).unwrap();
+    assert_eq!((hpx.len(), hpx.basis(), hpx.face(191)), (192, Basis::HealpixHaar { nside: 4 }, 11));
 }
 
 #[test]

@@ -139,24 +139,35 @@ fn all_terms_reproduce_brute_force_for_a_dynamic_range_of_a_million_on_both_grid
 /// directions, the build resamples them onto the square (the identity), and brute force sums over them.
 #[test]
 fn all_terms_reproduce_brute_force_on_the_octahedral_square() {
+    all_terms_reproduce_brute_force_on(crate::Grid::octahedral(16).unwrap(), 256);
+}
+
+/// The same on HEALPix (Nside = 4, M = 192), whose `.iai` also holds its texel centres as explicit directions.
+#[test]
+fn all_terms_reproduce_brute_force_on_healpix() {
+    all_terms_reproduce_brute_force_on(crate::Grid::healpix(4).unwrap(), 192);
+}
+
+#[track_caller]
+fn all_terms_reproduce_brute_force_on(grid: crate::Grid, m: usize) {
     let dir = tempfile::tempdir().unwrap();
     let env = hdr_sky();
-    let grid = crate::Grid::octahedral(16).unwrap();
     let iai_path = scene(dir.path(), crate::SphereGrid::direction_source(&grid));
     let iai = IaiReader::open(&iai_path).unwrap();
     for weighting in [Weighting::Lighting, Weighting::Transport] {
-        let basis = Some(iai_io::Basis::OctaHaar { n: 16 });
+        let basis = Some(crate::SphereGrid::basis(&grid));
         let (_d, lmap_path) =
             build(&iai_path, &BuildOptions { basis, weighting, ..Default::default() });
         let lmap = LmapReader::open(&lmap_path).unwrap();
-        assert_eq!(lmap.lightmap_count(), 256);
+        assert_eq!(lmap.lightmap_count(), m);
         let on = crate::BruteGrid::like_lmap(&iai, lmap.header()).unwrap();
+        assert_eq!(on.grid, grid);
         for rotation in [0.0, 1.3] {
             let brute =
                 crate::brute_force_env_on(&iai, &env, rotation, Sampling::Area, &on).unwrap();
             let wavelet = relight_all(&lmap, &env, rotation);
             let err = relative_l2_error(&wavelet, &brute).unwrap();
-            assert!(err <= 1e-5, "{weighting:?} rotation {rotation}: {err:e}");
+            assert!(err <= 1e-5, "{grid} {weighting:?} rotation {rotation}: {err:e}");
         }
     }
 }
