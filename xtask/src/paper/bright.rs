@@ -79,10 +79,12 @@ pub(crate) fn energy_centroid(
                 (row as f64 + (b as f64 + 0.5) / s as f64) / n as f64,
             );
             let dir = grid.dir(face as u8, uv);
-            // Solid angle per unit uv: constant on the isocube and the octahedral square; (1 + x² + y²)^(−3/2) on
+            // Solid angle per unit uv: constant on the equal-area grids; (1 + x² + y²)^(−3/2) on
             // the cube map's face plane x, y ∈ [−1, 1] (the same for every face).
             let jacobian = match grid.kind() {
-                relight::GridKind::Isocube | relight::GridKind::Octahedral => 1.0,
+                relight::GridKind::Isocube
+                | relight::GridKind::Octahedral
+                | relight::GridKind::Healpix => 1.0,
                 relight::GridKind::Cubemap => {
                     let (x, y) = (2.0 * uv.x - 1.0, 2.0 * uv.y - 1.0);
                     (1.0 + x * x + y * y).powf(-1.5)

@@ -50,12 +50,14 @@ impl Method {
     /// The wavelet method on a grid of the paper: IsoSW on the isocube, CSW on the cube map.
     ///
     /// # Panics
-    /// For the octahedral square, which the paper's experiments (over `GridKind::ALL`) do not use.
+    /// For the octahedral square and HEALPix, which the paper's experiments (over `GridKind::ALL`) do not use.
     pub(crate) fn wavelets_on(kind: GridKind) -> Method {
         match kind {
             GridKind::Isocube => Method::IsoSw,
             GridKind::Cubemap => Method::Csw,
-            GridKind::Octahedral => panic!("the paper has no method on the octahedral square"),
+            GridKind::Octahedral | GridKind::Healpix => {
+                panic!("the paper has no method on the octahedral square or HEALPix")
+            }
         }
     }
 
@@ -76,6 +78,7 @@ impl Method {
             Some(GridKind::Isocube) => "isocube",
             Some(GridKind::Cubemap) => "cube map",
             Some(GridKind::Octahedral) => "octahedral square",
+            Some(GridKind::Healpix) => "HEALPix grid",
             None => "either grid",
         }
     }
