@@ -94,12 +94,13 @@ mod tests {
             ("clusters", "8"),
         ])
         .unwrap();
+        check(&[("quadrature", "healpix:8")]).unwrap();
         for (key, value) in [
             ("weighting", "Lighting"),
             ("weighting", ""),
             ("quadrature", "isocube"),
             ("quadrature", "isocube:0"),
-            ("quadrature", "healpix:8"),
+            ("quadrature", "hpx:8"),
             ("quadrature", "isocube:-8"),
             ("threshold", "-1"),
             ("threshold", "NaN"),
