@@ -145,10 +145,10 @@ impl Healpix {
         self.dir((index / (side * side)) as u8, uv)
     }
 
-    /// The nested HEALPix hash of texel `index` (the inverse of `from_nested`), for a power-of-two Nside: the
+    /// The nested HEALPix hash of texel `index` (the inverse of `texel_of_nested`), for a power-of-two Nside: the
     /// face's bits above the interleaved (column, row) bits, the column in the even bits.
     #[cfg(test)]
-    fn to_nested(&self, index: usize) -> u64 {
+    fn nested_hash(&self, index: usize) -> u64 {
         assert!(index < self.len(), "texel {index} out of range 0..{}", self.len());
         let side = self.nside as usize;
         let local = index % (side * side);
@@ -158,7 +158,7 @@ impl Healpix {
 
     /// The texel index of nested HEALPix hash `hash` at this power-of-two Nside.
     #[cfg(test)]
-    fn from_nested(&self, hash: u64) -> usize {
+    fn texel_of_nested(&self, hash: u64) -> usize {
         assert!((hash as usize) < self.len(), "hash {hash} out of range 0..{}", self.len());
         let side = self.nside as usize;
         let cell = hash & ((1u64 << (2 * self.depth())) - 1);

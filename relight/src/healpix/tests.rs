@@ -32,10 +32,10 @@ fn every_texel_centre_maps_back_to_its_texel_and_is_the_cells_centre() {
                 c.length()
             );
             assert_eq!(h.texel_index(c), t, "Nside {nside} texel {t}");
-            let (lon, lat) = layer.center(h.to_nested(t));
+            let (lon, lat) = layer.center(h.nested_hash(t));
             let want = DVec3::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin());
             assert!((c - want).length() < 1e-13, "Nside {nside} texel {t}: {c} vs {want}");
-            assert_eq!(h.from_nested(h.to_nested(t)), t);
+            assert_eq!(h.texel_of_nested(h.nested_hash(t)), t);
         }
     }
 }
@@ -64,7 +64,7 @@ fn texel_index_is_the_nested_hash_de_interleaved() {
             let (lon, lat) = lon_lat(d);
             let (hash, dx, dy) = layer.hash_with_dxdy(lon, lat);
             let t = h.texel_index(d);
-            assert_eq!(h.to_nested(t), hash, "Nside {nside} {d}");
+            assert_eq!(h.nested_hash(t), hash, "Nside {nside} {d}");
             let (face, uv) = h.face_uv(d);
             let side = nside as f64;
             let local = (t % (nside * nside) as usize) as u32;
