@@ -1,7 +1,10 @@
 //! The HEALPix grid in the nested scheme (Górski et al. 2005, "HEALPix: a framework for high-resolution
-//! discretization and fast analysis of data distributed on the sphere"), through the `cdshealpix` crate (Reinecke
-//! and Hivon 2015 as implemented by the CDS): 12 base pixels (the faces), each a quadtree of Nside × Nside equal-area
-//! cells, every cell exactly 4π/(12·Nside²).
+//! discretization and fast analysis of data distributed on the sphere"): 12 base pixels (the faces), each a
+//! quadtree of Nside × Nside equal-area cells, every cell exactly 4π/(12·Nside²).
+//!
+//! The projection is written here, in f64 (it is short, and the `cdshealpix` crate that implements it, with the
+//! same plane and offsets, brings a dozen dependencies with it); the tests check it against `cdshealpix`'s nested
+//! hash, in-cell offsets and cell centres (a dev-dependency).
 //!
 //! The HEALPix projection maps the sphere onto twelve squares of the plane (the base pixels, rotated 45°): a
 //! cylindrical equal-area projection in the equatorial zone |z| ≤ 2/3 and Collignon's projection in the polar caps,
@@ -13,14 +16,15 @@
 //! (x, y) = \Bigl(x_c + (\tfrac{4}{\pi}\varphi - x_c)\,\sigma,\; \operatorname{sgn}(z)(2 - \sigma)\Bigr).
 //! ```
 //!
-//! Face coordinates: on base pixel f, cdshealpix's offsets (dx, dy) ∈ [0, 1]² from the cell's south vertex, dx
+//! Face coordinates: on base pixel f, the offsets (dx, dy) ∈ [0, 1]² from the cell's south vertex (cdshealpix's), dx
 //! along the south→east edge and dy along the south→west edge, are this grid's (u, v). The nested index inside a
 //! base pixel interleaves the bits of (i, j) = (⌊u·Nside⌋, ⌊v·Nside⌋), i in the even bits and j in the odd ones;
 //! texel index = f·Nside² + j·Nside + i (column i along u, the south-east axis; row j along v, the south-west axis),
 //! the same texels as the nested index, in row-major order per face, which the per-face Haar transform needs.
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_2_PI, FRAC_PI_4, PI};
 
+#[cfg(test)]
 use cdshealpix::nested;
 use glam::{DVec2, DVec3};
 
@@ -96,29 +100,20 @@ impl Healpix {
     }
 
     /// The base pixel (0..12) of `dir` (any length; zero and NaN map to +z) and its coordinates (u, v) ∈ [0, 1]²
-    /// on it: cdshealpix's hash of depth 0 with its (dx, dy) offsets.
+    /// on it: the nested hash of depth 0 with its (dx, dy) offsets, as cdshealpix's `hash_with_dxdy`.
     pub fn face_uv(&self, dir: DVec3) -> (u8, DVec2) {
-        let (lon, lat) = lon_lat(dir);
-        let (face, dx, dy) = nested::get(0).hash_with_dxdy(lon, lat);
-        (face as u8, DVec2::new(dx, dy).clamp(DVec2::ZERO, DVec2::ONE))
+        sphere_to_faces(dir)
     }
 
     /// The unit direction of `uv` (clamped to [0, 1]²) on base pixel `face`: the point (x_c + u − v,
     /// y_c + u + v − 1) of the HEALPix projection plane, around the base pixel's centre (x_c, y_c), unprojected
-    /// (cdshealpix's `sph_coo` at depth 0, there for u, v < 1 only).
+    /// (as cdshealpix's `sph_coo` at depth 0).
     ///
     /// # Panics
     /// If `face >= 12`.
     pub fn dir(&self, face: u8, uv: DVec2) -> DVec3 {
         assert!((face as usize) < HEALPIX_FACES, "face {face} of HEALPix's 12");
-        let uv = uv.clamp(DVec2::ZERO, DVec2::ONE);
-        let (cx, cy) = nested::get(0).center_of_projected_cell(face as u64);
-        let x = cx + (uv.x - uv.y);
-        let y = (cy + (uv.x + uv.y - 1.0)).clamp(-2.0, 2.0);
-        let (lon, lat) = cdshealpix::unproj(if x < 0.0 { x + 8.0 } else { x }, y);
-        let (sin_lat, cos_lat) = lat.sin_cos();
-        let (sin_lon, cos_lon) = lon.sin_cos();
-        DVec3::new(cos_lat * cos_lon, cos_lat * sin_lon, sin_lat).normalize()
+        faces_to_sphere(face, uv.clamp(DVec2::ZERO, DVec2::ONE))
     }
 
     /// The index of the texel containing `dir`: face·Nside² + ⌊vN⌋·Nside + ⌊uN⌋, clamped to the face.
@@ -167,7 +162,84 @@ impl Healpix {
     }
 }
 
+/// The centre (x_c, y_c) of base pixel `face` in the projection plane x ∈ [0, 8), y ∈ [−2, 2].
+fn face_centre(face: u8) -> (f64, f64) {
+    let q = (face % 4) as f64;
+    match face / 4 {
+        0 => (2.0 * q + 1.0, 1.0),
+        1 => (2.0 * q, 0.0),
+        _ => (2.0 * q + 1.0, -1.0),
+    }
+}
+
+/// The HEALPix projection (Górski et al. 2005, eqs. 4 and 5, in the plane of Calabretta and Roukema 2007):
+/// `dir` → base pixel and (u, v) = ((x − x_c) + (y − y_c) + 1, (y − y_c) − (x − x_c) + 1)/2.
+fn sphere_to_faces(dir: DVec3) -> (u8, DVec2) {
+    let d = dir.try_normalize().unwrap_or(DVec3::Z);
+    let phi = d.y.atan2(d.x);
+    // x = 4φ/π in [0, 8).
+    let mut x = phi * (4.0 / PI);
+    if x < 0.0 {
+        x += 8.0;
+    }
+    if x >= 8.0 {
+        x = 0.0;
+    }
+    let (face, y) = if d.z.abs() > 2.0 / 3.0 {
+        // The polar caps (Collignon): σ = √(3(1 − |z|)), 1 − |z| = (x² + y²)/(1 + |z|) without cancellation.
+        let sigma = (3.0 * (d.x * d.x + d.y * d.y) / (1.0 + d.z.abs())).sqrt();
+        let q = ((phi.rem_euclid(2.0 * PI) * FRAC_2_PI) as u8).min(3);
+        let xc = 2.0 * q as f64 + 1.0;
+        x = xc + (x - xc) * sigma;
+        if d.z > 0.0 { (q, 2.0 - sigma) } else { (8 + q, sigma - 2.0) }
+    } else {
+        // The equatorial zone (cylindrical equal-area): y = 3z/2; the base pixel from the rotated lattice.
+        let y = 1.5 * d.z;
+        let i1 = ((x + y + 1.0) * 0.5).floor();
+        let i2 = ((y - x + 1.0) * 0.5).floor();
+        let row = (i1 + i2).clamp(-1.0, 1.0);
+        // The column of the centre: even on the equatorial row, odd on the others, the nearest to i1 − i2.
+        let mut cx = i1 - i2;
+        if (cx.rem_euclid(2.0) == 0.0) != (row == 0.0) {
+            cx = if x >= cx { cx + 1.0 } else { cx - 1.0 };
+        }
+        let q = (cx.rem_euclid(8.0) as u8 / 2) % 4;
+        let face = match row as i8 {
+            1 => q,
+            0 => 4 + q,
+            _ => 8 + q,
+        };
+        // x relative to the unwrapped centre column.
+        x += face_centre(face).0 - cx;
+        (face, y)
+    };
+    let (xc, yc) = face_centre(face);
+    let (dx, dy) = (x - xc, y - yc);
+    let uv = DVec2::new(0.5 * (dx + dy + 1.0), 0.5 * (dy - dx + 1.0));
+    (face, uv.clamp(DVec2::ZERO, DVec2::ONE))
+}
+
+/// The inverse projection: (u, v) on base pixel `face` → the unit direction.
+fn faces_to_sphere(face: u8, uv: DVec2) -> DVec3 {
+    let (xc, yc) = face_centre(face);
+    let x = xc + (uv.x - uv.y);
+    let y = (yc + (uv.x + uv.y - 1.0)).clamp(-2.0, 2.0);
+    let (z, rho, phi) = if y.abs() > 1.0 {
+        // In a polar cap, inside the triangle of its base pixel: |x − x_c| ≤ σ = 2 − |y|.
+        let sigma = 2.0 - y.abs();
+        let one_minus = sigma * sigma / 3.0;
+        let phi = if sigma == 0.0 { xc } else { xc + (x - xc) / sigma } * FRAC_PI_4;
+        ((1.0 - one_minus).copysign(y), (one_minus * (2.0 - one_minus)).sqrt(), phi)
+    } else {
+        let z = y * (2.0 / 3.0);
+        (z, (1.0 - z * z).sqrt(), x * FRAC_PI_4)
+    };
+    let (sin, cos) = phi.sin_cos();
+    DVec3::new(rho * cos, rho * sin, z).normalize()
+}
+
 /// cdshealpix's longitude in [0, 2π) and latitude in [−π/2, π/2] of `dir`; zero and NaN are +z.
+#[cfg(test)]
 fn lon_lat(dir: DVec3) -> (f64, f64) {
     let d = dir.try_normalize().unwrap_or(DVec3::Z);
     let lon = d.y.atan2(d.x);

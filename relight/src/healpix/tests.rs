@@ -178,3 +178,31 @@ proptest! {
         prop_assert!((back - uv).length() < 1e-9, "{uv} → {back}");
     }
 }
+
+/// Directions on the grid's seams and poles (the axes, the circles z = ±2/3, the meridians of the base pixels'
+/// corners, points 1e-12 from the poles) round-trip through the faces; just off the seams (longitudes nudged by
+/// 10⁻³, where no texel boundary is within rounding) they fall in cdshealpix's nested cells. On a seam itself the
+/// two may differ by rounding, a tie between two texels.
+#[test]
+fn seams_and_poles_round_trip_and_agree_with_cdshealpix_beside_them() {
+    let h = Healpix::new(8).unwrap();
+    let layer = nested::get(3);
+    for nudge in [0.0, 1e-3] {
+        let mut dirs = vec![DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y, DVec3::Z, -DVec3::Z];
+        for k in 0..16 {
+            let phi = k as f64 * PI / 8.0 + nudge;
+            for z in [2.0 / 3.0, -2.0 / 3.0, 0.0, 1.0 - 1e-12, -1.0 + 1e-12, 0.9, -0.3] {
+                let rho = (1.0f64 - z * z).sqrt();
+                dirs.push(DVec3::new(rho * phi.cos(), rho * phi.sin(), z));
+            }
+        }
+        for d in dirs.into_iter().skip(if nudge > 0.0 { 6 } else { 0 }) {
+            let (face, uv) = h.face_uv(d);
+            assert!((h.dir(face, uv) - d.normalize()).length() < 1e-12, "{d}");
+            if nudge > 0.0 {
+                let (lon, lat) = lon_lat(d);
+                assert_eq!(h.nested_hash(h.texel_index(d)), layer.hash(lon, lat), "{d}");
+            }
+        }
+    }
+}
