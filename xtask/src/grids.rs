@@ -26,13 +26,15 @@ use serde_json::json;
 
 /// One grid of the experiment: its kind, its resolution N (texels per face side) and the scenes measured on it.
 /// A new grid joins the experiment by one line here (its captures are made at its texel centres).
-pub(crate) const SETTINGS: [(GridKind, u32, &[&str]); 6] = [
+pub(crate) const SETTINGS: [(GridKind, u32, &[&str]); 8] = [
     (GridKind::Isocube, 32, &["teapot", "bunny"]),
     (GridKind::Cubemap, 32, &["teapot", "bunny"]),
     (GridKind::Octahedral, 64, &["teapot", "bunny"]),
+    (GridKind::Healpix, 16, &["teapot", "bunny"]),
     (GridKind::Isocube, 64, &["teapot"]),
     (GridKind::Cubemap, 64, &["teapot"]),
     (GridKind::Octahedral, 128, &["teapot"]),
+    (GridKind::Healpix, 32, &["teapot"]),
 ];
 
 /// The shared term budgets M′ of every grid.
@@ -363,7 +365,7 @@ fn floor_table(o: &Outcome) -> Table {
 }
 
 /// How the brute-force floors of the grids compare, per scene: the largest ratio of a grid's floor to the
-/// isocube's at the same scene and the sentence saying which grid it is and why the octahedral square's is high.
+/// isocube's at the same scene, and which grids of the run put texel centres on the horizon (counted).
 pub(crate) fn floor_sentence(o: &Outcome) -> String {
     let mut parts = Vec::new();
     for scene in SCENES {
@@ -386,15 +388,42 @@ pub(crate) fn floor_sentence(o: &Outcome) -> String {
             ));
         }
     }
+    // Which grids put texel centres on the horizon (z = 0), where the scenes' ground plane blocks the light of a
+    // texel that is half sky: counted on the grids of the run.
+    let mut on: Vec<String> = Vec::new();
+    let mut off: Vec<String> = Vec::new();
+    let mut seen: Vec<Grid> = Vec::new();
+    for (_, g, _) in &o.floors {
+        if seen.contains(g) {
+            continue;
+        }
+        seen.push(*g);
+        match centres_on_horizon(g) {
+            0 => off.push(grid_label(g)),
+            c => on.push(format!("{} ({c} of {})", grid_label(g), g.texel_count())),
+        }
+    }
+    let horizon = match (on.is_empty(), off.is_empty()) {
+        (true, _) => " No grid of the run has texel centres on the horizon.".to_owned(),
+        (false, true) => {
+            format!(" Every grid of the run has texel centres on the horizon: {}.", on.join(", "))
+        }
+        (false, false) => format!(
+            " Texel centres on the horizon (z = 0, where the scenes' ground plane blocks the light of a texel that is \
+             half sky, a first-order quadrature error): {}; none on {}.",
+            on.join(", "),
+            off.join(", ")
+        ),
+    };
     format!(
-        "Brute-force floors (every light of the capture) relative to the isocube's: {}. The octahedral square's \
-         equator (the horizon of the scenes' ground plane, which blocks every light at or below it) runs along its \
-         inner diamond through 2S texel centres: those lights are blocked although half of each texel is sky, a \
-         first-order quadrature error the isocube and the cube map, whose equators are texel boundaries, do not \
-         have. Its floor, not its wavelets, limits the octahedral square here; a scene without a horizon at the \
-         fold would test equal area more fairly.",
+        "Brute-force floors (every light of the capture) relative to the isocube's: {}.{horizon}",
         parts.join("; ")
     )
+}
+
+/// The texel centres of `grid` on the horizon z = 0 (to 1e-9).
+pub(crate) fn centres_on_horizon(grid: &Grid) -> usize {
+    grid.centers().iter().filter(|c| c.normalize().z.abs() < 1e-9).count()
 }
 
 /// The point of lowest error among `points` whose median frame time is within `budget_ms`.
@@ -630,11 +659,10 @@ mod tests {
     /// half of each texel is sky. The isocube's and the cube map's equators are texel boundaries.
     #[test]
     fn the_octahedral_horizon_runs_through_texel_centres() {
-        let on_horizon =
-            |g: Grid| g.centers().iter().filter(|c| c.normalize().z.abs() < 1e-9).count();
-        assert_eq!(on_horizon(Grid::octahedral(64).unwrap()), 128);
-        assert_eq!(on_horizon(Grid::isocube(32).unwrap()), 0);
-        assert_eq!(on_horizon(Grid::cubemap(32).unwrap()), 0);
+        assert_eq!(centres_on_horizon(&Grid::octahedral(64).unwrap()), 128);
+        assert_eq!(centres_on_horizon(&Grid::healpix(16).unwrap()), 64);
+        assert_eq!(centres_on_horizon(&Grid::isocube(32).unwrap()), 0);
+        assert_eq!(centres_on_horizon(&Grid::cubemap(32).unwrap()), 0);
     }
 
     #[test]
