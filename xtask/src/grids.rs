@@ -658,6 +658,25 @@ mod tests {
     /// through texel centres: 2S of the S² lights sit exactly on the horizon, where the ground blocks them, though
     /// half of each texel is sky. The isocube's and the cube map's equators are texel boundaries.
     #[test]
+    fn the_floor_sentence_follows_the_floors_and_the_grids() {
+        let floors = |kinds: &[(Grid, f64)]| Outcome {
+            points: Vec::new(),
+            floors: kinds.iter().map(|&(g, f)| ("teapot".to_owned(), g, f)).collect(),
+            frames: 1,
+        };
+        let (iso, octa) = (Grid::isocube(32).unwrap(), Grid::octahedral(64).unwrap());
+        let with = floor_sentence(&floors(&[(iso, 1e-4), (octa, 1e-2)]));
+        assert!(with.contains("100 × the isocube N = 32's"), "{with}");
+        assert!(with.contains("octahedral N = 64 (M = 4096) (128 of 4096)"), "{with}");
+        assert!(with.contains("none on isocube N = 32"), "{with}");
+        let without = floor_sentence(&floors(&[(iso, 1e-4), (Grid::cubemap(32).unwrap(), 5e-5)]));
+        assert!(
+            without.contains("0.500 × the isocube") && without.contains("No grid of the run"),
+            "{without}"
+        );
+    }
+
+    #[test]
     fn the_octahedral_horizon_runs_through_texel_centres() {
         assert_eq!(centres_on_horizon(&Grid::octahedral(64).unwrap()), 128);
         assert_eq!(centres_on_horizon(&Grid::healpix(16).unwrap()), 64);
