@@ -5,7 +5,13 @@ use half::f16;
 use half::slice::HalfFloatSliceExt;
 
 mod kernel;
+mod planes;
 pub use kernel::{BlockSum, Simd};
+pub(crate) use planes::{pack_plane, plane_ranges, plane_value};
+pub use planes::{
+    ColourFrame, FRAME_TOLERANCE, MAX_FRAME_STEP, PLANE_WIDTHS, frame_planes_len, plane_bytes,
+    plane_values,
+};
 
 /// The in-block pixel indices of a sparse block: strictly increasing, each `< pixels`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +102,18 @@ pub enum BlockData<'a> {
         /// The quantization step (per block or per lightmap, as written).
         scale: f32,
     },
+    /// Fixed point along each pixel's colour frame (RGB only): pixel p's value is
+    /// `step · Σ_j q_j(p) · axes(frames[p])[j]`, q_j(p) value p of plane j.
+    FramePlanes {
+        /// The step Δ (finite, > 0 in a valid file).
+        step: f32,
+        /// The widths of planes 0, 1, 2 in bits, each in [`PLANE_WIDTHS`].
+        widths: [u8; 3],
+        /// The payload: the non-empty planes one after the other ([`frame_planes_len`] bytes).
+        planes: &'a [u8],
+        /// The colour frames of the block's pixels, one per pixel.
+        frames: &'a [ColourFrame],
+    },
 }
 
 /// A zero-copy view of one pixel block of one lightmap: `pixels` covered pixels × `channels`.
@@ -131,6 +149,12 @@ impl<'a> BlockView<'a> {
             BlockData::Quantized { index, value, .. } => {
                 index.len() <= pixels && value.len() == index.len() * channels
             }
+            BlockData::FramePlanes { widths, planes, frames, .. } => {
+                channels == 3
+                    && widths.iter().all(|w| PLANE_WIDTHS.contains(w))
+                    && planes.len() == frame_planes_len(pixels, *widths)
+                    && frames.len() == pixels
+            }
         };
         ok.then_some(BlockView { pixels, channels, data })
     }
@@ -159,7 +183,9 @@ impl<'a> BlockView<'a> {
     pub fn stored_pixels(&self) -> usize {
         match &self.data {
             BlockData::Zero => 0,
-            BlockData::DenseF32(_) | BlockData::DenseF16(_) => self.pixels,
+            BlockData::DenseF32(_) | BlockData::DenseF16(_) | BlockData::FramePlanes { .. } => {
+                self.pixels
+            }
             BlockData::SparseF32 { index, .. }
             | BlockData::SparseF16 { index, .. }
             | BlockData::Quantized { index, .. } => index.len(),
@@ -213,6 +239,29 @@ impl<'a> BlockView<'a> {
                     }
                 });
             }
+            BlockData::FramePlanes { step, widths, planes, frames } => {
+                // value_c = Σ_j (step · q_j) · e_j[c], planes in order: what the kernels compute per term.
+                out.fill(0.0);
+                let values = plane_values(self.pixels);
+                let mut q = [0f32; 64];
+                for (j, range) in plane_ranges(self.pixels, widths).into_iter().enumerate() {
+                    if range.is_empty() {
+                        continue;
+                    }
+                    let plane = &planes[range];
+                    for g in (0..values).step_by(64) {
+                        planes::unpack_plane(plane, widths[j], values, g, &mut q);
+                        for (i, &x) in q.iter().enumerate().take(self.pixels.saturating_sub(g)) {
+                            let e = frames[g + i].axes()[j];
+                            let o = &mut out[3 * (g + i)..3 * (g + i) + 3];
+                            let s = step * x;
+                            for c in 0..3 {
+                                o[c] += s * e[c];
+                            }
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -223,10 +272,10 @@ impl<'a> BlockView<'a> {
         out
     }
 
-    /// Whether any stored value is NaN or infinite (quantized values never are).
+    /// Whether any stored value is NaN or infinite (quantized and fixed-point values never are).
     pub fn has_non_finite(&self) -> bool {
         match self.data {
-            BlockData::Zero | BlockData::Quantized { .. } => false,
+            BlockData::Zero | BlockData::Quantized { .. } | BlockData::FramePlanes { .. } => false,
             BlockData::DenseF32(v) | BlockData::SparseF32 { value: v, .. } => {
                 v.iter().any(|x| !x.is_finite())
             }
@@ -243,6 +292,12 @@ fn for_each_stored(index: PixelIndex<'_>, mut f: impl FnMut(usize, usize)) {
         PixelIndex::U8(ix) => ix.iter().enumerate().for_each(|(j, &i)| f(j, i as usize)),
         PixelIndex::U16(ix) => ix.iter().enumerate().for_each(|(j, &i)| f(j, i as usize)),
     }
+}
+
+/// A random orthonormal colour frame, for the tests of other modules.
+#[cfg(test)]
+pub(crate) fn random_frame_for_tests(r: &mut rand_pcg::Pcg64) -> ColourFrame {
+    kernel::random_frame_for_tests(r)
 }
 
 #[cfg(test)]

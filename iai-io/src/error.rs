@@ -39,6 +39,11 @@ pub enum Part {
         /// The light vector (lightmap) index k at fault.
         vector: Option<usize>,
     },
+    /// The colour-frame section of an `.lmap` file, at covered pixel `pixel` if known.
+    ColourFrames {
+        /// The covered pixel whose frame is at fault.
+        pixel: Option<usize>,
+    },
     /// Pixel block `block` of lightmap `lightmap` in an `.lmap` file.
     Block {
         /// The lightmap (coefficient) index k.
@@ -80,6 +85,8 @@ impl fmt::Display for Part {
             Part::IndexTable => write!(f, "block index table"),
             Part::LightVectors { vector: None } => write!(f, "light vectors"),
             Part::LightVectors { vector: Some(k) } => write!(f, "light vector {k}"),
+            Part::ColourFrames { pixel: None } => write!(f, "colour frames"),
+            Part::ColourFrames { pixel: Some(p) } => write!(f, "colour frame of covered pixel {p}"),
             Part::Block { lightmap, block } => write!(f, "lightmap {lightmap} block {block}"),
             Part::Sample { x, y, channel } => {
                 write!(f, "pixel (x {x}, y {y}) channel {channel}")

@@ -90,7 +90,10 @@ mod types;
 mod wire;
 
 pub use atomic::write_atomic;
-pub use block::{BlockData, BlockSum, BlockView, PixelIndex, Simd};
+pub use block::{
+    BlockData, BlockSum, BlockView, ColourFrame, FRAME_TOLERANCE, MAX_FRAME_STEP, PLANE_WIDTHS,
+    PixelIndex, Simd, frame_planes_len, plane_bytes, plane_values,
+};
 pub use camera::{Camera, CameraError, CameraFloat, Pinhole, PinholeFrame};
 pub use envmap::{EnvLayout, EnvMap, EnvMapOptions, Orientation};
 pub use error::{Error, Part, Result};
@@ -99,8 +102,8 @@ pub use iai::{
 };
 pub use limits::{Limits, ReadOptions};
 pub use lmap::{
-    Basis, BlockEncoding, BlockEntry, Codec, CoefficientRecord, LMAP_MAGIC, LMAP_VERSION,
-    LmapHeader, LmapReader, LmapSummary, LmapWriteOptions, LmapWriter, MAX_BLOCK_PIXELS,
+    Basis, BlockEncoding, BlockEntry, Codec, CoefficientRecord, FrameCoding, FramePlan, LMAP_MAGIC,
+    LMAP_VERSION, LmapHeader, LmapReader, LmapSummary, LmapWriteOptions, LmapWriter, MAX_BLOCK_PIXELS,
     MAX_QUANT_STEP, PcaGrid, QuantScale, Quantization, Sparsity,
 };
 pub use picture::{

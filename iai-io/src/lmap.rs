@@ -8,6 +8,7 @@
 //! `writer` and `reader`; the round-trip tests of the whole format are in `tests.rs`, the writer's and the
 //! reader's own beside them.
 
+mod frame;
 mod header;
 mod reader;
 mod writer;
@@ -16,6 +17,7 @@ pub use header::{
     Basis, BlockEncoding, BlockEntry, CoefficientRecord, LMAP_MAGIC, LMAP_VERSION, LmapHeader,
     MAX_BLOCK_PIXELS, MAX_QUANT_STEP, PcaGrid,
 };
+pub use frame::{FrameCoding, FramePlan};
 pub use reader::LmapReader;
 pub use writer::{
     Codec, LmapSummary, LmapWriteOptions, LmapWriter, QuantScale, Quantization, Sparsity,

@@ -30,7 +30,8 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::{BlockData, BlockView, PixelIndex};
+use super::planes::{plane_ranges, plane_values, unpack_plane};
+use super::{BlockData, BlockView, ColourFrame, PixelIndex};
 
 /// Values per dense chunk: a multiple of 3 (channels) and of 16 (f32 lanes of the widest SIMD register), so the
 /// weight pattern `[w0, w1, w2, w0, …]` lines up with every chunk.
@@ -126,6 +127,10 @@ impl Isa {
 /// with `c' = c` for colour blocks and `c' = 0` for grey ones (grey lightmaps lit by colour light give colour).
 /// The sum is a fixed sequence of f32 operations for given blocks and weights: dense terms in order, then grey,
 /// then sparse, each group in term order; so the bits do not depend on the instruction set or on threads.
+///
+/// Colour-frame blocks ([`BlockData::FramePlanes`]) add into nine per-pixel accumulators (3 lighting channels × 3
+/// planes), turned into RGB through the pixel's frame once per call; the blocks of one call must have the same
+/// frames (those of one pixel block of one file, as `LmapReader::block` gives them).
 ///
 /// Corrupt data never makes it panic or write outside its buffers: a sparse index beyond the block (the reader's
 /// `verify_*` detects those) lands in scratch entries no output reads.
@@ -299,14 +304,20 @@ fn sum_terms<H: HalfToF32>(
     for v in views.iter().take(AHEAD) {
         sink ^= touch(v.data());
     }
+    // The colour frames of the block's pixels, if a term is stored along them (every such block of one pixel
+    // block has the same frames).
+    let mut frames: &[ColourFrame] = &[];
     for (j, (&w, v)) in weights.iter().zip(views).enumerate() {
         if let Some(next) = views.get(j + AHEAD) {
             sink ^= touch(next.data());
         }
+        if let BlockData::FramePlanes { frames: f, .. } = v.data() {
+            frames = f;
+        }
         acc.add(half, v.data(), channels, w, out);
     }
     std::hint::black_box(sink);
-    acc.finish_into(out);
+    acc.finish_into(out, frames);
 }
 
 /// Which accumulators hold something.
@@ -314,6 +325,7 @@ fn sum_terms<H: HalfToF32>(
 struct Used {
     planes: bool,
     sparse: bool,
+    frame: bool,
 }
 
 /// The accumulators of one output block, reused from block to block by one worker.
@@ -327,6 +339,11 @@ struct BlockAccumulator {
     /// One chunk of a sparse block's values decoded to f32, with a pad value so each pixel's three values can be
     /// read as one 4-lane vector.
     staging: Box<Staging>,
+    /// Fixed-point colour-frame terms: nine planes, `frame[(3c + j) · frame_stride + p]` = Σ_terms weight[c] ·
+    /// step · q_j(p), turned into RGB through each pixel's frame once per block in `finish_into`.
+    frame: Vec<f32>,
+    /// [`plane_values`] of the block size: the length of each of the nine planes.
+    frame_stride: usize,
     used: Used,
 }
 
@@ -334,7 +351,11 @@ impl BlockAccumulator {
     /// Accumulators for blocks of at most `block_pixels` pixels (1..=65536).
     fn new(block_pixels: usize) -> BlockAccumulator {
         let reach = if block_pixels <= 256 { 256 } else { 65536 };
+        let frame_stride = plane_values(block_pixels);
         BlockAccumulator {
+            // Zero-initialised, so it costs nothing until a file with colour frames is summed.
+            frame: vec![0.0; 9 * frame_stride],
+            frame_stride,
             block_pixels,
             pixels: 0,
             planes: vec![0.0; 3 * block_pixels],
@@ -423,6 +444,44 @@ impl BlockAccumulator {
                 let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
                 self.sparse(index, value, channels, w, |v, d, wp| weighted(v, d, wp, |q| q as f32));
             }
+            BlockData::FramePlanes { step, widths, planes, .. } => {
+                self.used.frame = true;
+                self.frame_planes([weight[0] * step, weight[1] * step, weight[2] * step], widths, planes);
+            }
+        }
+    }
+
+    /// Adds a fixed-point colour-frame block (`w` = weight · step): per plane j and chunk of up to `CHUNK`
+    /// values, unpack the integers into the staging array (a contiguous pass), then add `w[c] · q` into the
+    /// accumulator planes (3c + j) for c = 0, 1, 2, three contiguous streams.
+    #[inline(always)]
+    fn frame_planes(&mut self, w: [f32; 3], widths: [u8; 3], planes: &[u8]) {
+        let values = plane_values(self.pixels);
+        let stride = self.frame_stride;
+        for (j, range) in plane_ranges(self.pixels, widths).into_iter().enumerate() {
+            if range.is_empty() {
+                continue;
+            }
+            let plane = &planes[range];
+            let [a0, a1, a2] = self
+                .frame
+                .get_disjoint_mut([
+                    j * stride..j * stride + values,
+                    (3 + j) * stride..(3 + j) * stride + values,
+                    (6 + j) * stride..(6 + j) * stride + values,
+                ])
+                .unwrap_or_else(|_| unreachable!("disjoint planes inside the accumulator"));
+            for s0 in (0..values).step_by(CHUNK) {
+                let len = CHUNK.min(values - s0);
+                let stage = &mut self.staging[..len];
+                unpack_plane(plane, widths[j], values, s0, stage);
+                let (a0, a1, a2) = (&mut a0[s0..s0 + len], &mut a1[s0..s0 + len], &mut a2[s0..s0 + len]);
+                for (((a0, a1), a2), &x) in a0.iter_mut().zip(a1.iter_mut()).zip(a2.iter_mut()).zip(&*stage) {
+                    *a0 += w[0] * x;
+                    *a1 += w[1] * x;
+                    *a2 += w[2] * x;
+                }
+            }
         }
     }
 
@@ -508,9 +567,11 @@ impl BlockAccumulator {
 
     /// Writes the block's RGB sums into `out` (`pixels · 3` values, `out[3p + c]`) and zeroes the accumulators.
     ///
-    /// Per value: (dense colour + dense grey) + sparse, each added only if something was accumulated into it.
+    /// Per value: ((dense colour + dense grey) + sparse) + colour frame, each added only if something was
+    /// accumulated into it; the colour-frame sum of channel c at pixel p is
+    /// `e₁[c] · F(3c) + e₂[c] · F(3c + 1) + n[c] · F(3c + 2)` with `frames[p]`'s axes.
     #[inline(always)]
-    fn finish_into(&mut self, out: &mut [f32]) {
+    fn finish_into(&mut self, out: &mut [f32], frames: &[ColourFrame]) {
         let p = self.pixels;
         debug_assert_eq!(out.len(), 3 * p);
         let used = self.used;
@@ -534,6 +595,18 @@ impl BlockAccumulator {
             // Stored indices are below B in a valid file; a corrupt one may have written anywhere the index type
             // reaches, which no block ever reads, so only the first B entries need clearing.
             self.sparse[..self.block_pixels].fill([0.0; 4]);
+        }
+        if used.frame {
+            let stride = self.frame_stride;
+            let f = &self.frame;
+            for (i, (o, frame)) in out.chunks_exact_mut(3).zip(frames).enumerate() {
+                let [e1, e2, n] = frame.axes();
+                for c in 0..3 {
+                    let a = |j: usize| f[(3 * c + j) * stride + i];
+                    o[c] += e1[c] * a(0) + e2[c] * a(1) + n[c] * a(2);
+                }
+            }
+            self.frame.fill(0.0);
         }
         self.used = Used::default();
     }
@@ -712,8 +785,12 @@ fn touch(data: BlockData<'_>) -> u32 {
         BlockData::SparseF32 { index: i, value } => index(i) ^ lines(value, f32::to_bits),
         BlockData::SparseF16 { index: i, value } => index(i) ^ lines(value, |x| x.to_bits().into()),
         BlockData::Quantized { index: i, value, .. } => index(i) ^ lines(value, |x| x as u8 as u32),
+        BlockData::FramePlanes { planes, .. } => lines(planes, u32::from),
     }
 }
+
+#[cfg(test)]
+pub(crate) use tests::random_frame as random_frame_for_tests;
 
 #[cfg(test)]
 mod tests;

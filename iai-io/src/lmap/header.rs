@@ -5,6 +5,7 @@
 use std::ops::Range;
 use std::path::Path;
 
+use crate::block::ColourFrame;
 use crate::error::{Error, Result};
 use crate::types::{Channels, Mask, Metadata};
 use crate::wire::{self, FIXED_LEN};
@@ -165,6 +166,10 @@ pub struct LmapHeader {
     /// The light vectors of a [`Basis::Pca`]: K × G finite f32, row-major (value `k·G + t` is v_k at grid texel
     /// t, G = [`Basis::light_vector_len`]); empty for the other bases.
     pub light_vectors: Vec<f32>,
+    /// The per-pixel colour frames of a file with [`BlockEncoding::FramePlanes`] blocks: one per covered pixel
+    /// (P frames, in covered-pixel order), or empty for a file without the colour-frame section. Only RGB files
+    /// have one.
+    pub colour_frames: Vec<ColourFrame>,
     /// Free-form metadata.
     pub metadata: Metadata,
 }
@@ -188,6 +193,7 @@ impl LmapHeader {
             block_pixels,
             support_solid_angles,
             light_vectors: Vec::new(),
+            colour_frames: Vec::new(),
             metadata: Metadata::new(),
         }
     }
@@ -282,6 +288,24 @@ impl LmapHeader {
                 self.support_solid_angles[k]
             ));
         }
+        if !self.colour_frames.is_empty() {
+            if self.channels != Channels::Rgb {
+                return arg("colour frames in a grey file".into());
+            }
+            if self.colour_frames.len() != self.covered_pixels() {
+                return arg(format!(
+                    "{} colour frames for {} covered pixels",
+                    self.colour_frames.len(),
+                    self.covered_pixels()
+                ));
+            }
+            if let Some(p) = self.colour_frames.iter().position(|f| !f.is_valid()) {
+                return arg(format!(
+                    "colour frame of covered pixel {p} is not orthonormal: {:?}",
+                    self.colour_frames[p]
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -306,17 +330,22 @@ pub enum BlockEncoding {
     SparseF16 = 4,
     /// Sparse indices + i8 quantized values and a scale.
     QuantizedI8 = 5,
+    /// Dense fixed point along each pixel's [`ColourFrame`]: three coordinate planes of signed integers of 0,
+    /// 4, 8, 12 or 16 bits (the widths in the index entry) at one step (the entry's scale); value =
+    /// step · (q₀ e₁ + q₁ e₂ + q₂ n). RGB files with the colour-frame section only.
+    FramePlanes = 6,
 }
 
 impl BlockEncoding {
     /// Every encoding, in code order.
-    pub const ALL: [BlockEncoding; 6] = [
+    pub const ALL: [BlockEncoding; 7] = [
         BlockEncoding::Zero,
         BlockEncoding::DenseF32,
         BlockEncoding::DenseF16,
         BlockEncoding::SparseF32,
         BlockEncoding::SparseF16,
         BlockEncoding::QuantizedI8,
+        BlockEncoding::FramePlanes,
     ];
 
     /// The encoding of a stored code.
@@ -326,7 +355,7 @@ impl BlockEncoding {
 
     pub(super) fn value_size(self) -> usize {
         match self {
-            BlockEncoding::Zero | BlockEncoding::QuantizedI8 => 1,
+            BlockEncoding::Zero | BlockEncoding::QuantizedI8 | BlockEncoding::FramePlanes => 1,
             BlockEncoding::DenseF32 | BlockEncoding::SparseF32 => 4,
             BlockEncoding::DenseF16 | BlockEncoding::SparseF16 => 2,
         }
@@ -354,9 +383,10 @@ pub struct BlockEntry {
     pub encoding: u32,
     /// CRC-32 (IEEE) of the payload bytes; 0 for a zero block.
     pub crc: u32,
-    /// The quantization step for `QuantizedI8`, else 0.
+    /// The quantization step for `QuantizedI8` and `FramePlanes`, else 0.
     pub scale: f32,
-    /// Zero.
+    /// `FramePlanes`: the widths in bits of planes 0, 1, 2 (bytes 0, 1, 2; byte 3 zero), see
+    /// [`BlockEntry::plane_widths`]. Zero for every other encoding.
     pub reserved: u32,
 }
 
@@ -364,6 +394,12 @@ impl BlockEntry {
     /// The entry's encoding (valid in any entry of an opened file).
     pub fn encoding(&self) -> BlockEncoding {
         BlockEncoding::from_code(self.encoding).unwrap_or(BlockEncoding::Zero)
+    }
+
+    /// The plane widths of a `FramePlanes` entry (bytes 0..3 of `reserved`).
+    pub fn plane_widths(&self) -> [u8; 3] {
+        let b = self.reserved.to_le_bytes();
+        [b[0], b[1], b[2]]
     }
 }
 
@@ -430,7 +466,8 @@ pub(super) struct LmapFixed {
     pub(super) index_offset: u64,
     pub(super) data_offset: u64,
     pub(super) file_len: u64,
-    pub(super) reserved: u32,
+    /// Bit 0: the colour-frame section is present. Other bits zero.
+    pub(super) flags: u32,
     pub(super) header_crc: u32,
 }
 
@@ -447,10 +484,15 @@ pub(super) struct Layout {
     /// The light-vector section (PCA), `vectors_len` bytes; 0 and 0 for the other bases.
     pub(super) vectors_offset: u64,
     pub(super) vectors_len: u64,
+    /// The colour-frame section, `frames_len` bytes; 0 and 0 without one.
+    pub(super) frames_offset: u64,
+    pub(super) frames_len: u64,
     pub(super) data_offset: u64,
 }
 
-/// The canonical layout; `g` is the light-vector length ([`Basis::light_vector_len`], 0 but for PCA).
+/// The canonical layout; `g` is the light-vector length ([`Basis::light_vector_len`], 0 but for PCA), `frames`
+/// the number of colour frames (P with the colour-frame section, else 0).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn layout(
     width: u32,
     height: u32,
@@ -459,6 +501,7 @@ pub(super) fn layout(
     nb: u64,
     meta_len: u64,
     g: u64,
+    frames: u64,
 ) -> Option<Layout> {
     let mut pos = (FIXED_LEN as u64).checked_add(meta_len)?;
     let (mut mask_offset, mut mask_len) = (0, 0);
@@ -472,12 +515,20 @@ pub(super) fn layout(
     let index_offset = coeff_offset.checked_add(m.checked_mul(64)?)?;
     let index_end = index_offset.checked_add(m.checked_mul(nb)?.checked_mul(32)?)?;
     let vectors_len = m.checked_mul(g)?.checked_mul(4)?;
-    let (vectors_offset, data_offset) = if vectors_len == 0 {
-        (0, wire::align_up(index_end, 64)?)
+    let (vectors_offset, vectors_end) = if vectors_len == 0 {
+        (0, index_end)
     } else {
         let o = wire::align_up(index_end, 64)?;
-        (o, wire::align_up(o.checked_add(vectors_len)?, 64)?)
+        (o, o.checked_add(vectors_len)?)
     };
+    let frames_len = frames.checked_mul(24)?;
+    let (frames_offset, frames_end) = if frames_len == 0 {
+        (0, vectors_end)
+    } else {
+        let o = wire::align_up(vectors_end, 64)?;
+        (o, o.checked_add(frames_len)?)
+    };
+    let data_offset = wire::align_up(frames_end, 64)?;
     Some(Layout {
         mask_offset,
         mask_len,
@@ -485,6 +536,8 @@ pub(super) fn layout(
         index_offset,
         vectors_offset,
         vectors_len,
+        frames_offset,
+        frames_len,
         data_offset,
     })
 }

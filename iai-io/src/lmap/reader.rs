@@ -10,7 +10,10 @@ use super::header::{
     Basis, BlockEncoding, BlockEntry, CoefficientRecord, LMAP_MAGIC, LMAP_VERSION, LmapFixed,
     LmapHeader, MAX_BLOCK_PIXELS, MAX_QUANT_STEP, layout, sparse_len,
 };
-use crate::block::{BlockData, BlockView, PixelIndex};
+use crate::block::{
+    BlockData, BlockView, ColourFrame, MAX_FRAME_STEP, PLANE_WIDTHS, PixelIndex, frame_planes_len,
+    plane_ranges, plane_value, plane_values,
+};
 use crate::error::{Error, Part, Result};
 use crate::limits::ReadOptions;
 use crate::storage::{AlignedBytes, Storage};
@@ -199,6 +202,12 @@ impl LmapReader {
                 value: bytemuck::cast_slice(&bytes[split..]),
                 scale: e.scale,
             },
+            BlockEncoding::FramePlanes => BlockData::FramePlanes {
+                step: e.scale,
+                widths: e.plane_widths(),
+                planes: bytes,
+                frames: &self.header.colour_frames[self.header.block_range(b)],
+            },
         };
         BlockView::new(pixels, c, data).unwrap_or_else(|| unreachable!("validated entry"))
     }
@@ -300,6 +309,10 @@ impl LmapReader {
                 }
                 scan_values(value, c, |_| true, |q| q != 0)
             }
+            BlockData::FramePlanes { widths, planes, .. } => {
+                return verify_planes(view.pixels(), widths, planes)
+                    .map_err(|(expected, found)| bad(&expected, found));
+            }
         };
         scanned.map_err(|(i, value)| bad("finite values", format!("{value} at stored value {i}")))
     }
@@ -359,8 +372,15 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     if basis.coefficient_count() != Some(fx.lightmap_count) {
         return Err(bad("the basis's coefficient count", fx.lightmap_count.to_string()));
     }
-    if fx.has_mask > 1 || fx.reserved != 0 {
-        return Err(bad("has_mask 0 or 1 and a zero reserved field", fx.has_mask.to_string()));
+    if fx.has_mask > 1 || fx.flags > 1 {
+        return Err(bad(
+            "has_mask 0 or 1 and flags 0 or 1",
+            format!("has_mask {}, flags {}", fx.has_mask, fx.flags),
+        ));
+    }
+    let has_frames = fx.flags & 1 != 0;
+    if has_frames && channels != Channels::Rgb {
+        return Err(bad("the colour-frame flag only in an RGB file", format!("flags {}", fx.flags)));
     }
     let all = fx.width as u64 * fx.height as u64;
     if fx.covered_pixels == 0
@@ -390,6 +410,7 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
         fx.block_count,
         fx.meta_len,
         basis.light_vector_len().ok_or_else(|| wire::overflow(file, "light-vector size"))?,
+        if has_frames { fx.covered_pixels } else { 0 },
     )
     .ok_or_else(|| wire::overflow(file, "index size"))?;
     let stored = (fx.mask_offset, fx.coeff_offset, fx.index_offset, fx.data_offset);
@@ -468,12 +489,29 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     let mask_bytes = lay.mask_offset as usize..(lay.mask_offset + lay.mask_len) as usize;
     let tables = coeff_offset..lay.index_offset as usize + 32 * m * nb;
     let vectors = lay.vectors_offset as usize..(lay.vectors_offset + lay.vectors_len) as usize;
+    let frames = lay.frames_offset as usize..(lay.frames_offset + lay.frames_len) as usize;
     wire::check_zero_padding(
         file,
         Part::FixedHeader,
         &bytes[..data_offset],
-        &[0..meta_end, mask_bytes, tables, vectors.clone()],
+        &[0..meta_end, mask_bytes, tables, vectors.clone(), frames.clone()],
     )?;
+    // Inside `[0, data_offset)` as well (covered by the header checksum), so bounded by the file.
+    let colour_frames: Vec<ColourFrame> = bytes[frames]
+        .chunks_exact(24)
+        .map(|b| {
+            let f = |i: usize| f32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]);
+            ColourFrame { e1: [f(0), f(1), f(2)], n: [f(3), f(4), f(5)] }
+        })
+        .collect();
+    if let Some(p) = colour_frames.iter().position(|f| !f.is_valid()) {
+        return Err(Error::invalid(
+            file,
+            Part::ColourFrames { pixel: Some(p) },
+            format!("a finite frame, orthonormal to {:e}", crate::block::FRAME_TOLERANCE),
+            format!("{:?}", colour_frames[p]),
+        ));
+    }
     // The section lies inside `[0, data_offset)`, which the file was checked to hold, so this allocates at most
     // what the file holds.
     let light_vectors: Vec<f32> = bytes[vectors]
@@ -532,6 +570,7 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
         block_pixels: fx.block_pixels,
         support_solid_angles,
         light_vectors,
+        colour_frames,
         metadata,
     };
     let index_offset = lay.index_offset as usize;
@@ -548,8 +587,25 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
         let invalid =
             |expected: String| Error::invalid(file, part.clone(), expected, format!("{e:?}"));
         let enc = BlockEncoding::from_code(e.encoding)
-            .ok_or_else(|| invalid("an encoding code 0..=5".into()))?;
-        if e.reserved != 0 {
+            .ok_or_else(|| invalid("an encoding code 0..=6".into()))?;
+        let frame = enc == BlockEncoding::FramePlanes;
+        if frame {
+            let widths = e.plane_widths();
+            if !has_frames {
+                return Err(invalid("a colour-frame block only in a file with colour frames".into()));
+            }
+            if e.reserved >> 24 != 0
+                || !widths.iter().all(|w| PLANE_WIDTHS.contains(w))
+                || widths == [0; 3]
+            {
+                return Err(invalid(
+                    "plane widths in {0, 4, 8, 12, 16}, not all 0, and a zero fourth byte".into(),
+                ));
+            }
+            if !(e.scale > 0.0 && e.scale <= MAX_FRAME_STEP) {
+                return Err(invalid(format!("a step in (0, {MAX_FRAME_STEP:e}]")));
+            }
+        } else if e.reserved != 0 {
             return Err(invalid("a zero reserved field".into()));
         }
         if enc == BlockEncoding::Zero {
@@ -559,7 +615,12 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
             continue;
         }
         let n = e.nnz as usize;
-        let want = if enc.is_sparse() {
+        let want = if frame {
+            if n != bp {
+                return Err(invalid(format!("{bp} stored pixels in a dense block")));
+            }
+            frame_planes_len(bp, e.plane_widths())
+        } else if enc.is_sparse() {
             if n == 0 || n > bp {
                 return Err(invalid(format!("1..={bp} stored pixels")));
             }
@@ -591,7 +652,7 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
                     "the lightmap's quant_scale {q:e} as the block's step"
                 )));
             }
-        } else if e.scale.to_bits() != 0 {
+        } else if !frame && e.scale.to_bits() != 0 {
             return Err(invalid("scale 0 for an unquantized block".into()));
         }
         payload_end = payload_end.max(e.offset + u64::from(e.len));
@@ -646,6 +707,39 @@ fn scan_values<T: Copy + std::fmt::Display>(
         return Err((i, v[i].to_string()));
     }
     Ok(v.chunks_exact(c).filter(|p| p.iter().any(|&x| nonzero(x))).count() as u64)
+}
+
+/// Checks the planes of a `FramePlanes` block of `pixels` pixels: every value in ±(2^(w−1) − 1) (the most
+/// negative code is never written), the padding values past the last pixel 0. Returns the pixels with a
+/// non-zero value in some plane, or (expected, found) of the first fault.
+fn verify_planes(
+    pixels: usize,
+    widths: [u8; 3],
+    planes: &[u8],
+) -> std::result::Result<u64, (String, String)> {
+    let values = plane_values(pixels);
+    let mut nonzero = vec![false; pixels];
+    for (j, range) in plane_ranges(pixels, widths).into_iter().enumerate() {
+        let w = widths[j];
+        if w == 0 {
+            continue;
+        }
+        let plane = &planes[range];
+        let min = -(1i32 << (w - 1));
+        for i in 0..values {
+            let q = plane_value(plane, w, values, i);
+            if q == min {
+                return Err((format!("{w}-bit values above {min}"), format!("{q} at plane {j} value {i}")));
+            }
+            if i >= pixels && q != 0 {
+                return Err(("zero padding values".into(), format!("{q} at plane {j} value {i}")));
+            }
+            if i < pixels && q != 0 {
+                nonzero[i] = true;
+            }
+        }
+    }
+    Ok(nonzero.iter().filter(|&&x| x).count() as u64)
 }
 
 /// Rejects index entries whose payloads overlap (`Invalid { Block }` naming the later entry in file order).

@@ -126,6 +126,8 @@ pub(super) fn check(
                         );
                     }
                 }
+                // Checked per lightmap below.
+                Codec::Frame(_) => {}
             }
             max_err = max_err.max((g - v).abs());
             err_sq += ((g - v) as f64).powi(2);
@@ -137,6 +139,16 @@ pub(super) fn check(
             rec.max_abs_error
         );
         prop_assert!((rec.l2_error as f64 - err_sq.sqrt()).abs() <= 1e-5 * err_sq.sqrt().max(1.0));
+        if let Codec::Frame(f) = &options.codec {
+            // The budget: L2 error ≤ √(1 + γ) × the lightmap's own f16 rounding error (to summation rounding).
+            let f16_sq: f64 =
+                map.iter().map(|&v| (f16::from_f32(v).to_f32() as f64 - v as f64).powi(2)).sum();
+            prop_assert!(
+                err_sq <= (1.0 + f.gamma) * f16_sq * (1.0 + 1e-9) + 1e-300,
+                "k {k}: error energy {err_sq:e} above (1 + {}) × {f16_sq:e}",
+                f.gamma
+            );
+        }
         // Norms of the input and counts of the stored.
         for ch in 0..c {
             let l2: f64 =
@@ -144,7 +156,10 @@ pub(super) fn check(
             prop_assert!((rec.l2[ch] as f64 - l2).abs() <= 1e-5 * l2.max(1.0));
         }
         let nnz = got.chunks_exact(c).filter(|p| p.iter().any(|&v| v != 0.0)).count();
-        prop_assert_eq!(rec.nnz, nnz as u64);
+        if !matches!(options.codec, Codec::Frame(_)) {
+            // (Colour-frame blocks count integers, which the decoded values can only underflow.)
+            prop_assert_eq!(rec.nnz, nnz as u64);
+        }
         prop_assert_eq!(rec.is_zero(), nnz == 0);
         let max_abs = map.iter().fold(0f32, |a, v| a.max(v.abs()));
         prop_assert_eq!(rec.max_abs, max_abs);
@@ -213,6 +228,67 @@ pub(super) fn make_options(
         }),
     };
     LmapWriteOptions { codec, sparsity, zero_threshold: threshold }
+}
+
+/// RGB lightmaps with the colour-frame codec: a header with random frames, the plan's coding for `gamma`.
+pub(super) fn frame_setup(
+    seed: u64,
+    hd: &mut LmapHeader,
+    maps: &Maps,
+    gamma: f64,
+) -> LmapWriteOptions {
+    let mut r = rng(seed ^ 0xF4A3);
+    hd.colour_frames =
+        (0..hd.covered_pixels()).map(|_| crate::block::random_frame_for_tests(&mut r)).collect();
+    let mut plan = FramePlan::new(hd.lightmap_count());
+    for b in 0..hd.block_count() {
+        let range = hd.block_range(b);
+        for (k, map) in maps.iter().enumerate() {
+            plan.add_block(k, &map[3 * range.start..3 * range.end], &hd.colour_frames[range.clone()]);
+        }
+    }
+    LmapWriteOptions {
+        codec: Codec::Frame(plan.coding(gamma)),
+        sparsity: Sparsity::Auto,
+        zero_threshold: 0.0,
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// The colour-frame codec round-trips through every reader within its budget (L2 error ≤ √(1 + γ) × f16's
+    /// per lightmap), for lightmaps of every scale, sizes, masks and block sizes (short last blocks included).
+    #[test]
+    fn colour_frame_lightmaps_stay_within_their_budget(
+        seed in any::<u64>(),
+        w in 1u32..50,
+        h in 1u32..12,
+        bp in prop_oneof![1u32..100, 250u32..1100],
+        masked in any::<bool>(),
+        density in prop_oneof![Just(1.0), 0.0f64..1.0],
+        gamma in prop_oneof![Just(0.5f64), 0.0f64..2.0],
+        scale_spread in 0.0f32..20.0,
+    ) {
+        let (_d, path) = scratch("f.lmap");
+        let mut r = rng(seed);
+        let mask = masked.then(|| {
+            let m = Mask::from_fn(w, h, |_, _| r.random_bool(0.7));
+            if m.covered_count() == 0 { Mask::all(w, h) } else { m }
+        });
+        let mut hd = header(Basis::Sh { order: 2 }, w, h, Channels::Rgb, bp, mask);
+        let mut maps = random_maps(seed, hd.lightmap_count(), hd.covered_pixels(), 3, density);
+        // Lightmaps of very different scales, and pixels of very different scales within each.
+        for (k, map) in maps.iter_mut().enumerate() {
+            for (i, v) in map.iter_mut().enumerate() {
+                *v *= 2f32.powf(-scale_spread * (((i / 3) * 7 + k) % 11) as f32 / 10.0);
+            }
+        }
+        let options = frame_setup(seed, &mut hd, &maps, gamma);
+        let summary = write(&path, &hd, &options, &maps);
+        prop_assert_eq!(summary.file_bytes, std::fs::metadata(&path).unwrap().len());
+        check(&path, &hd, &options, &maps)?;
+    }
 }
 
 proptest! {

@@ -7,10 +7,12 @@ use std::path::Path;
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
+use super::frame::{FrameCoding, f16_energy, frame_block};
 use super::header::{
     BlockEncoding, BlockEntry, CoefficientRecord, LMAP_MAGIC, LMAP_VERSION, LmapFixed, LmapHeader,
     MAX_QUANT_STEP, layout, sparse_len,
 };
+use crate::block::frame_planes_len;
 use crate::atomic::AtomicFile;
 use crate::error::{Error, Part, Result};
 use crate::wire::{self, FIXED_LEN, SplitMix64};
@@ -24,6 +26,10 @@ pub enum Codec {
     F16,
     /// Signed 6–8-bit values times a scale, stored sparse one byte per value, dithered. Lossy.
     Quantized(Quantization),
+    /// Fixed point along each pixel's colour frame ([`LmapHeader::colour_frames`], required), one step per
+    /// lightmap, within an error budget against f16 ([`FrameCoding`]); blocks that do not fit are dense f16.
+    /// RGB only; values beyond ±65504 are an error, as for f16. Lossy.
+    Frame(FrameCoding),
 }
 
 /// Options of the quantized codec.
@@ -84,7 +90,7 @@ pub struct LmapSummary {
     /// The file's size in bytes.
     pub file_bytes: u64,
     /// Blocks per encoding, indexed by `BlockEncoding` code.
-    pub blocks_by_encoding: [u64; 6],
+    pub blocks_by_encoding: [u64; 7],
     /// Lightmaps stored as nothing.
     pub zero_lightmaps: usize,
     /// The largest per-lightmap `max_abs_error`.
@@ -138,7 +144,9 @@ pub struct LmapWriter {
     coeffs: Vec<CoefficientRecord>,
     l2_sq: Vec<[f64; 3]>,
     err_sq: Vec<f64>,
-    blocks_by_encoding: [u64; 6],
+    /// The frame codec's f16 rounding energy of each lightmap's blocks written so far.
+    f16_seen: Vec<f64>,
+    blocks_by_encoding: [u64; 7],
     scratch: Scratch,
 }
 
@@ -150,6 +158,7 @@ struct Scratch {
     bytes: Vec<u8>,
     half: Vec<f16>,
     tile: Vec<f32>,
+    decoded: Vec<f32>,
 }
 
 impl LmapWriter {
@@ -202,6 +211,15 @@ impl LmapWriter {
                 }
             }
         }
+        if let Codec::Frame(f) = &options.codec {
+            f.validate(path, m)?;
+            if header.colour_frames.is_empty() {
+                return Err(Error::argument(
+                    path,
+                    "the frame codec needs the header's colour frames (an RGB file)",
+                ));
+            }
+        }
         for (r, a) in coeffs.iter_mut().zip(&header.support_solid_angles) {
             r.support_solid_angle = *a;
         }
@@ -215,6 +233,7 @@ impl LmapWriter {
             nb as u64,
             meta.len() as u64,
             header.basis.light_vector_len().unwrap_or(0),
+            header.colour_frames.len() as u64,
         )
         .ok_or_else(|| Error::argument(path, "the index size overflows 64 bits"))?;
         let mut w = LmapWriter {
@@ -232,7 +251,8 @@ impl LmapWriter {
             coeffs,
             l2_sq: vec![[0.0; 3]; m],
             err_sq: vec![0.0; m],
-            blocks_by_encoding: [0; 6],
+            f16_seen: vec![0.0; m],
+            blocks_by_encoding: [0; 7],
             scratch: Scratch::default(),
         };
         // Reserve the prefix; it is rewritten with the real tables at finish.
@@ -350,7 +370,7 @@ impl LmapWriter {
         if let Some(i) = input.iter().position(|v| !v.is_finite()) {
             return Err(bad(input[i], "not finite"));
         }
-        if matches!(self.options.codec, Codec::F16)
+        if matches!(self.options.codec, Codec::F16 | Codec::Frame(_))
             && let Some(i) = input.iter().position(|v| v.abs() > f16::MAX.to_f32())
         {
             return Err(bad(input[i], "beyond the f16 range"));
@@ -369,6 +389,8 @@ impl LmapWriter {
         stored.extend(input.iter().map(|&v| if v.abs() <= t { 0.0 } else { v }));
         let quant = &mut self.scratch.quant;
         let mut scale = 0.0f32;
+        // The frame codec's choice: Some((widths, nnz)) for a FramePlanes block, its bytes in `scratch.bytes`.
+        let mut planes: Option<([u8; 3], usize)> = None;
         let (dense_enc, sparse_enc) = match &self.options.codec {
             Codec::F32 => (BlockEncoding::DenseF32, BlockEncoding::SparseF32),
             Codec::F16 => {
@@ -403,16 +425,72 @@ impl LmapWriter {
                 }
                 (BlockEncoding::QuantizedI8, BlockEncoding::QuantizedI8)
             }
+            Codec::Frame(f) => {
+                let fb = f16_energy(input);
+                let seen = self.f16_seen[k] + fb;
+                self.f16_seen[k] = seen;
+                let budget = (1.0 + f.gamma) * f.f16_energy[k];
+                // What the later blocks of the lightmap need at most: their own f16 error (the fallback).
+                let reserve = (f.f16_energy[k] - seen).max(0.0);
+                let spent = self.err_sq[k];
+                let bp = input.len() / c;
+                let range = self.header.block_range(b);
+                let frames = &self.header.colour_frames[range];
+                let decoded = &mut self.scratch.decoded;
+                decoded.resize(input.len(), 0.0);
+                let bytes = &mut self.scratch.bytes;
+                let mut step = f.steps[k];
+                // The lightmap's step, or (if the block would overdraw the budget) up to three halvings of it.
+                for _ in 0..4 {
+                    if !(step > 0.0) || stored.iter().all(|&v| v == 0.0) {
+                        break;
+                    }
+                    bytes.clear();
+                    let Some((widths, nnz)) = frame_block(stored, frames, step, bytes, decoded)
+                    else {
+                        break;
+                    };
+                    if frame_planes_len(bp, widths) >= 2 * bp * c {
+                        break;
+                    }
+                    let (e, _) = sum_sq_and_max(decoded, input, c);
+                    if spent + e.iter().sum::<f64>() + reserve <= budget {
+                        planes = Some((widths, nnz));
+                        scale = step;
+                        break;
+                    }
+                    step *= 0.5;
+                }
+                match planes {
+                    Some(_) => stored.copy_from_slice(decoded),
+                    None => {
+                        scale = 0.0;
+                        let half = &mut self.scratch.half;
+                        half.resize(stored.len(), f16::ZERO);
+                        half.convert_from_f32_slice(stored);
+                        half.convert_to_f32_slice(stored);
+                    }
+                }
+                (BlockEncoding::DenseF16, BlockEncoding::DenseF16)
+            }
         };
         // Errors.
         let (err_sq, max_err) = sum_sq_and_max(stored, input, c);
         rec.max_abs_error = rec.max_abs_error.max(max_err);
         self.err_sq[k] += err_sq.iter().sum::<f64>();
-        let nnz = stored.chunks_exact(c).filter(|px| px.iter().any(|&v| v != 0.0)).count();
+        // A colour-frame block's pixels count by their integers (a product could round to 0).
+        let nnz = match planes {
+            Some((_, nnz)) => nnz,
+            None => stored.chunks_exact(c).filter(|px| px.iter().any(|&v| v != 0.0)).count(),
+        };
         rec.nnz += nnz as u64;
         let bp = input.len() / c;
         let encoding = if nnz == 0 {
             BlockEncoding::Zero
+        } else if planes.is_some() {
+            BlockEncoding::FramePlanes
+        } else if matches!(self.options.codec, Codec::Frame(_)) {
+            BlockEncoding::DenseF16
         } else if dense_enc == BlockEncoding::QuantizedI8 {
             sparse_enc
         } else {
@@ -429,9 +507,11 @@ impl LmapWriter {
         if encoding == BlockEncoding::Zero {
             return Ok(());
         }
-        // Serialise.
+        // Serialise (a colour-frame block's planes are in `bytes` already).
         let bytes = &mut self.scratch.bytes;
-        bytes.clear();
+        if encoding != BlockEncoding::FramePlanes {
+            bytes.clear();
+        }
         if encoding.is_sparse() {
             for (i, px) in stored.chunks_exact(c).enumerate() {
                 if px.iter().any(|&v| v != 0.0) {
@@ -468,12 +548,15 @@ impl LmapWriter {
                     }
                 }
             }
-            BlockEncoding::Zero => {}
+            BlockEncoding::Zero | BlockEncoding::FramePlanes => {}
         }
         let stored_pixels = if encoding.is_sparse() { nnz } else { bp };
+        let widths = planes.map_or([0; 3], |p| p.0);
         debug_assert_eq!(
             bytes.len(),
-            if encoding.is_sparse() {
+            if encoding == BlockEncoding::FramePlanes {
+                frame_planes_len(bp, widths)
+            } else if encoding.is_sparse() {
                 sparse_len(nnz, self.iw, c, encoding.value_size())
             } else {
                 bp * c * encoding.value_size()
@@ -491,7 +574,7 @@ impl LmapWriter {
             encoding: encoding as u32,
             crc: wire::crc(bytes),
             scale,
-            reserved: 0,
+            reserved: u32::from_le_bytes([widths[0], widths[1], widths[2], 0]),
         };
         rec.stored_bytes += bytes.len() as u64;
         rec.nonzero_blocks += 1;
@@ -509,6 +592,19 @@ impl LmapWriter {
                 format!(
                     "unfinished: next expected block {} of lightmap {} of {} blocks",
                     self.next.0, self.next.1, self.nb
+                ),
+            ));
+        }
+        if let Codec::Frame(f) = &self.options.codec
+            && let Some(k) = (0..self.m).find(|&k| self.f16_seen[k] != f.f16_energy[k])
+        {
+            // The budget was shared out by the given energies: a file whose values differ is not written.
+            return Err(Error::argument(
+                self.file.path(),
+                format!(
+                    "lightmap {k}: f16 rounding energy {:e} of the values written, {:e} given (plan and write \
+                     must see the same values)",
+                    self.f16_seen[k], f.f16_energy[k]
                 ),
             ));
         }
@@ -547,7 +643,7 @@ impl LmapWriter {
 /// Lane-wise accumulators (f64 sums, integer maxima of the bit patterns, which order like the values for finite
 /// non-negative floats) let the compiler vectorise; the last chunk starts at a multiple of 48, hence of the
 /// channel count.
-fn sum_sq_and_max(a: &[f32], b: &[f32], c: usize) -> ([f64; 3], f32) {
+pub(super) fn sum_sq_and_max(a: &[f32], b: &[f32], c: usize) -> ([f64; 3], f32) {
     const L: usize = 48;
     let same = std::ptr::eq(a, b);
     let diff = |x: f32, y: f32| if same { x } else { x - y };
@@ -595,7 +691,8 @@ fn encode_prefix(
     let m = h.lightmap_count() as u64;
     let nb = h.block_count() as u64;
     let g = h.basis.light_vector_len().expect("validated header");
-    let lay = layout(h.width, h.height, h.mask.is_some(), m, nb, meta.len() as u64, g)
+    let frames = h.colour_frames.len() as u64;
+    let lay = layout(h.width, h.height, h.mask.is_some(), m, nb, meta.len() as u64, g, frames)
         .expect("validated header");
     let (basis_kind, basis_param) = h.basis.code();
     let fixed = LmapFixed {
@@ -619,7 +716,7 @@ fn encode_prefix(
         index_offset: lay.index_offset,
         data_offset: lay.data_offset,
         file_len,
-        reserved: 0,
+        flags: u32::from(frames > 0),
         header_crc: 0,
     };
     let mut out = vec![0u8; lay.data_offset as usize];
@@ -637,6 +734,8 @@ fn encode_prefix(
     for (dst, v) in out[o..o + lay.vectors_len as usize].chunks_exact_mut(4).zip(&h.light_vectors) {
         dst.copy_from_slice(&v.to_le_bytes());
     }
+    let o = lay.frames_offset as usize;
+    out[o..o + lay.frames_len as usize].copy_from_slice(bytemuck::cast_slice(&h.colour_frames));
     let crc = wire::header_crc(&out);
     out[wire::CRC_FIELD..wire::CRC_FIELD + 4].copy_from_slice(&crc.to_le_bytes());
     out

@@ -4,6 +4,7 @@
 use rand::RngExt;
 
 use super::*;
+use crate::block::PLANE_WIDTHS;
 use crate::testutil::{rng, uniform};
 
 #[test]
@@ -30,6 +31,24 @@ struct Stored {
     sparse: Vec<f32>,
     sparse_half: Vec<f16>,
     quantized: Vec<i8>,
+    frames: Vec<ColourFrame>,
+    widths: [u8; 3],
+    planes: Vec<u8>,
+}
+
+/// A random orthonormal colour frame (rounded to f32).
+pub(crate) fn random_frame(r: &mut rand_pcg::Pcg64) -> ColourFrame {
+    let v = |r: &mut rand_pcg::Pcg64| {
+        let a: [f64; 3] = std::array::from_fn(|_| r.random_range(-1.0..1.0));
+        let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt().max(1e-3);
+        a.map(|x| x / l)
+    };
+    let e1 = v(r);
+    let t = v(r);
+    let d = e1[0] * t[0] + e1[1] * t[1] + e1[2] * t[2];
+    let n: [f64; 3] = std::array::from_fn(|i| t[i] - d * e1[i]);
+    let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    ColourFrame { e1: e1.map(|x| x as f32), n: n.map(|x| (x / l) as f32) }
 }
 
 impl Stored {
@@ -39,7 +58,22 @@ impl Stored {
         let index8 = index16.iter().map(|&i| i as u8).collect();
         let dense = uniform(r, pixels * c, -8.0, 8.0);
         let sparse = uniform(r, index16.len() * c, -8.0, 8.0);
+        let widths: [u8; 3] = std::array::from_fn(|_| PLANE_WIDTHS[r.random_range(0..5)]);
+        let mut planes = Vec::new();
+        let values = crate::block::plane_values(pixels);
+        for &w in &widths {
+            if w > 0 {
+                let qmax = (1i32 << (w - 1)) - 1;
+                let q: Vec<i32> =
+                    (0..values).map(|i| if i < pixels { r.random_range(-qmax..=qmax) } else { 0 }).collect();
+                crate::block::pack_plane(&q, w, &mut planes);
+            }
+        }
         Stored {
+            // One pixel block's frames, the same in every lightmap (as in a file).
+            frames: (0..pixels).map(|i| random_frame(&mut rng(i as u64))).collect(),
+            widths,
+            planes,
             half: dense.iter().map(|&x| f16::from_f32(x)).collect(),
             sparse_half: sparse.iter().map(|&x| f16::from_f32(x)).collect(),
             quantized: (0..index16.len() * c).map(|_| r.random_range(-127i8..=127)).collect(),
@@ -50,7 +84,7 @@ impl Stored {
         }
     }
 
-    /// The block in encoding `e` (0..6).
+    /// The block in encoding `e` (0..7; 6, the colour-frame planes, RGB only).
     fn view(&self, pixels: usize, c: usize, e: usize) -> BlockView<'_> {
         let index = if pixels <= 256 {
             PixelIndex::U8(&self.index8)
@@ -63,7 +97,13 @@ impl Stored {
             2 => BlockData::DenseF16(&self.half),
             3 => BlockData::SparseF32 { index, value: &self.sparse },
             4 => BlockData::SparseF16 { index, value: &self.sparse_half },
-            _ => BlockData::Quantized { index, value: &self.quantized, scale: 0.03 },
+            5 => BlockData::Quantized { index, value: &self.quantized, scale: 0.03 },
+            _ => BlockData::FramePlanes {
+                step: 1.5e-3,
+                widths: self.widths,
+                planes: &self.planes,
+                frames: &self.frames,
+            },
         };
         BlockView::new(pixels, c, data).unwrap()
     }
@@ -82,7 +122,7 @@ fn sums_of_mixed_encodings_have_the_same_bits_with_either_instruction_set_and_ma
                 })
                 .collect();
             let views: Vec<BlockView<'_>> =
-                stored.iter().map(|s| s.view(pixels, c, r.random_range(0..6))).collect();
+                stored.iter().map(|s| s.view(pixels, c, r.random_range(0..if c == 3 { 7 } else { 6 }))).collect();
             let weights: Vec<[f32; 3]> = (0..views.len())
                 .map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0)))
                 .collect();
@@ -109,9 +149,15 @@ fn sums_of_mixed_encodings_have_the_same_bits_with_either_instruction_set_and_ma
                 for ch in 0..3 {
                     let (mut exact, mut magnitude) = (0f64, 0f64);
                     for (v, w) in views.iter().zip(&weights) {
-                        let x = v.to_dense()[p * c + if c == 3 { ch } else { 0 }] as f64;
+                        let dense = v.to_dense();
+                        let x = dense[p * c + if c == 3 { ch } else { 0 }] as f64;
                         exact += w[ch] as f64 * x;
                         magnitude += (w[ch] as f64 * x).abs();
+                        if matches!(v.data(), BlockData::FramePlanes { .. }) {
+                            // Rotated back from its coordinates: the rounding is relative to the pixel's norm.
+                            let norm: f64 = dense[3 * p..3 * p + 3].iter().map(|&y| (y as f64).abs()).sum();
+                            magnitude += 4.0 * (w[ch] as f64).abs() * norm;
+                        }
                     }
                     let got = outs[0][3 * p + ch] as f64;
                     assert!(
