@@ -63,7 +63,17 @@ pub struct BuildOptions {
     pub resample: ResampleOptions,
     /// How a PCA basis's transport is factored.
     pub pca: PcaOptions,
+    /// `Some(γ)`: store the lightmaps in fixed point along each pixel's colour frame (`iai_io::Codec::Frame`,
+    /// RGB only), each lightmap's L2 error at most √(1 + γ) times its f16 rounding error; `write.codec` is then
+    /// ignored. The frames (eigenvectors of each pixel's Σ_k λ_k λ_kᵀ, which for Haar is Σ_ω P Pᵀ) and the
+    /// steps are found in a first pass over the tiles, so the build computes every tile twice. [`FRAME_GAMMA`]
+    /// is the value of the experiment that chose the encoding.
+    pub colour_frame: Option<f64>,
 }
+
+/// The default error budget γ of the colour-frame encoding ([`BuildOptions::colour_frame`]): each lightmap's
+/// L2 storage error ≤ √1.5 ≈ 1.22 times its f16 rounding error.
+pub const FRAME_GAMMA: f64 = 0.5;
 
 impl Default for BuildOptions {
     fn default() -> BuildOptions {
@@ -76,6 +86,7 @@ impl Default for BuildOptions {
             block_pixels: DEFAULT_BLOCK_PIXELS,
             resample: ResampleOptions::default(),
             pca: PcaOptions::default(),
+            colour_frame: None,
         }
     }
 }
@@ -631,6 +642,22 @@ fn build_blocks(
     if !(options.threshold.is_finite() && options.threshold >= 0.0) {
         return Err(Error::argument(format!("threshold {} is not ≥ 0", options.threshold)));
     }
+    if let Some(g) = options.colour_frame {
+        if !(g.is_finite() && g >= 0.0) {
+            return Err(Error::argument(format!("colour-frame budget γ = {g} is not ≥ 0")));
+        }
+        if iai.channels() != 3 {
+            return Err(Error::argument(
+                "the colour-frame encoding needs an RGB .iai (it stores colour coordinates)".to_owned(),
+            ));
+        }
+        if shard.is_some() {
+            return Err(Error::argument(
+                "sharded builds of the colour-frame encoding are not supported: build it in one process"
+                    .to_owned(),
+            ));
+        }
+    }
     // A damaged reference image must not become a lightmap file whose own checksums are fresh and valid.
     iai.verify_once()?;
     let source_grid = Grid::from_direction_source(&iai.header().directions);
@@ -830,7 +857,6 @@ fn build_blocks(
         }
         None => &options.write,
     };
-    let mut writer = LmapWriter::create(path, &header, write)?;
     let lightmaps = header.lightmap_count();
     let ctx = Context { tiles: &tiles, transform, threshold: options.threshold };
     let wave = rayon::current_num_threads().max(1);
@@ -844,16 +870,35 @@ fn build_blocks(
             + if matches!(ctx.transform, Transform::Clustered { .. }) { m as u64 } else { 0 }
             + if matches!(ctx.transform, Transform::Haar { .. }) { 0 } else { lightmaps as u64 })
         + 8 * m.max(lightmaps) as u64;
-
-    let compute = |blocks: Range<usize>, slots: &mut [Slot]| -> Result<()> {
-        let results: Vec<Result<()>> = slots[..blocks.len()]
-            .par_iter_mut()
-            .zip(blocks.into_par_iter())
-            .map(|(slot, b)| ctx.compute(b, slot))
-            .collect();
-        results.into_iter().collect()
-    };
     let todo = shard.map_or(0..nb, |s| s.blocks(nb));
+    let pixels: usize = todo.clone().map(|b| header.block_range(b).len()).sum();
+    let passes = if options.colour_frame.is_some() { 2 } else { 1 };
+    // A PCA build started its progress with the factorisation's passes, this write pass included.
+    if pca_report.is_none() {
+        progress.start(passes * pixels as u64);
+    }
+    let mut frame_write;
+    let write = match options.colour_frame {
+        Some(gamma) => {
+            // The first pass: each pixel's colour frame and each lightmap's step.
+            let mut plan = iai_io::FramePlan::new(lightmaps);
+            let mut frames = Vec::with_capacity(header.covered_pixels());
+            each_tile(&ctx, todo.clone(), wave, |slot, _| {
+                let first = frames.len();
+                let values = slot.values(&ctx.transform);
+                frames.extend(values.chunks_exact(3 * lightmaps).map(|px| colour_frame(px, lightmaps)));
+                plan.add_tile(values, &frames[first..]);
+                progress.advance(slot.pixels as u64);
+                Ok(())
+            })?;
+            header.colour_frames = frames;
+            frame_write = write.clone();
+            frame_write.codec = Codec::Frame(plan.coding(gamma));
+            &frame_write
+        }
+        None => write,
+    };
+    let mut writer = LmapWriter::create(path, &header, write)?;
     // The blocks of other shards are zero.
     let zero_blocks = |writer: &mut LmapWriter, blocks: Range<usize>| -> Result<()> {
         let mut zeros = Vec::new();
@@ -866,37 +911,14 @@ fn build_blocks(
         Ok(())
     };
     zero_blocks(&mut writer, 0..todo.start)?;
-    let pixels: usize = todo.clone().map(|b| header.block_range(b).len()).sum();
-    // A PCA build started its progress with the factorisation's passes, this write pass included.
-    if pca_report.is_none() {
-        progress.start(pixels as u64);
-    }
-    let mut current: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
-    let mut next: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
-    let mut blocks = todo.start..(todo.start + wave).min(todo.end);
-    compute(blocks.clone(), &mut current)?;
     let (mut dropped, mut nonzero) = (0u64, 0u64);
-    while !blocks.is_empty() {
-        let following = blocks.end..(blocks.end + wave).min(todo.end);
-        let (written, computed) = rayon::join(
-            || -> Result<(u64, u64)> {
-                let (mut dropped, mut nonzero) = (0, 0);
-                for (slot, b) in current.iter().zip(blocks.clone()) {
-                    writer.write_tile(b, slot.values(&ctx.transform))?;
-                    progress.advance(slot.pixels as u64);
-                    dropped += slot.dropped;
-                    nonzero += slot.nonzero;
-                }
-                Ok((dropped, nonzero))
-            },
-            || compute(following.clone(), &mut next),
-        );
-        let (d, nz) = written?;
-        (dropped, nonzero) = (dropped + d, nonzero + nz);
-        computed?;
-        std::mem::swap(&mut current, &mut next);
-        blocks = following;
-    }
+    each_tile(&ctx, todo.clone(), wave, |slot, b| {
+        writer.write_tile(b, slot.values(&ctx.transform))?;
+        progress.advance(slot.pixels as u64);
+        dropped += slot.dropped;
+        nonzero += slot.nonzero;
+        Ok(())
+    })?;
     zero_blocks(&mut writer, todo.end..nb)?;
     let summary = writer.finish()?;
     progress.finish();
@@ -918,6 +940,107 @@ fn build_blocks(
         pca: pca_report,
         cpca: cpca_report,
     })
+}
+
+/// Computes the tiles of `blocks` in waves of `wave` (one per thread) and hands each to `consume` in block
+/// order, the next wave computed while the current one is consumed.
+fn each_tile(
+    ctx: &Context<'_>,
+    blocks: Range<usize>,
+    wave: usize,
+    mut consume: impl FnMut(&Slot, usize) -> Result<()> + Send,
+) -> Result<()> {
+    let compute = |blocks: Range<usize>, slots: &mut [Slot]| -> Result<()> {
+        let results: Vec<Result<()>> = slots[..blocks.len()]
+            .par_iter_mut()
+            .zip(blocks.into_par_iter())
+            .map(|(slot, b)| ctx.compute(b, slot))
+            .collect();
+        results.into_iter().collect()
+    };
+    let end = blocks.end;
+    let mut current: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
+    let mut next: Vec<Slot> = (0..wave).map(|_| Slot::default()).collect();
+    let mut blocks = blocks.start..(blocks.start + wave).min(end);
+    compute(blocks.clone(), &mut current)?;
+    while !blocks.is_empty() {
+        let following = blocks.end..(blocks.end + wave).min(end);
+        let (consumed, computed) = rayon::join(
+            || -> Result<()> {
+                for (slot, b) in current.iter().zip(blocks.clone()) {
+                    consume(slot, b)?;
+                }
+                Ok(())
+            },
+            || compute(following.clone(), &mut next),
+        );
+        consumed?;
+        computed?;
+        std::mem::swap(&mut current, &mut next);
+        blocks = following;
+    }
+    Ok(())
+}
+
+/// The colour frame of one pixel from its lightmap values `px` (`px[c · m + k]`, RGB): (e₁, n), the unit
+/// eigenvectors of the largest and the smallest eigenvalue of S = Σ_k λ_k λ_kᵀ (Jacobi in f64), n made
+/// orthogonal to e₁ before rounding to f32. A pixel whose S is zero gets the RGB axes.
+pub(crate) fn colour_frame(px: &[f32], m: usize) -> iai_io::ColourFrame {
+    let mut a = [[0f64; 3]; 3];
+    for c in 0..3 {
+        for d in c..3 {
+            let s: f64 = px[c * m..(c + 1) * m]
+                .iter()
+                .zip(&px[d * m..(d + 1) * m])
+                .map(|(&x, &y)| x as f64 * y as f64)
+                .sum();
+            a[c][d] = s;
+            a[d][c] = s;
+        }
+    }
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0f64]];
+    for _ in 0..50 {
+        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
+        if off <= 1e-300 + 1e-15 * (a[0][0].abs() + a[1][1].abs() + a[2][2].abs()) {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = if theta == 0.0 {
+                1.0
+            } else {
+                theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+            };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let sn = t * c;
+            // A ← Jᵀ A J, V ← V J.
+            for row in &mut a {
+                let (ap, aq) = (row[p], row[q]);
+                row[p] = c * ap - sn * aq;
+                row[q] = sn * ap + c * aq;
+            }
+            let (ap, aq) = (a[p], a[q]);
+            for col in 0..3 {
+                a[p][col] = c * ap[col] - sn * aq[col];
+                a[q][col] = sn * ap[col] + c * aq[col];
+            }
+            for row in &mut v {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - sn * vq;
+                row[q] = sn * vp + c * vq;
+            }
+        }
+    }
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let col = |i: usize| glam::DVec3::new(v[0][i], v[1][i], v[2][i]).normalize_or(glam::DVec3::X);
+    let e1 = col(order[0]);
+    let n = col(order[2]);
+    let n = (n - e1 * e1.dot(n)).normalize_or(e1.any_orthonormal_vector());
+    iai_io::ColourFrame { e1: e1.to_array().map(|x| x as f32), n: n.to_array().map(|x| x as f32) }
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! SH lightmaps, bad input.
 
 use iai_io::{
-    Channels, Codec, DirectionSource, IaiReader, LmapReader, LmapWriteOptions, QuantScale,
+    BlockEncoding, Channels, Codec, DirectionSource, IaiReader, LmapReader, LmapWriteOptions, QuantScale,
     Quantization, ReadOptions, Sparsity,
 };
 
@@ -821,4 +821,60 @@ fn bad_clustered_pca_arguments_are_errors_and_write_nothing() {
         assert!(matches!(err, Error::Argument { .. }), "{err}");
         assert!(!dir.path().join(format!("c{clusters}x{rank}.lmap")).exists());
     }
+}
+
+#[test]
+fn colour_frame_lightmaps_stay_within_their_budget_and_relight_like_f16() {
+    let (dir, iai_path) = scratch("s.iai");
+    let scene = Scene { width: 24, height: 12, ..Scene::new(DirectionSource::Isocube { n: 4 }) };
+    write_iai(&iai_path, &scene, 37);
+    let iai = IaiReader::open(&iai_path).unwrap();
+    let env = hdr_env(256, [0.3, -0.3, 0.9], 0.05);
+    let brute = f64s(&brute_force_env(&iai, &env, 0.0, Sampling::Area).unwrap());
+    let exact_path = dir.path().join("f32.lmap");
+    let exact = BuildOptions {
+        write: LmapWriteOptions { codec: Codec::F32, ..LmapWriteOptions::default() },
+        block_pixels: 64,
+        ..BuildOptions::default()
+    };
+    build_lightmaps(&iai, &exact_path, &exact, &mut NoProgress).unwrap();
+    let path = dir.path().join("frame.lmap");
+    let options = BuildOptions { colour_frame: Some(FRAME_GAMMA), ..exact.clone() };
+    let mut progress = CountingProgress::default();
+    let report = build_lightmaps(&iai, &path, &options, &mut progress).unwrap();
+    let p = 2 * report.covered_pixels as u64;
+    assert_eq!((progress.total, progress.done), (p, p), "two passes");
+    assert!(report.summary.blocks_by_encoding[BlockEncoding::FramePlanes as usize] > 0, "{report:?}");
+    let (f32s, lmap) = (LmapReader::open(&exact_path).unwrap(), LmapReader::open(&path).unwrap());
+    assert_eq!(lmap.header().colour_frames.len(), lmap.covered_pixels());
+    // Per lightmap: L2 error ≤ √(1 + γ) × its own f16 rounding error.
+    let n = lmap.covered_pixels() * 3;
+    let (mut a, mut b) = (vec![0f32; n], vec![0f32; n]);
+    for k in 0..lmap.lightmap_count() {
+        f32s.read_lightmap_into(k, &mut a).unwrap();
+        lmap.read_lightmap_into(k, &mut b).unwrap();
+        let err: f64 = a.iter().zip(&b).map(|(&x, &y)| (x as f64 - y as f64).powi(2)).sum();
+        let f16: f64 = a
+            .iter()
+            .map(|&x| (half::f16::from_f32(x).to_f32() as f64 - x as f64).powi(2))
+            .sum();
+        assert!(err <= (1.0 + FRAME_GAMMA) * f16 * (1.0 + 1e-9) + 1e-300, "k {k}: {err:e} vs {f16:e}");
+    }
+    // All terms: as close to eq. 3 as f16 lightmaps are (2e-3 above), and the renderer sums what decodes.
+    let lighting =
+        Projector::for_lmap(lmap.header(), &env, Sampling::Area).unwrap().project(0.0).unwrap();
+    let naive = naive_relight(&lmap, &lighting.all_terms());
+    assert!(rel_l2(&naive, &brute) < 2e-3, "{}", rel_l2(&naive, &brute));
+    let renderer = crate::render::Renderer::new(&lmap);
+    let mut out = vec![0f32; renderer.output_len()];
+    renderer.render_into(&lighting.all_terms(), &mut out).unwrap();
+    assert!(rel_l2(&f64s(&out), &naive) < 1e-5, "{}", rel_l2(&f64s(&out), &naive));
+    // Grey files and shards are refused, and nothing is written.
+    let grey_path = dir.path().join("grey.iai");
+    write_iai(&grey_path, &Scene { channels: Channels::Mono, ..scene }, 3);
+    let grey = IaiReader::open(&grey_path).unwrap();
+    let bad = dir.path().join("bad.lmap");
+    assert!(build_lightmaps(&grey, &bad, &options, &mut NoProgress).is_err());
+    assert!(build_shard(&iai, &bad, &options, Shard::new(0, 2).unwrap(), &mut NoProgress).is_err());
+    assert!(!bad.exists());
 }

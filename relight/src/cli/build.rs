@@ -33,8 +33,10 @@ pub(crate) struct BuildArgs {
     /// approximation: smaller, faster, less exact lightmaps). 0 keeps everything.
     #[arg(long, default_value_t = 0.0, value_name = "T")]
     threshold: f64,
-    /// Storage of the lightmap values: f32 (lossless), f16 (half the size; relative error ≤ 2⁻¹¹ per value)
-    /// or q8 (dithered 8-bit integers × a per-block step, stored sparse: the smallest and fastest).
+    /// Storage of the lightmap values: f32 (lossless), f16 (half the size; relative error ≤ 2⁻¹¹ per value),
+    /// q8 (dithered 8-bit integers × a per-block step, stored sparse: the smallest and fastest) or frame (RGB:
+    /// fixed point along each pixel's colour frame at one step per lightmap, each lightmap's L2 error ≤ √1.5 ×
+    /// its f16 rounding error; about a third of f32's bytes; computes every tile twice).
     #[arg(long, value_enum, default_value_t = Precision::F16)]
     precision: Precision,
     /// Where the texel solid angles ΔΩ go: into the lighting (Ng et al.'s practice) or into the transport.
@@ -85,6 +87,7 @@ pub(crate) enum Precision {
     F32,
     F16,
     Q8,
+    Frame,
 }
 
 /// The `--weighting` values.
@@ -111,6 +114,7 @@ pub(crate) fn run(a: &BuildArgs, progress: Progress) -> anyhow::Result<()> {
         quadrature,
         threshold: a.threshold,
         write: write_options(a.precision),
+        colour_frame: (a.precision == Precision::Frame).then_some(relight::FRAME_GAMMA),
         block_pixels: a.block_pixels,
         resample,
         pca: PcaOptions {
@@ -221,11 +225,11 @@ impl relight::Progress for Bar {
     }
 }
 
-/// The writer options of a `--precision`.
+/// The writer options of a `--precision` (`frame`: f16, replaced by the build's colour-frame coding).
 fn write_options(precision: Precision) -> LmapWriteOptions {
     let codec = match precision {
         Precision::F32 => Codec::F32,
-        Precision::F16 => Codec::F16,
+        Precision::F16 | Precision::Frame => Codec::F16,
         Precision::Q8 => {
             Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 0 })
         }
@@ -239,6 +243,11 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
 
 pub(crate) fn run_merge(a: &MergeArgs) -> anyhow::Result<()> {
     check_folder(&a.output)?;
+    if a.precision == Precision::Frame {
+        anyhow::bail!(
+            "--precision frame is not supported by merge (its first pass needs every tile): build in one process"
+        );
+    }
     let start = Instant::now();
     let parts = a.parts.iter().map(|p| open_lmap(p)).collect::<anyhow::Result<Vec<_>>>()?;
     let refs: Vec<&iai_io::LmapReader> = parts.iter().collect();

@@ -191,11 +191,19 @@ fn describe_lmap(path: &Path, size: u64, verify: bool) -> anyhow::Result<String>
         m - zero,
         100.0 * nnz as f64 / (m as f64 * p as f64)
     );
-    let mut by = [0u64; 6];
+    let mut by = [0u64; 7];
     for e in lmap.entries() {
         by[e.encoding() as usize] += 1;
     }
-    let names = ["zero", "dense f32", "dense f16", "sparse f32", "sparse f16", "quantized 8-bit"];
+    let names = [
+        "zero",
+        "dense f32",
+        "dense f16",
+        "sparse f32",
+        "sparse f16",
+        "quantized 8-bit",
+        "colour-frame fixed point",
+    ];
     let list: Vec<String> = BlockEncoding::ALL
         .iter()
         .filter(|e| by[**e as usize] > 0)
