@@ -6,7 +6,8 @@ use std::path::Path;
 
 use arbitrary::{Result as AResult, Unstructured};
 use iai_io::{
-    Basis, BlockEncoding, BlockSum, Codec, Error, LmapHeader, LmapReader, LmapWriteOptions,
+    Basis, BlockEncoding, BlockSum, Channels, Codec, ColourFrame, Error, FramePlan, LmapHeader,
+    LmapReader, LmapWriteOptions,
     LmapWriter, PcaGrid, QuantScale, Quantization, ReadOptions, Simd, Sparsity, f16,
 };
 
@@ -230,9 +231,23 @@ fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, 
                 .collect()
         })
         .collect::<AResult<_>>()?;
-    let codec = match u.int_in_range(0..=2u8)? {
+    let codec = match u.int_in_range(0..=3u8)? {
         0 => Codec::F32,
         1 => Codec::F16,
+        // The colour-frame codec (RGB only): fuzz-chosen orthonormal frames, the plan's steps over the maps.
+        3 if header.channels == Channels::Rgb => {
+            header.colour_frames = (0..header.covered_pixels())
+                .map(|_| arb_frame(u))
+                .collect::<AResult<_>>()?;
+            let mut plan = FramePlan::new(m);
+            for b in 0..header.block_count() {
+                let r = header.block_range(b);
+                for (k, map) in maps.iter().enumerate() {
+                    plan.add_block(k, &map[3 * r.start..3 * r.end], &header.colour_frames[r.clone()]);
+                }
+            }
+            Codec::Frame(plan.coding(*u.choose(&[0.0, 0.5, 2.0])?))
+        }
         _ => {
             let bits = u.int_in_range(6..=8)?;
             let scale = if u.arbitrary()? {
@@ -254,6 +269,20 @@ fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, 
     Ok((header, LmapWriteOptions { codec, sparsity, zero_threshold }, maps))
 }
 
+/// An orthonormal colour frame from a fuzz-chosen unit quaternion (its rotation's first and third columns).
+fn arb_frame(u: &mut Unstructured<'_>) -> AResult<ColourFrame> {
+    let q: [f64; 4] = std::array::from_fn(|_| 0.0);
+    let mut q = q;
+    for x in &mut q {
+        *x = f64::from(u.arbitrary::<i16>()?) + 0.5;
+    }
+    let l = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let [w, x, y, z] = q.map(|v| v / l);
+    let e1 = [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)];
+    let n = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)];
+    Ok(ColourFrame { e1: e1.map(|v| v as f32), n: n.map(|v| v as f32) })
+}
+
 /// Fuzz target `lmap_roundtrip`: valid lightmaps from fuzz-chosen parameters (basis, size, mask, block size,
 /// codec, sparsity, threshold, quantization), written block by block and tile by tile, read back.
 ///
@@ -268,7 +297,7 @@ pub fn lmap_roundtrip(data: &[u8]) {
     let dir = scratch();
     let values = || maps.iter().flatten();
     let bad = values().any(|&v| !v.is_finite())
-        || (options.codec == Codec::F16
+        || (matches!(options.codec, Codec::F16 | Codec::Frame(_))
             && values().any(|&v| v.abs() > 65504.0 && v.abs() > options.zero_threshold));
     let written = write_lmap(dir.path(), &header, &options, &maps, false);
     let tiled = write_lmap(dir.path(), &header, &options, &maps, true);
@@ -286,7 +315,12 @@ pub fn lmap_roundtrip(data: &[u8]) {
                 return;
             }
             assert!(bad, "the writer rejected valid values: {a}");
-            assert!(matches!(a, Error::BadSample { .. }), "{a}");
+            // The frame codec's plan has a non-finite energy for non-finite values, refused at `create`.
+            let frame = matches!(options.codec, Codec::Frame(_));
+            assert!(
+                matches!(a, Error::BadSample { .. }) || (frame && matches!(a, Error::Argument { .. })),
+                "{a}"
+            );
             assert_eq!(a.to_string().replace("b.lmap", "t.lmap"), b.to_string());
             return;
         }
@@ -318,7 +352,7 @@ pub fn lmap_roundtrip(data: &[u8]) {
             match &options.codec {
                 Codec::F32 => assert_eq!(s, exact, "lightmap {k}"),
                 Codec::F16 => assert_eq!(s, f16::from_f32(exact).to_f32(), "lightmap {k}"),
-                Codec::Quantized(_) => {}
+                Codec::Quantized(_) | Codec::Frame(_) => {}
             }
             max_err = max_err.max((s - v).abs());
         }
@@ -328,8 +362,17 @@ pub fn lmap_roundtrip(data: &[u8]) {
             rec.max_abs_error
         );
         let nnz = stored.chunks_exact(c).filter(|px| px.iter().any(|&v| v != 0.0)).count();
-        assert_eq!(rec.nnz, nnz as u64, "lightmap {k} nnz");
-        assert_eq!(rec.is_zero(), nnz == 0, "lightmap {k} zero flag");
+        if let Codec::Frame(f) = &options.codec {
+            // Colour-frame pixels count by their integers, whose products may underflow; and the budget holds.
+            assert!(rec.nnz >= nnz as u64, "lightmap {k} nnz");
+            let err: f64 = input.iter().zip(stored).map(|(&v, &s)| (s as f64 - v as f64).powi(2)).sum();
+            let f16: f64 =
+                input.iter().map(|&v| (f16::from_f32(v).to_f32() as f64 - v as f64).powi(2)).sum();
+            assert!(err <= (1.0 + f.gamma) * f16 * (1.0 + 1e-9) + 1e-300, "lightmap {k} budget");
+        } else {
+            assert_eq!(rec.nnz, nnz as u64, "lightmap {k} nnz");
+            assert_eq!(rec.is_zero(), nnz == 0, "lightmap {k} zero flag");
+        }
         for b in 0..r.block_count() {
             let e = r.entry(k, b);
             if e.encoding() == BlockEncoding::QuantizedI8 {

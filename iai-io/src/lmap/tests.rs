@@ -231,15 +231,29 @@ pub(super) fn make_options(
 }
 
 /// RGB lightmaps with the colour-frame codec: a header with random frames, the plan's coding for `gamma`.
+/// `aligned` turns each pixel's values mostly along its frame's e₁ (as real transport's colours are), so that
+/// fixed point wins over f16.
 pub(super) fn frame_setup(
     seed: u64,
     hd: &mut LmapHeader,
-    maps: &Maps,
+    maps: &mut Maps,
     gamma: f64,
+    aligned: bool,
 ) -> LmapWriteOptions {
     let mut r = rng(seed ^ 0xF4A3);
     hd.colour_frames =
         (0..hd.covered_pixels()).map(|_| crate::block::random_frame_for_tests(&mut r)).collect();
+    if aligned {
+        for map in maps.iter_mut() {
+            for (v, f) in map.chunks_exact_mut(3).zip(&hd.colour_frames) {
+                let [e1, e2, n] = f.axes();
+                let a = v[0] + v[1] + v[2];
+                for c in 0..3 {
+                    v[c] = a * e1[c] + 0.02 * v[1] * e2[c] + 0.001 * v[2] * n[c];
+                }
+            }
+        }
+    }
     let mut plan = FramePlan::new(hd.lightmap_count());
     for b in 0..hd.block_count() {
         let range = hd.block_range(b);
@@ -269,6 +283,7 @@ proptest! {
         density in prop_oneof![Just(1.0), 0.0f64..1.0],
         gamma in prop_oneof![Just(0.5f64), 0.0f64..2.0],
         scale_spread in 0.0f32..20.0,
+        aligned in any::<bool>(),
     ) {
         let (_d, path) = scratch("f.lmap");
         let mut r = rng(seed);
@@ -284,7 +299,7 @@ proptest! {
                 *v *= 2f32.powf(-scale_spread * (((i / 3) * 7 + k) % 11) as f32 / 10.0);
             }
         }
-        let options = frame_setup(seed, &mut hd, &maps, gamma);
+        let options = frame_setup(seed, &mut hd, &mut maps, gamma, aligned);
         let summary = write(&path, &hd, &options, &maps);
         prop_assert_eq!(summary.file_bytes, std::fs::metadata(&path).unwrap().len());
         check(&path, &hd, &options, &maps)?;

@@ -43,6 +43,11 @@ pub(crate) fn add_plain(view: BlockView<'_>, w: [f32; 3], acc: &mut [f32]) {
             let ws = w.map(|w| w * scale);
             sparse(index, ws, value, acc, |q| q as f32)
         }
+        // The plain loop for colour-frame blocks: decode to RGB, then add.
+        BlockData::FramePlanes { .. } => {
+            let d = view.to_dense();
+            dense(w, &d, acc);
+        }
     }
 }
 

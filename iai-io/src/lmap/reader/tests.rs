@@ -468,3 +468,86 @@ fn strict_rules_reject_what_the_format_forbids() {
     patch(&mut x, entry_at + 24, &f(e.scale * 2.0));
     rejected(&x, "quant_scale");
 }
+
+/// A colour-frame file of smooth lightmaps (so that most blocks are fixed point): the bytes and the frames'
+/// section offset.
+fn frame_file() -> (Vec<u8>, usize) {
+    let (_d, path) = scratch("frame.lmap");
+    let mut hd = header(Basis::CubeHaar { n: 1 }, 64, 4, Channels::Rgb, 128, None);
+    let p = hd.covered_pixels();
+    let mut maps: Maps = (0..6)
+        .map(|k| (0..3 * p).map(|i| ((i * (k + 3)) as f32 * 0.01).sin() * (k + 1) as f32).collect())
+        .collect();
+    let options = super::super::tests::frame_setup(3, &mut hd, &mut maps, 0.5, true);
+    let s = write(&path, &hd, &options, &maps);
+    assert!(s.blocks_by_encoding[BlockEncoding::FramePlanes as usize] > 0, "{s:?}");
+    let bytes = std::fs::read(&path).unwrap();
+    // The section ends 64-aligned before the data; it starts there minus 24 P rounded down to 64.
+    let data = field_u64(&bytes, 104) as usize;
+    let frames = (data - 24 * p) / 64 * 64;
+    assert_eq!(&bytes[frames..frames + 12], bytemuck::cast_slice::<f32, u8>(&hd.colour_frames[0].e1));
+    (bytes, frames)
+}
+
+/// Bad colour-frame input: a truncated or unflagged section, a frame that is not orthonormal or not finite, a
+/// bad width, a non-finite or too large step, a padding value that is not zero, a colour-frame block in a file
+/// without frames: each a typed error naming the part, with the checksums re-sealed.
+#[test]
+fn bad_colour_frame_files_are_rejected() {
+    let (good, frames) = frame_file();
+    LmapReader::from_bytes(&good).unwrap();
+    let mut x = good.clone();
+    patch(&mut x, frames + 4, &0.5f32.to_le_bytes());
+    rejected(&x, "colour frame of covered pixel 0");
+    let mut x = good.clone();
+    patch(&mut x, frames + 24 + 12, &f32::NAN.to_le_bytes());
+    rejected(&x, "colour frame of covered pixel 1");
+    // Truncated: the header's length and checksum cover the section.
+    for len in [frames + 10, frames + 24 * 3] {
+        assert!(LmapReader::from_bytes(&good[..len]).is_err());
+    }
+    // The flag cleared: the section would be padding, and the blocks have no frames.
+    let mut x = good.clone();
+    patch(&mut x, 120, &0u32.to_le_bytes());
+    assert!(matches!(LmapReader::from_bytes(&x), Err(Error::Invalid { .. })));
+    let mut x = good.clone();
+    patch(&mut x, 120, &2u32.to_le_bytes());
+    rejected(&x, "flags 0 or 1");
+    // Entries: widths, step.
+    let index_offset = field_u64(&good, 96) as usize;
+    let data = field_u64(&good, 104) as usize;
+    let (at, e) = (index_offset..data)
+        .step_by(32)
+        .map(|at| (at, bytemuck::pod_read_unaligned::<BlockEntry>(&good[at..at + 32])))
+        .find(|(_, e)| e.encoding() == BlockEncoding::FramePlanes)
+        .unwrap();
+    let w = e.plane_widths();
+    for bad in [[w[0], w[1], w[2], 1], [5, w[1], w[2], 0], [0, 0, 0, 0]] {
+        let mut x = good.clone();
+        patch(&mut x, at + 28, &bad);
+        rejected(&x, "plane widths");
+    }
+    for step in [f32::NAN, f32::INFINITY, 0.0, -1.0, f32::MAX] {
+        let mut x = good.clone();
+        patch(&mut x, at + 24, &step.to_le_bytes());
+        rejected(&x, "a step in");
+    }
+    // The most negative code of a width (never written) in the first plane: a payload fault of the block.
+    let w0 = w.iter().copied().find(|&w| w > 0).unwrap();
+    let first = e.offset as usize;
+    let mut x = good.clone();
+    let code: Vec<u8> = match w0 {
+        4 => vec![0x08],
+        8 => vec![0x80],
+        12 => vec![0x80],
+        _ => vec![0x00, 0x80],
+    };
+    patch_payload(&mut x, at, first, &code);
+    let err = LmapReader::from_bytes(&x).unwrap_err();
+    assert!(matches!(err, Error::Invalid { part: Part::Block { .. }, .. }), "{err}");
+    // Structure only: it opens, the block fails verification, and decoding never panics.
+    let lazy = LmapReader::from_bytes_with(&x, &ReadOptions::structure_only()).unwrap();
+    assert!(lazy.verify().is_err());
+    let mut out = vec![0f32; lazy.covered_pixels() * 3];
+    lazy.read_lightmap_into(0, &mut out).unwrap();
+}
