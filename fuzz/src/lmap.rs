@@ -7,8 +7,8 @@ use std::path::Path;
 use arbitrary::{Result as AResult, Unstructured};
 use iai_io::{
     Basis, BlockEncoding, BlockSum, Channels, Codec, ColourFrame, Error, FramePlan, LmapHeader,
-    LmapReader, LmapWriteOptions,
-    LmapWriter, PcaGrid, QuantScale, Quantization, ReadOptions, Simd, Sparsity, f16,
+    LmapReader, LmapWriteOptions, LmapWriter, PcaGrid, QuantScale, Quantization, ReadOptions, Simd,
+    Sparsity, f16,
 };
 
 use super::common::{
@@ -236,14 +236,17 @@ fn arb_lmap(u: &mut Unstructured<'_>) -> AResult<(LmapHeader, LmapWriteOptions, 
         1 => Codec::F16,
         // The colour-frame codec (RGB only): fuzz-chosen orthonormal frames, the plan's steps over the maps.
         3 if header.channels == Channels::Rgb => {
-            header.colour_frames = (0..header.covered_pixels())
-                .map(|_| arb_frame(u))
-                .collect::<AResult<_>>()?;
+            header.colour_frames =
+                (0..header.covered_pixels()).map(|_| arb_frame(u)).collect::<AResult<_>>()?;
             let mut plan = FramePlan::new(m);
             for b in 0..header.block_count() {
                 let r = header.block_range(b);
                 for (k, map) in maps.iter().enumerate() {
-                    plan.add_block(k, &map[3 * r.start..3 * r.end], &header.colour_frames[r.clone()]);
+                    plan.add_block(
+                        k,
+                        &map[3 * r.start..3 * r.end],
+                        &header.colour_frames[r.clone()],
+                    );
                 }
             }
             Codec::Frame(plan.coding(*u.choose(&[0.0, 0.5, 2.0])?))
@@ -318,7 +321,8 @@ pub fn lmap_roundtrip(data: &[u8]) {
             // The frame codec's plan has a non-finite energy for non-finite values, refused at `create`.
             let frame = matches!(options.codec, Codec::Frame(_));
             assert!(
-                matches!(a, Error::BadSample { .. }) || (frame && matches!(a, Error::Argument { .. })),
+                matches!(a, Error::BadSample { .. })
+                    || (frame && matches!(a, Error::Argument { .. })),
                 "{a}"
             );
             assert_eq!(a.to_string().replace("b.lmap", "t.lmap"), b.to_string());
@@ -365,7 +369,8 @@ pub fn lmap_roundtrip(data: &[u8]) {
         if let Codec::Frame(f) = &options.codec {
             // Colour-frame pixels count by their integers, whose products may underflow; and the budget holds.
             assert!(rec.nnz >= nnz as u64, "lightmap {k} nnz");
-            let err: f64 = input.iter().zip(stored).map(|(&v, &s)| (s as f64 - v as f64).powi(2)).sum();
+            let err: f64 =
+                input.iter().zip(stored).map(|(&v, &s)| (s as f64 - v as f64).powi(2)).sum();
             let f16: f64 =
                 input.iter().map(|&v| (f16::from_f32(v).to_f32() as f64 - v as f64).powi(2)).sum();
             assert!(err <= (1.0 + f.gamma) * f16 * (1.0 + 1e-9) + 1e-300, "lightmap {k} budget");

@@ -7,11 +7,11 @@ use half::slice::HalfFloatSliceExt;
 mod kernel;
 mod planes;
 pub use kernel::{BlockSum, Simd};
-pub(crate) use planes::{pack_plane, plane_ranges, plane_value};
 pub use planes::{
     ColourFrame, FRAME_TOLERANCE, MAX_FRAME_STEP, PLANE_WIDTHS, frame_planes_len, plane_bytes,
     plane_values,
 };
+pub(crate) use planes::{pack_plane, plane_ranges, plane_value};
 
 /// The in-block pixel indices of a sparse block: strictly increasing, each `< pixels`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -103,8 +103,8 @@ pub use iai::{
 pub use limits::{Limits, ReadOptions};
 pub use lmap::{
     Basis, BlockEncoding, BlockEntry, Codec, CoefficientRecord, FrameCoding, FramePlan, LMAP_MAGIC,
-    LMAP_VERSION, LmapHeader, LmapReader, LmapSummary, LmapWriteOptions, LmapWriter, MAX_BLOCK_PIXELS,
-    MAX_QUANT_STEP, PcaGrid, QuantScale, Quantization, Sparsity,
+    LMAP_VERSION, LmapHeader, LmapReader, LmapSummary, LmapWriteOptions, LmapWriter,
+    MAX_BLOCK_PIXELS, MAX_QUANT_STEP, PcaGrid, QuantScale, Quantization, Sparsity,
 };
 pub use picture::{
     Image, Picture, PictureOptions, Response, SamplePolicy, SampleReport, read_picture,

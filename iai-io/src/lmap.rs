@@ -13,11 +13,11 @@ mod header;
 mod reader;
 mod writer;
 
+pub use frame::{FrameCoding, FramePlan};
 pub use header::{
     Basis, BlockEncoding, BlockEntry, CoefficientRecord, LMAP_MAGIC, LMAP_VERSION, LmapHeader,
     MAX_BLOCK_PIXELS, MAX_QUANT_STEP, PcaGrid,
 };
-pub use frame::{FrameCoding, FramePlan};
 pub use reader::LmapReader;
 pub use writer::{
     Codec, LmapSummary, LmapWriteOptions, LmapWriter, QuantScale, Quantization, Sparsity,

@@ -1,5 +1,6 @@
 //! Render time against bytes read and image error, on a synthetic 256×256 RGB scene with M = 6144 (isocube
-//! N = 32), for dense f32, dense f16, sparse f16 and quantized 8-bit lightmaps, against brute force (eq. 3 from
+//! N = 32), for dense f32, dense f16, sparse f16, quantized 8-bit and colour-frame fixed-point lightmaps
+//! (`--precision frame`, issue 15), against brute force (eq. 3 from
 //! the `.iai`) and spherical harmonics with the same number of terms, and the machine's streaming-read bandwidth,
 //! all measured in the same run; plus lighting projection and selection per frame.
 //!
@@ -48,6 +49,8 @@ const SH_ORDER: u32 = 19;
 /// Bump these when the scene or the lightmap sets change, so cached files are rebuilt.
 const SCENE_VERSION: &str = "v2";
 const DATA_VERSION: &str = "v3";
+/// The version of the colour-frame set alone (added after the others, whose cached files stay valid).
+const FRAME_VERSION: &str = "v1";
 const TERM_COUNTS: [usize; 6] = [25, 50, 100, 200, 400, 6144];
 
 /// Per-call wall times and per-batch CPU times per call, recorded inside the criterion loops (seconds), by case.
@@ -194,7 +197,11 @@ fn files(dir: &Path) -> (PathBuf, Vec<Set>, PathBuf) {
     let iai_path = dir.join(format!("scene-{SCENE_VERSION}.iai"));
     let name = |n: &str| dir.join(format!("{}-{DATA_VERSION}.lmap", n.replace(' ', "-")));
     let names = ["dense f32", "dense f16", "sparse f16", "quantized 8-bit"];
-    let sets: Vec<Set> = names.iter().map(|&n| Set { name: n, path: name(n) }).collect();
+    let mut sets: Vec<Set> = names.iter().map(|&n| Set { name: n, path: name(n) }).collect();
+    sets.push(Set {
+        name: "colour frame",
+        path: dir.join(format!("colour-frame-{DATA_VERSION}-{FRAME_VERSION}.lmap")),
+    });
     let sh_path = name("sh");
     if iai_path.exists() {
         eprintln!("reusing {}", iai_path.display());
@@ -217,20 +224,26 @@ fn files(dir: &Path) -> (PathBuf, Vec<Set>, PathBuf) {
     let q8 = Codec::Quantized(Quantization { bits: 8, scale: QuantScale::PerBlock, seed: 1 });
     let o = |codec, sparsity| LmapWriteOptions { codec, sparsity, zero_threshold: 0.0 };
     let builds = [
-        (o(Codec::F32, Sparsity::Dense), false),
-        (o(Codec::F16, Sparsity::Dense), false),
-        (o(Codec::F16, Sparsity::Auto), true),
-        (o(q8, Sparsity::Auto), true),
+        (o(Codec::F32, Sparsity::Dense), false, None),
+        (o(Codec::F16, Sparsity::Dense), false, None),
+        (o(Codec::F16, Sparsity::Auto), true, None),
+        (o(q8, Sparsity::Auto), true, None),
+        (o(Codec::F16, Sparsity::Dense), false, Some(relight::FRAME_GAMMA)),
     ];
-    for (set, (write, sparse)) in sets.iter().zip(builds) {
+    for (set, (write, sparse, colour_frame)) in sets.iter().zip(builds) {
         if set.path.exists() {
             eprintln!("reusing {}", set.path.display());
             continue;
         }
         let t = Instant::now();
         let threshold = if sparse { threshold() } else { 0.0 };
-        let options =
-            BuildOptions { write, threshold, block_pixels: BLOCK, ..BuildOptions::default() };
+        let options = BuildOptions {
+            write,
+            threshold,
+            block_pixels: BLOCK,
+            colour_frame,
+            ..BuildOptions::default()
+        };
         let r = relight::build_lightmaps(&iai, &set.path, &options, &mut NoProgress).unwrap();
         eprintln!(
             "  {}: {:.1} MB in {:.0} s, {:.1} % entries dropped, blocks by encoding {:?}",

@@ -648,7 +648,8 @@ fn build_blocks(
         }
         if iai.channels() != 3 {
             return Err(Error::argument(
-                "the colour-frame encoding needs an RGB .iai (it stores colour coordinates)".to_owned(),
+                "the colour-frame encoding needs an RGB .iai (it stores colour coordinates)"
+                    .to_owned(),
             ));
         }
         if shard.is_some() {
@@ -886,7 +887,9 @@ fn build_blocks(
             each_tile(&ctx, todo.clone(), wave, |slot, _| {
                 let first = frames.len();
                 let values = slot.values(&ctx.transform);
-                frames.extend(values.chunks_exact(3 * lightmaps).map(|px| colour_frame(px, lightmaps)));
+                frames.extend(
+                    values.chunks_exact(3 * lightmaps).map(|px| colour_frame(px, lightmaps)),
+                );
                 plan.add_tile(values, &frames[first..]);
                 progress.advance(slot.pixels as u64);
                 Ok(())

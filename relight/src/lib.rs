@@ -130,8 +130,8 @@ pub use brute::{
     quadrature_weights,
 };
 pub use build::{
-    BuildOptions, BuildReport, CLUSTERS_KEY, DEFAULT_BLOCK_PIXELS, FRAME_GAMMA, IAI_SOURCE_KEY, SOURCE_KEY,
-    Shard, THRESHOLD_KEY, build_lightmaps, build_shard, merge_shards,
+    BuildOptions, BuildReport, CLUSTERS_KEY, DEFAULT_BLOCK_PIXELS, FRAME_GAMMA, IAI_SOURCE_KEY,
+    SOURCE_KEY, Shard, THRESHOLD_KEY, build_lightmaps, build_shard, merge_shards,
 };
 pub use cpca::CpcaReport;
 pub use dense::{DenseSet, dome_directions};

@@ -183,12 +183,14 @@ pub struct RenderCost {
     pub line_bytes: u64,
     /// Index-table bytes read (32 per block of each lightmap read).
     pub index_bytes: u64,
+    /// Colour-frame bytes read (24 per pixel of each block with a colour-frame term, once per frame).
+    pub frame_bytes: u64,
 }
 
 impl RenderCost {
-    /// Bytes memory must deliver: cache lines of payload plus index entries.
+    /// Bytes memory must deliver: cache lines of payload plus index entries and colour frames.
     pub fn bytes_read(&self) -> u64 {
-        self.line_bytes + self.index_bytes
+        self.line_bytes + self.index_bytes + self.frame_bytes
     }
 }
 
@@ -367,17 +369,22 @@ impl<'a> Renderer<'a> {
         let terms = self.prepare(terms)?;
         let (nb, c) = (self.lmap.block_count(), self.lmap.channels() as u64);
         let mut cost = RenderCost { lightmaps: terms.len(), ..RenderCost::default() };
+        let mut framed = vec![false; nb];
         for &(k, _) in &terms {
             cost.index_bytes += (std::mem::size_of::<iai_io::BlockEntry>() * nb) as u64;
-            for b in 0..nb {
+            for (b, framed) in framed.iter_mut().enumerate() {
                 let e = self.lmap.entry(k, b);
                 if e.encoding() != BlockEncoding::Zero {
                     cost.blocks += 1;
                     cost.values += e.nnz as u64 * c;
                     cost.payload_bytes += e.len as u64;
                     cost.line_bytes += (e.len as u64).next_multiple_of(64);
+                    *framed |= e.encoding() == BlockEncoding::FramePlanes;
                 }
             }
+        }
+        for (b, _) in framed.iter().enumerate().filter(|(_, f)| **f) {
+            cost.frame_bytes += 24 * self.lmap.block_range(b).len() as u64;
         }
         Ok(cost)
     }

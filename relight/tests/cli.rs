@@ -197,6 +197,29 @@ fn build_render_and_brute_agree_with_all_terms_on_both_grids() {
     }
 }
 
+/// `--precision frame` builds the library's colour-frame file (two passes), `info` names the encoding, and all
+/// terms render as brute force to f16's accuracy; `merge` refuses the encoding.
+#[test]
+fn colour_frame_precision_builds_the_librarys_file_and_renders_within_f16s_error() {
+    let dir = workspace();
+    let d = dir.path();
+    succeeds(d, &["build", "scene.iai", "-o", "frame.lmap", "--precision", "frame", "-q"]);
+    let options =
+        BuildOptions { colour_frame: Some(relight::FRAME_GAMMA), ..BuildOptions::default() };
+    assert!(
+        std::fs::read(d.join("frame.lmap")).unwrap() == library_build(d, "scene.iai", &options),
+        "--precision frame: not the library's file"
+    );
+    let info = succeeds(d, &["info", "frame.lmap"]);
+    assert!(info.contains("colour-frame fixed point"), "{info}");
+    succeeds(d, &["render", "frame.lmap", "--env", "sky.exr", "--coeffs", "96", "-o", "all.exr"]);
+    succeeds(d, &["brute", "scene.iai", "--env", "sky.exr", "-o", "brute.exr", "-q"]);
+    let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("brute.exr")));
+    let err = relative_l2(all.pixels(), brute.pixels());
+    assert!(err < 2e-3, "{err:e}");
+    fails(d, &["merge", "frame.lmap", "-o", "m.lmap", "--precision", "frame"], &["not supported"]);
+}
+
 /// The octahedral square through the command: an `.iai` whose lights are its S = 8 texel centres (explicit
 /// directions) builds with `--basis octahaar --n 8`, renders with all 64 terms as brute force to rounding (by
 /// `--compare-brute` and by `brute --like`), plays as a sequence, and `info` names the basis; an isocube `.iai`

@@ -446,7 +446,11 @@ impl BlockAccumulator {
             }
             BlockData::FramePlanes { step, widths, planes, .. } => {
                 self.used.frame = true;
-                self.frame_planes([weight[0] * step, weight[1] * step, weight[2] * step], widths, planes);
+                self.frame_planes(
+                    [weight[0] * step, weight[1] * step, weight[2] * step],
+                    widths,
+                    planes,
+                );
             }
         }
     }
@@ -475,8 +479,11 @@ impl BlockAccumulator {
                 let len = CHUNK.min(values - s0);
                 let stage = &mut self.staging[..len];
                 unpack_plane(plane, widths[j], values, s0, stage);
-                let (a0, a1, a2) = (&mut a0[s0..s0 + len], &mut a1[s0..s0 + len], &mut a2[s0..s0 + len]);
-                for (((a0, a1), a2), &x) in a0.iter_mut().zip(a1.iter_mut()).zip(a2.iter_mut()).zip(&*stage) {
+                let (a0, a1, a2) =
+                    (&mut a0[s0..s0 + len], &mut a1[s0..s0 + len], &mut a2[s0..s0 + len]);
+                for (((a0, a1), a2), &x) in
+                    a0.iter_mut().zip(a1.iter_mut()).zip(a2.iter_mut()).zip(&*stage)
+                {
                     *a0 += w[0] * x;
                     *a1 += w[1] * x;
                     *a2 += w[2] * x;

@@ -126,7 +126,9 @@ pub(crate) fn unpack_plane(plane: &[u8], w: u8, values: usize, first: usize, out
         12 => {
             let high = &plane[first..first + n];
             let low = &plane[values + first / 2..values + (first + n) / 2];
-            for ((s, d), h) in low.chunks_exact(32).zip(out.chunks_exact_mut(64)).zip(high.chunks_exact(64)) {
+            for ((s, d), h) in
+                low.chunks_exact(32).zip(out.chunks_exact_mut(64)).zip(high.chunks_exact(64))
+            {
                 let (lo, hi) = d.split_at_mut(32);
                 let (hl, hh) = h.split_at(32);
                 for i in 0..32 {

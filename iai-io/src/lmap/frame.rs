@@ -19,9 +19,7 @@ use std::path::Path;
 
 use half::f16;
 
-use crate::block::{
-    BlockData, BlockView, ColourFrame, MAX_FRAME_STEP, pack_plane, plane_values,
-};
+use crate::block::{BlockData, BlockView, ColourFrame, MAX_FRAME_STEP, pack_plane, plane_values};
 use crate::error::{Error, Result};
 
 /// The colour-frame codec's parameters: the error budget γ and, per lightmap, the step and the f16 rounding
@@ -54,7 +52,10 @@ impl FrameCoding {
         if let Some(k) =
             self.steps.iter().position(|s| !(s.is_finite() && *s >= 0.0 && *s <= MAX_FRAME_STEP))
         {
-            return arg(format!("step {} of lightmap {k} not in [0, {MAX_FRAME_STEP:e}]", self.steps[k]));
+            return arg(format!(
+                "step {} of lightmap {k} not in [0, {MAX_FRAME_STEP:e}]",
+                self.steps[k]
+            ));
         }
         if let Some(k) = self.f16_energy.iter().position(|e| !(e.is_finite() && *e >= 0.0)) {
             return arg(format!("f16 energy {} of lightmap {k}", self.f16_energy[k]));
@@ -104,7 +105,9 @@ impl FramePlan {
         let sums = &mut self.sums[k * BINS..(k + 1) * BINS];
         for (v, f) in values.chunks_exact(3).zip(frames) {
             for e in f.axes() {
-                let x = e[0] as f64 * v[0] as f64 + e[1] as f64 * v[1] as f64 + e[2] as f64 * v[2] as f64;
+                let x = e[0] as f64 * v[0] as f64
+                    + e[1] as f64 * v[1] as f64
+                    + e[2] as f64 * v[2] as f64;
                 let bin = ((x as f32).to_bits() >> 23 & 0xFF) as usize;
                 counts[bin] += 1;
                 sums[bin] += x * x;
@@ -197,7 +200,8 @@ pub(super) fn frame_block(
     let mut q = vec![[0i32; 3]; plane_values(n)];
     for ((q, v), f) in q.iter_mut().zip(values.chunks_exact(3)).zip(frames) {
         for (q, e) in q.iter_mut().zip(f.axes()) {
-            let x = e[0] as f64 * v[0] as f64 + e[1] as f64 * v[1] as f64 + e[2] as f64 * v[2] as f64;
+            let x =
+                e[0] as f64 * v[0] as f64 + e[1] as f64 * v[1] as f64 + e[2] as f64 * v[2] as f64;
             let r = (x / s).round();
             if r.abs() > 32767.0 {
                 return None;

@@ -380,7 +380,10 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     }
     let has_frames = fx.flags & 1 != 0;
     if has_frames && channels != Channels::Rgb {
-        return Err(bad("the colour-frame flag only in an RGB file", format!("flags {}", fx.flags)));
+        return Err(bad(
+            "the colour-frame flag only in an RGB file",
+            format!("flags {}", fx.flags),
+        ));
     }
     let all = fx.width as u64 * fx.height as u64;
     if fx.covered_pixels == 0
@@ -500,7 +503,8 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     let colour_frames: Vec<ColourFrame> = bytes[frames]
         .chunks_exact(24)
         .map(|b| {
-            let f = |i: usize| f32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]);
+            let f =
+                |i: usize| f32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]);
             ColourFrame { e1: [f(0), f(1), f(2)], n: [f(3), f(4), f(5)] }
         })
         .collect();
@@ -592,7 +596,9 @@ fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
         if frame {
             let widths = e.plane_widths();
             if !has_frames {
-                return Err(invalid("a colour-frame block only in a file with colour frames".into()));
+                return Err(invalid(
+                    "a colour-frame block only in a file with colour frames".into(),
+                ));
             }
             if e.reserved >> 24 != 0
                 || !widths.iter().all(|w| PLANE_WIDTHS.contains(w))
@@ -729,7 +735,10 @@ fn verify_planes(
         for i in 0..values {
             let q = plane_value(plane, w, values, i);
             if q == min {
-                return Err((format!("{w}-bit values above {min}"), format!("{q} at plane {j} value {i}")));
+                return Err((
+                    format!("{w}-bit values above {min}"),
+                    format!("{q} at plane {j} value {i}"),
+                ));
             }
             if i >= pixels && q != 0 {
                 return Err(("zero padding values".into(), format!("{q} at plane {j} value {i}")));

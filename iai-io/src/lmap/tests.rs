@@ -258,7 +258,11 @@ pub(super) fn frame_setup(
     for b in 0..hd.block_count() {
         let range = hd.block_range(b);
         for (k, map) in maps.iter().enumerate() {
-            plan.add_block(k, &map[3 * range.start..3 * range.end], &hd.colour_frames[range.clone()]);
+            plan.add_block(
+                k,
+                &map[3 * range.start..3 * range.end],
+                &hd.colour_frames[range.clone()],
+            );
         }
     }
     LmapWriteOptions {

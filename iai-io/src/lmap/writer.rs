@@ -12,8 +12,8 @@ use super::header::{
     BlockEncoding, BlockEntry, CoefficientRecord, LMAP_MAGIC, LMAP_VERSION, LmapFixed, LmapHeader,
     MAX_QUANT_STEP, layout, sparse_len,
 };
-use crate::block::frame_planes_len;
 use crate::atomic::AtomicFile;
+use crate::block::frame_planes_len;
 use crate::error::{Error, Part, Result};
 use crate::wire::{self, FIXED_LEN, SplitMix64};
 

@@ -2,8 +2,8 @@
 //! SH lightmaps, bad input.
 
 use iai_io::{
-    BlockEncoding, Channels, Codec, DirectionSource, IaiReader, LmapReader, LmapWriteOptions, QuantScale,
-    Quantization, ReadOptions, Sparsity,
+    BlockEncoding, Channels, Codec, DirectionSource, IaiReader, LmapReader, LmapWriteOptions,
+    QuantScale, Quantization, ReadOptions, Sparsity,
 };
 
 use super::*;
@@ -844,7 +844,10 @@ fn colour_frame_lightmaps_stay_within_their_budget_and_relight_like_f16() {
     let report = build_lightmaps(&iai, &path, &options, &mut progress).unwrap();
     let p = 2 * report.covered_pixels as u64;
     assert_eq!((progress.total, progress.done), (p, p), "two passes");
-    assert!(report.summary.blocks_by_encoding[BlockEncoding::FramePlanes as usize] > 0, "{report:?}");
+    assert!(
+        report.summary.blocks_by_encoding[BlockEncoding::FramePlanes as usize] > 0,
+        "{report:?}"
+    );
     let (f32s, lmap) = (LmapReader::open(&exact_path).unwrap(), LmapReader::open(&path).unwrap());
     assert_eq!(lmap.header().colour_frames.len(), lmap.covered_pixels());
     // Per lightmap: L2 error ≤ √(1 + γ) × its own f16 rounding error.
@@ -854,11 +857,12 @@ fn colour_frame_lightmaps_stay_within_their_budget_and_relight_like_f16() {
         f32s.read_lightmap_into(k, &mut a).unwrap();
         lmap.read_lightmap_into(k, &mut b).unwrap();
         let err: f64 = a.iter().zip(&b).map(|(&x, &y)| (x as f64 - y as f64).powi(2)).sum();
-        let f16: f64 = a
-            .iter()
-            .map(|&x| (half::f16::from_f32(x).to_f32() as f64 - x as f64).powi(2))
-            .sum();
-        assert!(err <= (1.0 + FRAME_GAMMA) * f16 * (1.0 + 1e-9) + 1e-300, "k {k}: {err:e} vs {f16:e}");
+        let f16: f64 =
+            a.iter().map(|&x| (half::f16::from_f32(x).to_f32() as f64 - x as f64).powi(2)).sum();
+        assert!(
+            err <= (1.0 + FRAME_GAMMA) * f16 * (1.0 + 1e-9) + 1e-300,
+            "k {k}: {err:e} vs {f16:e}"
+        );
     }
     // All terms: as close to eq. 3 as f16 lightmaps are (2e-3 above), and the renderer sums what decodes.
     let lighting =

@@ -564,7 +564,9 @@ fn build_options_text(lmaps: &[super::lightmaps::LmapFile]) -> String {
                 iai_io::Codec::F32 => "f32 storage".to_owned(),
                 iai_io::Codec::F16 => "f16 storage".to_owned(),
                 iai_io::Codec::Quantized(q) => format!("{}-bit quantized storage", q.bits),
-                iai_io::Codec::Frame(f) => format!("colour-frame fixed-point storage (γ = {})", f.gamma),
+                iai_io::Codec::Frame(f) => {
+                    format!("colour-frame fixed-point storage (γ = {})", f.gamma)
+                }
             };
             format!("{weighting}, {threshold}, {codec}, blocks of {} pixels", o.block_pixels)
         })

@@ -64,8 +64,9 @@ impl Stored {
         for &w in &widths {
             if w > 0 {
                 let qmax = (1i32 << (w - 1)) - 1;
-                let q: Vec<i32> =
-                    (0..values).map(|i| if i < pixels { r.random_range(-qmax..=qmax) } else { 0 }).collect();
+                let q: Vec<i32> = (0..values)
+                    .map(|i| if i < pixels { r.random_range(-qmax..=qmax) } else { 0 })
+                    .collect();
                 crate::block::pack_plane(&q, w, &mut planes);
             }
         }
@@ -121,8 +122,10 @@ fn sums_of_mixed_encodings_have_the_same_bits_with_either_instruction_set_and_ma
                     Stored::random(&mut r, pixels, c, density)
                 })
                 .collect();
-            let views: Vec<BlockView<'_>> =
-                stored.iter().map(|s| s.view(pixels, c, r.random_range(0..if c == 3 { 7 } else { 6 }))).collect();
+            let views: Vec<BlockView<'_>> = stored
+                .iter()
+                .map(|s| s.view(pixels, c, r.random_range(0..if c == 3 { 7 } else { 6 })))
+                .collect();
             let weights: Vec<[f32; 3]> = (0..views.len())
                 .map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0)))
                 .collect();
@@ -155,7 +158,8 @@ fn sums_of_mixed_encodings_have_the_same_bits_with_either_instruction_set_and_ma
                         magnitude += (w[ch] as f64 * x).abs();
                         if matches!(v.data(), BlockData::FramePlanes { .. }) {
                             // Rotated back from its coordinates: the rounding is relative to the pixel's norm.
-                            let norm: f64 = dense[3 * p..3 * p + 3].iter().map(|&y| (y as f64).abs()).sum();
+                            let norm: f64 =
+                                dense[3 * p..3 * p + 3].iter().map(|&y| (y as f64).abs()).sum();
                             magnitude += 4.0 * (w[ch] as f64).abs() * norm;
                         }
                     }

@@ -485,7 +485,10 @@ fn frame_file() -> (Vec<u8>, usize) {
     // The section ends 64-aligned before the data; it starts there minus 24 P rounded down to 64.
     let data = field_u64(&bytes, 104) as usize;
     let frames = (data - 24 * p) / 64 * 64;
-    assert_eq!(&bytes[frames..frames + 12], bytemuck::cast_slice::<f32, u8>(&hd.colour_frames[0].e1));
+    assert_eq!(
+        &bytes[frames..frames + 12],
+        bytemuck::cast_slice::<f32, u8>(&hd.colour_frames[0].e1)
+    );
     (bytes, frames)
 }
 
