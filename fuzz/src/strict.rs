@@ -142,6 +142,8 @@ fn break_lmap(bytes: &mut Vec<u8>, rule: u8, position: usize, value: u8) -> Opti
         (0..m * nb).map(|i| (i / nb, i % nb, *r.entry(i / nb, i % nb))).collect();
     // A PCA file's light vectors (M·G f32 from the first multiple of 64 after the index) are data, not padding.
     let vectors_len = 4 * m * r.header().basis.light_vector_len()? as usize;
+    // A colour-frame file's frames (24·P bytes from the next multiple of 64) are data too.
+    let frames_len = 24 * r.header().colour_frames.len();
     drop(r);
     match rule {
         0 => {
@@ -151,6 +153,10 @@ fn break_lmap(bytes: &mut Vec<u8>, rule: u8, position: usize, value: u8) -> Opti
                 (coeff, index + 32 * m * nb),
                 (vectors, vectors + vectors_len),
             ];
+            if frames_len > 0 {
+                let frames = (vectors + vectors_len).next_multiple_of(64);
+                assigned.push((frames, frames + frames_len));
+            }
             if u32_at(bytes, 68)? == 1 {
                 assigned.push((mask, mask + (w * h).div_ceil(8)));
             }
