@@ -176,8 +176,8 @@ mod tests {
             assert_eq!(bytes.len(), plane_bytes(128, w));
             let mut out = vec![0f32; 64];
             unpack_plane(&bytes, w, 128, 64, &mut out);
-            for i in 0..128 {
-                assert_eq!(plane_value(&bytes, w, 128, i), q[i], "w {w} value {i}");
+            for (i, &x) in q.iter().enumerate() {
+                assert_eq!(plane_value(&bytes, w, 128, i), x, "w {w} value {i}");
             }
             assert_eq!(out, q[64..].iter().map(|&x| x as f32).collect::<Vec<_>>(), "w {w}");
         }

@@ -140,7 +140,7 @@ impl FramePlan {
             .map(|k| {
                 let f = self.f16_energy[k];
                 let budget = 0.85 * (1.0 + gamma) * f;
-                if !(budget > 0.0) {
+                if budget.is_nan() || budget <= 0.0 {
                     return 0.0;
                 }
                 let counts = &self.counts[k * BINS..(k + 1) * BINS];

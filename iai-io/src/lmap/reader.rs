@@ -743,8 +743,10 @@ fn verify_planes(
             if i >= pixels && q != 0 {
                 return Err(("zero padding values".into(), format!("{q} at plane {j} value {i}")));
             }
-            if i < pixels && q != 0 {
-                nonzero[i] = true;
+            if let Some(nz) = nonzero.get_mut(i)
+                && q != 0
+            {
+                *nz = true;
             }
         }
     }

@@ -442,7 +442,7 @@ impl LmapWriter {
                 let mut step = f.steps[k];
                 // The lightmap's step, or (if the block would overdraw the budget) up to three halvings of it.
                 for _ in 0..4 {
-                    if !(step > 0.0) || stored.iter().all(|&v| v == 0.0) {
+                    if step.is_nan() || step <= 0.0 || stored.iter().all(|&v| v == 0.0) {
                         break;
                     }
                     bytes.clear();
