@@ -36,7 +36,8 @@ pub(crate) struct BuildArgs {
     /// Storage of the lightmap values: f32 (lossless), f16 (half the size; relative error ≤ 2⁻¹¹ per value),
     /// q8 (dithered 8-bit integers × a per-block step, stored sparse: the smallest and fastest) or frame (RGB:
     /// fixed point along each pixel's colour frame at one step per lightmap, each lightmap's L2 error ≤ √1.5 ×
-    /// its f16 rounding error; about a third of f32's bytes; computes every tile twice).
+    /// its f16 rounding error; about a third of the bytes f32 reads per frame; the build computes every tile
+    /// twice).
     #[arg(long, value_enum, default_value_t = Precision::F16)]
     precision: Precision,
     /// Where the texel solid angles ΔΩ go: into the lighting (Ng et al.'s practice) or into the transport.
