@@ -490,3 +490,49 @@ pub(super) fn patch(bytes: &mut [u8], offset: usize, value: &[u8]) {
     let crc = wire::header_crc(&bytes[..end]);
     bytes[124..128].copy_from_slice(&crc.to_le_bytes());
 }
+
+/// The frame codec's arguments are checked before anything is written, and a plan of other values than those
+/// written fails `finish` (the budget would not hold): no file appears.
+#[test]
+fn bad_colour_frame_writes_are_errors_and_write_nothing() {
+    let (_d, path) = scratch("w.lmap");
+    let mut hd = header(Basis::Sh { order: 1 }, 8, 4, Channels::Rgb, 16, None);
+    let mut maps = random_maps(1, 4, hd.covered_pixels(), 3, 1.0);
+    let options = frame_setup(1, &mut hd, &mut maps, 0.5, true);
+    let is_argument = |e: &crate::Error| matches!(e, crate::Error::Argument { .. });
+    // No frames in the header, frames in a grey header, a frame that is not orthonormal.
+    let mut no_frames = hd.clone();
+    no_frames.colour_frames.clear();
+    assert!(LmapWriter::create(&path, &no_frames, &options).is_err_and(|e| is_argument(&e)));
+    let mut grey = header(Basis::Sh { order: 1 }, 8, 4, Channels::Mono, 16, None);
+    grey.colour_frames = hd.colour_frames.clone();
+    assert!(
+        LmapWriter::create(&path, &grey, &LmapWriteOptions::default())
+            .is_err_and(|e| is_argument(&e))
+    );
+    let mut skewed = hd.clone();
+    skewed.colour_frames[3].n = skewed.colour_frames[3].e1;
+    assert!(LmapWriter::create(&path, &skewed, &options).is_err_and(|e| is_argument(&e)));
+    // Codings of the wrong length or with bad values.
+    let Codec::Frame(good) = &options.codec else { unreachable!() };
+    for bad in [
+        FrameCoding { steps: vec![0.1; 3], ..good.clone() },
+        FrameCoding { gamma: f64::NAN, ..good.clone() },
+        FrameCoding { steps: vec![f32::INFINITY; 4], ..good.clone() },
+        FrameCoding { f16_energy: vec![-1.0; 4], ..good.clone() },
+    ] {
+        let o = LmapWriteOptions { codec: Codec::Frame(bad), ..options.clone() };
+        assert!(LmapWriter::create(&path, &hd, &o).is_err_and(|e| is_argument(&e)));
+    }
+    // Values other than the plan's: `finish` refuses, and nothing is left at the path.
+    let mut w = LmapWriter::create(&path, &hd, &options).unwrap();
+    for b in 0..hd.block_count() {
+        let r = hd.block_range(b);
+        for (k, map) in maps.iter().enumerate() {
+            let v: Vec<f32> = map[3 * r.start..3 * r.end].iter().map(|x| x * 1.5).collect();
+            w.write_block(k, b, &v).unwrap();
+        }
+    }
+    assert!(w.finish().is_err_and(|e| is_argument(&e)));
+    assert!(!path.exists());
+}
