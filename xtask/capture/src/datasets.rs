@@ -11,6 +11,7 @@
 //! | `env-<hash>/` | `sequences.json` (map, file, clamped samples and the angle of every frame of every lighting), `maps/<lighting>.exr` (the synthetic maps, f32), `previews/<lighting>.png`, `manifest.json` |
 //! | `iai-<scene>-<grid>-n<N>-<W>px-<hash>/` | `<scene>.iai` (f32 RGB, coverage mask, metadata), `mask.png`, `reference.png` (one reference image), `manifest.json` |
 //! | `control-<scene>-d<D>-<W>px-<hash>/` | `frames/<lighting>/<t:04>.exr` (f32 RGB, background 0), `mask.png`, `previews/<lighting>.png` (frame 0), `manifest.json` |
+//! | `convergence-<scene>-<W>px-<hash>/` | `images.f32` (the control-convergence check's frames, [`convergence_controls`]), `manifest.json` |
 //! | `datasets.json` | the index of the last run: every path above |
 //!
 //! Each `manifest.json` lists the parameters, the files with their sizes, the wall time of each stage with
@@ -506,12 +507,16 @@ pub type ConvergenceControl = (Vec<Vec<f32>>, usize);
 /// `lightings` (each a sequence whose frames are the ones to check), rendered once per control of `controls`
 /// (D and refinement, as [`ControlSpec`] has them): the spherical-Fibonacci lattice of D directions, or the
 /// partition refined as the run's is (by every frame of every lighting of `config`), each cell- or
-/// leaf-averaged as the run's controls are. Small images, so nothing is cached. Returns the scene's name and,
-/// per control, the frames of every lighting in order (covered pixels × 3, covered-pixel order) with the
-/// control's number of directions.
+/// leaf-averaged as the run's controls are. Returns the scene's name and, per control, the frames of every
+/// lighting in order (covered pixels × 3, covered-pixel order) with the control's number of directions.
+///
+/// The images are cached like every dataset, in `convergence-<scene>-<W>px-<hash>/` under `config.out_dir`
+/// (`images.f32`: every frame of every control, little-endian f32, in that order; its length, SHA-256 and the
+/// controls' frame and direction counts in `manifest.json`, all checked on reading, as is every value's
+/// finiteness), and remade when `config.fresh` is set or the cached folder does not verify.
 ///
 /// # Errors
-/// If the scene or a map cannot be loaded, or a control fails.
+/// If the scene or a map cannot be loaded, a control fails, or the cache cannot be written.
 pub fn convergence_controls(
     config: &CaptureConfig,
     scene: &crate::scene::SceneKind,
@@ -523,6 +528,19 @@ pub fn convergence_controls(
     let mut scenes = Scenes { loaded: Vec::new() };
     let si = scenes.get(scene, &config.data_dir)?;
     let label = scenes.loaded[si].1.name.clone();
+    let params =
+        convergence_params(config, scene, &scenes.loaded[si].1, resolution, controls, lightings)?;
+    let key = dataset_key(&params);
+    let name = format!("convergence-{label}-{resolution}px-{}", &key[..16]);
+    let dir = config.out_dir.join(&name);
+    if !config.fresh && is_complete(&dir) {
+        match files::read_convergence(&dir) {
+            Ok(images) if images.len() == controls.len() => return Ok((label, images)),
+            // A folder that does not verify is remade, never used.
+            Ok(_) | Err(_) => {}
+        }
+    }
+    let start = Instant::now();
     let load = |ls: &[Sequence]| {
         ls.iter()
             .map(|l| Ok(l.env.load(&config.data_dir)?.map))
@@ -569,7 +587,46 @@ pub fn convergence_controls(
             directions.len(),
         ));
     }
+    std::fs::create_dir_all(&config.out_dir)
+        .with_context(|| format!("creating {}", config.out_dir.display()))?;
+    let mut build = Build::start(&config.out_dir, name, params, key)?;
+    let details = files::write_convergence(&build.path("images.f32")?, &out)?;
+    build.stage("convergence controls", start.elapsed().as_secs_f64(), 0);
+    let repo_root = config.data_dir.parent().unwrap_or(&config.data_dir);
+    build.finish("convergence", repo_root, details)?;
     Ok((label, out))
+}
+
+/// The cache key's parameters of [`convergence_controls`]' images.
+fn convergence_params(
+    config: &CaptureConfig,
+    kind: &crate::scene::SceneKind,
+    scene: &Scene,
+    resolution: u32,
+    controls: &[(usize, Option<Importance>)],
+    lightings: &[Sequence],
+) -> anyhow::Result<Value> {
+    let keys = |ls: &[Sequence]| {
+        ls.iter().map(|l| l.key(&config.data_dir)).collect::<anyhow::Result<Vec<_>>>()
+    };
+    let refined_by =
+        if controls.iter().any(|c| c.1.is_some()) { keys(&config.lightings)? } else { Vec::new() };
+    Ok(json!({
+        "kind": "convergence",
+        "capture_version": CAPTURE_VERSION,
+        "scene": keys::scene_key(kind, scene, &config.data_dir)?,
+        "width": resolution,
+        "height": resolution,
+        "controls": controls.iter().map(|(d, importance)| json!({
+            "dense": d,
+            "dense_lattice": "spherical fibonacci",
+            "importance": importance.as_ref().map(Importance::key),
+        })).collect::<Vec<_>>(),
+        "cell_samples": config.cell_samples,
+        "lightings": keys(lightings)?,
+        "refined_by": refined_by,
+        "background": 0,
+    }))
 }
 
 /// Captures `scene` (as `config` sets it up: camera, material, `config.resolution`²) under the explicit light

@@ -32,6 +32,11 @@ pub fn dataset_key(params: &Value) -> String {
     hex(&Sha256::digest(params.to_string().as_bytes()))
 }
 
+/// The SHA-256 of `bytes`, as lowercase hex.
+pub(crate) fn bytes_sha256(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }

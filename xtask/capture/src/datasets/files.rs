@@ -212,3 +212,79 @@ pub fn git_revision(repo_root: &Path) -> String {
         None => "unknown".into(),
     }
 }
+
+/// Writes the convergence check's images (per control, its frames of covered pixels × 3) to `path` as
+/// little-endian f32, frame after frame, control after control; returns the manifest details that
+/// [`read_convergence`] checks them against (counts, byte length, SHA-256).
+pub(crate) fn write_convergence(
+    path: &Path,
+    images: &[crate::datasets::ConvergenceControl],
+) -> anyhow::Result<Value> {
+    let mut bytes = Vec::new();
+    let mut controls = Vec::new();
+    for (frames, directions) in images {
+        let values = frames.first().map_or(0, Vec::len);
+        anyhow::ensure!(frames.iter().all(|f| f.len() == values), "frames of unequal size");
+        frames.iter().flatten().for_each(|v| bytes.extend_from_slice(&v.to_le_bytes()));
+        controls.push(
+            json!({"directions": directions, "frames": frames.len(), "values_per_frame": values}),
+        );
+    }
+    iai_io::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+    Ok(json!({
+        "images": "images.f32",
+        "bytes": bytes.len(),
+        "sha256": crate::hash::bytes_sha256(&bytes),
+        "controls": controls,
+    }))
+}
+
+/// Reads the images [`write_convergence`] wrote in the complete folder `dir`, checked against its manifest:
+/// the byte length (before anything is allocated from it), the SHA-256, and every value finite.
+///
+/// # Errors
+/// A missing or inconsistent manifest, a file of another length or hash, or a non-finite value.
+pub(crate) fn read_convergence(
+    dir: &Path,
+) -> anyhow::Result<Vec<crate::datasets::ConvergenceControl>> {
+    let manifest = read_manifest(dir)?;
+    let details = &manifest["details"];
+    let path = dir.join("images.f32");
+    let bad = || format!("{}: manifest does not describe its images", dir.display());
+    let mut layout = Vec::new();
+    let mut expected = 0u64;
+    for c in details["controls"].as_array().with_context(bad)? {
+        let count = |k: &str| c[k].as_u64().with_context(bad);
+        let (directions, frames, values) =
+            (count("directions")?, count("frames")?, count("values_per_frame")?);
+        let bytes = frames.checked_mul(values).and_then(|v| v.checked_mul(4)).with_context(bad)?;
+        expected = expected.checked_add(bytes).with_context(bad)?;
+        layout.push((directions as usize, frames as usize, values as usize));
+    }
+    let length =
+        std::fs::metadata(&path).with_context(|| format!("reading {}", path.display()))?.len();
+    anyhow::ensure!(
+        length == expected && details["bytes"].as_u64() == Some(expected),
+        "{}: {length} bytes, the manifest says {expected}",
+        path.display()
+    );
+    let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+    anyhow::ensure!(
+        details["sha256"].as_str() == Some(crate::hash::bytes_sha256(&bytes).as_str()),
+        "{}: SHA-256 does not match its manifest",
+        path.display()
+    );
+    let mut values = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    let mut out = Vec::with_capacity(layout.len());
+    for (directions, frames, count) in layout {
+        let frames: Vec<Vec<f32>> =
+            (0..frames).map(|_| values.by_ref().take(count).collect()).collect();
+        anyhow::ensure!(
+            frames.iter().flatten().all(|v| v.is_finite()),
+            "{}: a non-finite value",
+            path.display()
+        );
+        out.push((frames, directions));
+    }
+    Ok(out)
+}

@@ -514,3 +514,44 @@ fn importance_sampled_controls_are_datasets_of_their_own() {
     assert!(again.control("teapot").unwrap().cached);
     assert_eq!(again.control("teapot").unwrap().directions, control.directions);
 }
+
+#[test]
+fn convergence_images_are_cached_verified_and_remade_when_corrupt() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = tiny(dir.path());
+    let controls = [(200, None), (800, None)];
+    let lightings = &config.lightings[..1];
+    let run = |config: &CaptureConfig| {
+        convergence_controls(config, &TINY_TEAPOT, 8, &controls, lightings, Bars::Hidden).unwrap()
+    };
+    let (scene, first) = run(&config);
+    assert_eq!(first.len(), 2);
+    assert_eq!(first[1].1, 800);
+    let folder = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.file_name().unwrap().to_string_lossy().starts_with("convergence-"))
+        .expect("a cached convergence folder");
+    let images = folder.join("images.f32");
+    // A second run reads the cache (the same values), and a corrupted cache is remade, never used.
+    let stamp = std::fs::metadata(&images).unwrap().modified().unwrap();
+    assert_eq!(run(&config), (scene.clone(), first.clone()));
+    assert_eq!(std::fs::metadata(&images).unwrap().modified().unwrap(), stamp);
+    let mut bytes = std::fs::read(&images).unwrap();
+    bytes[5] ^= 0x40;
+    std::fs::write(&images, &bytes).unwrap();
+    assert!(files::read_convergence(&folder).is_err());
+    assert_eq!(run(&config), (scene.clone(), first.clone()));
+    std::fs::write(&images, &bytes[..bytes.len() - 4]).unwrap();
+    assert!(files::read_convergence(&folder).is_err());
+    assert_eq!(run(&config), (scene, first.clone()));
+    // A non-finite value is refused even with a matching hash.
+    let mut bad = first.clone();
+    bad[0].0[0][0] = f32::NAN;
+    let other = dir.path().join("nan");
+    std::fs::create_dir_all(&other).unwrap();
+    let details = files::write_convergence(&other.join("images.f32"), &bad).unwrap();
+    files::write_json(&other.join("manifest.json"), &serde_json::json!({"details": details}))
+        .unwrap();
+    assert!(files::read_convergence(&other).unwrap_err().to_string().contains("non-finite"));
+}
