@@ -42,6 +42,24 @@ pub(crate) const PAPER_TABLE: [(&str, &str, usize, usize); 4] = [
     ("bunny", "stpeter", 75, 180),
 ];
 
+/// The clustered-PCA set of a run: C clusters of K components, at most `iterations` reassignments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct CpcaConfig {
+    /// The clusters C.
+    pub(crate) clusters: u32,
+    /// The components K of each cluster.
+    pub(crate) rank: u32,
+    /// The most reassignment rounds after the k-means start (`relight::PcaOptions::cluster_iterations`).
+    pub(crate) iterations: u32,
+}
+
+impl CpcaConfig {
+    /// The set's components C·K (its lightmaps).
+    pub(crate) fn components(self) -> u32 {
+        self.clusters * self.rank
+    }
+}
+
 /// One `cargo xtask paper` run.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct PaperConfig {
@@ -64,6 +82,10 @@ pub(crate) struct PaperConfig {
     /// The rank K of the PCA set (the isocube at N): its first K' ≤ K components are relit at every count up
     /// to K, so one factorisation serves every budget.
     pub(crate) pca_rank: u32,
+    /// Clustered PCA (Sloan et al. 2003, `relight build --basis cpca:C:K`) of the isocube at N: the clusters C,
+    /// the components K per cluster and the most reassignments of pixels between clusters (after the k-means
+    /// start). One set of C·K components sorted by σ serves every count up to C·K, as for PCA.
+    pub(crate) cpca: CpcaConfig,
     /// Coefficient counts of Figs. 13 and 14 (those below M are used; M itself is the brute-force point).
     pub(crate) counts: Vec<usize>,
     /// Image errors (Figs. 14, 15) are measured on frames 0, stride, 2·stride, … of each sequence.
@@ -111,6 +133,13 @@ impl PaperConfig {
             sh_order,
             // The largest wavelet budget of the run-time experiment below 1000; a build's cost grows with K.
             pca_rank: if scale == Scale::Smoke { 24 } else { 400 },
+            // As many components as the PCA set (so their largest counts match), in 8 clusters; one
+            // reassignment round, since the k-means start leaves little for more to gain (relight/README.md,
+            // "Clustered PCA") and each round is another pass over the `.iai`.
+            cpca: match scale {
+                Scale::Smoke => CpcaConfig { clusters: 2, rank: 12, iterations: 1 },
+                Scale::Quick | Scale::Full => CpcaConfig { clusters: 8, rank: 50, iterations: 1 },
+            },
             counts: PAPER_COUNTS.to_vec(),
             frame_stride,
             fine_frame_stride,

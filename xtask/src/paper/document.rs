@@ -9,7 +9,7 @@ use report::{Cell, Report, Section, Table, format_sig};
 
 use super::config::{PAPER_TABLE, PaperConfig, SCENES, SEQUENCES, setting_name};
 use super::figures::FigureResult;
-use super::method::{Method, basis_label, scheme_label};
+use super::method::{Method, scheme_label};
 use super::outcome::PaperOutcome;
 use super::params::{command, cpu_model, utc_now};
 use super::samples::{AREA, Choice, Key, Metric, Results};
@@ -345,7 +345,7 @@ pub(crate) fn report_text(
         let build = if l.cached { Cell::text("cached") } else { Cell::num(l.seconds, 3) };
         sets.row([
             Cell::text(&l.scene),
-            Cell::text(basis_label(l.basis)),
+            Cell::text(&l.label),
             Cell::int(i64::from(l.n())),
             Cell::num(mb, 3),
             build,

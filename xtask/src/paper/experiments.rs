@@ -225,7 +225,7 @@ pub(crate) fn image_errors(
     let fine = file.n() != cfg.n;
     let schemes: Vec<Choice> = match method {
         Method::Sh => vec![Choice::Degree],
-        Method::Pca => vec![Choice::Rank],
+        Method::Pca | Method::Cpca => vec![Choice::Rank],
         _ if !fine && run == ImageRun::Main => {
             Priority::ALL.iter().map(|&p| Choice::Scheme(p)).collect()
         }
@@ -233,7 +233,7 @@ pub(crate) fn image_errors(
     };
     let counts = match method {
         Method::Sh => cfg.sh_counts(),
-        Method::Pca => cfg.pca_counts(m),
+        Method::Pca | Method::Cpca => cfg.pca_counts(m),
         _ => cfg.counts_below(m),
     };
     // The frames measured per sequence: every control frame at the main N, every `fine_frame_stride`-th at the
@@ -502,7 +502,7 @@ pub(crate) fn time_lmap(
             v.dedup();
             v
         }
-        Method::Pca => PARETO_COUNTS.iter().copied().filter(|&c| c <= m).collect(),
+        Method::Pca | Method::Cpca => PARETO_COUNTS.iter().copied().filter(|&c| c <= m).collect(),
         _ => PARETO_COUNTS.iter().copied().filter(|&c| c < m).collect(),
     };
     let mut frame = Vec::new();
@@ -516,7 +516,7 @@ pub(crate) fn time_lmap(
         let mut relighter = builder.terms(count).build(lmap)?;
         frame.resize(relighter.output_len(), 0.0);
         let (mut totals, mut renders) = (Vec::new(), Vec::new());
-        if matches!(method, Method::Sh | Method::Pca) {
+        if method == Method::Sh || method.is_pca() {
             // A frame of K' terms projects only those: PCA by its first K' light vectors, SH up to the degree
             // l with (l + 1)² = K' (the same first coefficients as the set's full degree, on its quadrature).
             let transform = match *env.projector().transform().basis() {

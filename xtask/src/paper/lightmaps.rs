@@ -1,6 +1,6 @@
 //! The lightmap sets of the experiments, built once per capture and cached under `target/paper/lmap/`.
 //!
-//! A set is named `<scene>-<basis>-n<N>-<key>.lmap`, the key being the first 16 hex digits of the SHA-256 of the
+//! A set is named `<scene>-<label>-n<N>-<key>.lmap` (the label [`Method::set_label`]), the key being the first 16 hex digits of the SHA-256 of the
 //! IAI's dataset folder name (itself content-addressed), the build options and the `relight` version, so a new
 //! capture or a new build option makes a new file and a re-run reuses the old one unless `fresh`.
 
@@ -14,7 +14,7 @@ use relight::{BuildOptions, Grid, SphereGrid, build_lightmaps};
 use serde_json::json;
 
 use super::config::PaperConfig;
-use super::method::{Method, basis_label};
+use super::method::Method;
 
 /// One lightmap set on disk.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,8 +25,10 @@ pub(crate) struct LmapFile {
     pub(crate) method: Method,
     /// The grid of the IAI it was built from (the quadrature grid for SH).
     pub(crate) grid: Grid,
-    /// The basis of its lightmaps.
+    /// The basis it was built with ([`Method::basis`]).
     pub(crate) basis: Basis,
+    /// Its name in file, stage and report names ([`Method::set_label`]): `isohaar`, `pca400`, `cpca8x50`.
+    pub(crate) label: String,
     /// The `.lmap` file.
     pub(crate) path: PathBuf,
     /// The `.iai` it was built from.
@@ -46,8 +48,8 @@ impl LmapFile {
     }
 }
 
-/// The cached path of a set of `basis` built from `iai` with `options`.
-fn lmap_path(dir: &Path, iai: &IaiDataset, basis: Basis, options: &BuildOptions) -> PathBuf {
+/// The cached path of a set named `label` (its [`Method::set_label`]) built from `iai` with `options`.
+fn lmap_path(dir: &Path, iai: &IaiDataset, label: &str, options: &BuildOptions) -> PathBuf {
     let folder = iai.dir.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     let params = json!({
         "iai_dataset": folder,
@@ -55,7 +57,7 @@ fn lmap_path(dir: &Path, iai: &IaiDataset, basis: Basis, options: &BuildOptions)
         "relight": env!("CARGO_PKG_VERSION"),
     });
     let key = dataset_key(&params);
-    dir.join(format!("{}-{}-n{}-{}.lmap", iai.scene, basis_label(basis), iai.grid.n(), &key[..16]))
+    dir.join(format!("{}-{label}-n{}-{}.lmap", iai.scene, iai.grid.n(), &key[..16]))
 }
 
 /// Makes (or reuses) the set of `method` for `scene` from its IAI at resolution `n` (SH up to the configured
@@ -72,20 +74,26 @@ pub(crate) fn ensure_lmap(
     bars: Bars,
 ) -> anyhow::Result<LmapFile> {
     let (dir, fresh) = (&cfg.lmap_dir, cfg.fresh);
-    let basis = method.basis(n, cfg.sh_order, cfg.pca_rank);
+    let basis = method.basis(n, cfg);
     let (Some(kind), Some(basis)) = (method.grid_kind(), basis) else {
         anyhow::bail!("{} has no lightmaps", method.label());
     };
     let grid = Grid::new(kind, n)?;
     let iai =
         data.iai(scene, grid).with_context(|| format!("no {scene} IAI on the {kind} N = {n}"))?;
-    let options = BuildOptions { basis: Some(basis), ..BuildOptions::default() };
-    let path = lmap_path(dir, iai, basis, &options);
+    let mut options = BuildOptions { basis: Some(basis), ..BuildOptions::default() };
+    if method == Method::Cpca {
+        options.pca.clusters = cfg.cpca.clusters as usize;
+        options.pca.cluster_iterations = cfg.cpca.iterations as usize;
+    }
+    let label = method.set_label(basis, cfg);
+    let path = lmap_path(dir, iai, &label, &options);
     let mut file = LmapFile {
         scene: scene.to_owned(),
         method,
         grid,
         basis,
+        label: label.clone(),
         path: path.clone(),
         iai: iai.path.clone(),
         cached: true,
@@ -101,7 +109,7 @@ pub(crate) fn ensure_lmap(
     // scale's 13.6 GB N = 64 captures build too; the `.lmap` is byte-identical to an in-memory read's.
     let reader = IaiReader::open_streaming(&iai.path, &iai_io::ReadOptions::default())
         .with_context(|| format!("reading {}", iai.path.display()))?;
-    let mut bar = bars.stage(&format!("lmap {scene} {}-n{n}", basis_label(basis)), "pixels");
+    let mut bar = bars.stage(&format!("lmap {scene} {label}-n{n}"), "pixels");
     build_lightmaps(&reader, &path, &options, &mut bar)
         .with_context(|| format!("building {}", path.display()))?;
     file.cached = false;

@@ -67,7 +67,7 @@ use config::{SCENES, SEQUENCES};
 use experiments::{Controls, DecodedLighting, ImageRun};
 use figures::{FIGURES, Panels};
 use lightmaps::{LmapFile, ensure_lmap};
-use method::{Method, basis_label};
+use method::Method;
 pub(crate) use outcome::PaperOutcome;
 use samples::Results;
 pub(crate) use tables::headline_table;
@@ -146,7 +146,7 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
         for file in lmaps.iter().filter(|l| l.scene == scene) {
             let lmap = LmapReader::open(&file.path)
                 .with_context(|| format!("reading {}", file.path.display()))?;
-            let name = format!("{scene} {}-n{}", basis_label(file.basis), file.n());
+            let name = format!("{scene} {}-n{}", file.label, file.n());
             let mut bar = bars.stage(&name, "frames");
             let main = ImageRun::Main;
             let (samples, brute_images) = experiments::image_errors(
@@ -277,7 +277,8 @@ fn write_all(
     Ok(())
 }
 
-/// Every lightmap set: IsoHaar, CubeHaar, SH and PCA (isocube, rank [`PaperConfig::pca_rank`]) at N for both
+/// Every lightmap set: IsoHaar, CubeHaar, SH, PCA (isocube, rank [`PaperConfig::pca_rank`]) and CPCA
+/// ([`PaperConfig::cpca`]) at N for both
 /// scenes, IsoHaar and CubeHaar at the fine N for the scene captured there (TEAPOT).
 fn build_all(config: &PaperConfig, data: &Datasets, bars: Bars) -> anyhow::Result<Vec<LmapFile>> {
     let mut specs = Vec::new();
@@ -286,6 +287,7 @@ fn build_all(config: &PaperConfig, data: &Datasets, bars: Bars) -> anyhow::Resul
             specs.push((scene.to_owned(), method, config.n));
         }
         specs.push((scene.to_owned(), Method::Pca, config.n));
+        specs.push((scene.to_owned(), Method::Cpca, config.n));
     }
     for iai in data.iais.iter().filter(|i| i.grid.n() == config.n_fine) {
         specs.push((iai.scene.clone(), Method::wavelets_on(iai.grid.kind()), config.n_fine));

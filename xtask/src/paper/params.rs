@@ -5,7 +5,6 @@ use capture::{Datasets, Scale, grid_label};
 use serde_json::json;
 
 use super::config::{FIGURE_COUNTS, PARETO_COUNTS, PaperConfig};
-use super::method::basis_label;
 use super::outcome::PaperOutcome;
 
 /// The CPU model from `/proc/cpuinfo` (`unknown` elsewhere).
@@ -68,7 +67,7 @@ pub(crate) fn params_json(
             "lightings": data.lightings.iter().map(|l| json!({"name": l.name(), "map": l.sequence.env.name(), "file": l.map_path, "frames": l.frames(), "step_deg": l.sequence.step_deg, "clamped_negative": l.clamped_negative})).collect::<Vec<_>>(),
             "materials": "see each IAI's manifest.json",
         },
-        "lightmaps": o.lmaps.iter().map(|l| json!({"scene": l.scene, "basis": basis_label(l.basis), "n": l.n(), "path": l.path, "iai": l.iai, "cached": l.cached, "build_seconds": l.seconds, "options": format!("{:?}", l.options)})).collect::<Vec<_>>(),
+        "lightmaps": o.lmaps.iter().map(|l| json!({"scene": l.scene, "basis": l.label, "n": l.n(), "path": l.path, "iai": l.iai, "cached": l.cached, "build_seconds": l.seconds, "options": format!("{:?}", l.options)})).collect::<Vec<_>>(),
         "experiments": {
             "n": cfg.n, "n_fine": cfg.n_fine, "sh_order": cfg.sh_order,
             "counts": cfg.counts, "sh_counts": cfg.sh_counts(),

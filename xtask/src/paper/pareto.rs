@@ -33,13 +33,13 @@ pub(crate) const BYTE_BUDGETS: [f64; 5] = [4e6, 16e6, 64e6, 256e6, 1024e6];
 const RECORD_BYTES: u64 = std::mem::size_of::<iai_io::CoefficientRecord>() as u64;
 const ENTRY_BYTES: u64 = std::mem::size_of::<iai_io::BlockEntry>() as u64;
 
-/// The choice a method's timed frames make: area-weighted for the wavelets, by degree for SH, by rank for PCA,
-/// every light for brute force.
+/// The choice a method's timed frames make: area-weighted for the wavelets, by degree for SH, by rank for PCA and
+/// CPCA, every light for brute force.
 pub(crate) fn timed_choice(method: Method) -> Choice {
     match method {
         Method::IsoSw | Method::Csw => AREA,
         Method::Sh => Choice::Degree,
-        Method::Pca => Choice::Rank,
+        Method::Pca | Method::Cpca => Choice::Rank,
         Method::BruteForce => Choice::All,
     }
 }
@@ -397,14 +397,19 @@ pub(crate) fn write_bytes_plot(
 pub(crate) fn section(cfg: &PaperConfig, r: &Results, plots: &[PathBuf]) -> Section {
     let mut s = Section::new("Every method at equal frame time and equal bytes")
         .paragraph(format!(
-            "Which method gives the lowest error for a frame-time or a storage budget? Every timed configuration of every method: IsoSW and CSW (area-weighted selection, also at N = {1} for TEAPOT), SH by degree, PCA eigen-images of the isocube transport (one set of rank K = {0}, relit by its first K' components, which is the exact rank-K' truncation of that set; Ho, Wong & Leung 2005) and brute force. Frame time is the median total of the run-time experiment above: projection, selection and render for every method, where a K'-term PCA or SH frame projects only its K' coefficients (K' dot products of length M for PCA) and brute force samples the grid and sums every light. Stored bytes are what a frame of the configuration needs on disk, from the `.lmap` block table: every lightmap of the set for the wavelets (their selection may pick any), the first K' lightmaps for SH and PCA (and PCA's K'×M f32 light vectors), each lightmap with its 64-byte record and 32 bytes per block entry, and the `.iai` for brute force. The error is Fig. 14's mean eq. 16 over the measured frames against the control; the worst frame is the largest. Budgets are this machine's milliseconds (see the run-time section) and decimal megabytes; a cell names the configuration with the lowest mean error whose cost is within the budget.",
-            cfg.pca_rank, cfg.n_fine
+            "Which method gives the lowest error for a frame-time or a storage budget? Every timed configuration of every method: IsoSW and CSW (area-weighted selection, also at N = {1} for TEAPOT), SH by degree, PCA eigen-images of the isocube transport (one set of rank K = {0}, relit by its first K' components, which is the exact rank-K' truncation of that set; Ho, Wong & Leung 2005), clustered PCA (CPCA; Sloan, Hall, Hart & Snyder 2003: the covered pixels in C = {2} clusters by their transport, from a seeded k-means start and at most {3} reassignment round(s), each cluster with its own K = {4} components, one set of C·K = {5} components sorted by σ and relit by its first K', each lightmap zero outside its cluster) and brute force. Frame time is the median total of the run-time experiment above: projection, selection and render for every method, where a K'-term PCA, CPCA or SH frame projects only its K' coefficients (K' dot products of length M for PCA and CPCA) and brute force samples the grid and sums every light. Stored bytes are what a frame of the configuration needs on disk, from the `.lmap` block table: every lightmap of the set for the wavelets (their selection may pick any), the first K' lightmaps for SH, PCA and CPCA (and PCA's and CPCA's K'×M f32 light vectors), each lightmap with its 64-byte record and 32 bytes per block entry, and the `.iai` for brute force. The error is Fig. 14's mean eq. 16 over the measured frames against the control; the worst frame is the largest. Budgets are this machine's milliseconds (see the run-time section) and decimal megabytes; a cell names the configuration with the lowest mean error whose cost is within the budget.",
+            cfg.pca_rank,
+            cfg.n_fine,
+            cfg.cpca.clusters,
+            cfg.cpca.iterations,
+            cfg.cpca.rank,
+            cfg.cpca.components()
         ));
     if plots.iter().any(|p| p.ends_with("pareto_bytes.png")) {
         s = s.image("Stored bytes against error", "pareto_bytes.png");
     }
     s.subheading("Best per frame-time budget")
-        .paragraph("The front against frame time is `pareto.png` above (now with PCA).")
+        .paragraph("The front against frame time is `pareto.png` above (with PCA and CPCA).")
         .table(&budget_table(cfg, r, Budget::Time))
         .paragraph(budget_sentence(r, Budget::Time))
         .subheading("Best per storage budget")
@@ -521,7 +526,11 @@ mod tests {
         w.finish()?;
         let iai = IaiReader::open(&iai_path)?;
         for method in [Method::IsoSw, Method::Pca] {
-            let basis = method.basis(2, 3, 8).expect("a basis");
+            let cfg = PaperConfig {
+                pca_rank: 8,
+                ..PaperConfig::new(capture::Scale::Smoke, &std::env::temp_dir())
+            };
+            let basis = method.basis(2, &cfg).expect("a basis");
             let path = dir.path().join(format!("{}.lmap", method.label()));
             let options = BuildOptions { basis: Some(basis), ..BuildOptions::default() };
             build_lightmaps(&iai, &path, &options, &mut NoProgress)?;
@@ -531,6 +540,7 @@ mod tests {
                 method,
                 grid,
                 basis,
+                label: method.set_label(basis, &cfg),
                 path: path.clone(),
                 iai: iai_path.clone(),
                 cached: false,

@@ -126,9 +126,11 @@ pub(crate) fn write_plots(
                 Method::Sh,
                 r.curve(&Key::image(scene, seq, Method::Sh, cfg.n, Choice::Degree)),
             ));
-            let pca = r.curve(&Key::image(scene, seq, Method::Pca, cfg.n, Choice::Rank));
-            if !pca.is_empty() {
-                plot.push(series(Method::Pca, pca));
+            for method in [Method::Pca, Method::Cpca] {
+                let curve = r.curve(&Key::image(scene, seq, method, cfg.n, Choice::Rank));
+                if !curve.is_empty() {
+                    plot.push(series(method, curve));
+                }
             }
             for method in [Method::IsoSw, Method::Csw] {
                 if let Some(f) = r.floor(scene, seq, method, cfg.n, m) {
@@ -214,6 +216,7 @@ pub(crate) fn write_plots(
                 (Method::Csw, cfg.n),
                 (Method::Sh, cfg.n),
                 (Method::Pca, cfg.n),
+                (Method::Cpca, cfg.n),
             ];
             if r.timings.iter().any(|t| t.scene == scene && t.n == cfg.n_fine) {
                 variants.push((Method::IsoSw, cfg.n_fine));

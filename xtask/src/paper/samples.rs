@@ -494,6 +494,7 @@ mod tests {
         // Timings read back too, each from its two rows.
         let timings = [
             (Method::Pca, relight::GridKind::Isocube),
+            (Method::Cpca, relight::GridKind::Isocube),
             (Method::BruteForce, relight::GridKind::Cubemap),
         ]
         .into_iter()

@@ -6,8 +6,8 @@ use report::{Marker, Series, SeriesStyle, Stroke};
 
 use super::method::{Method, scheme_label};
 
-/// A method's look: IsoSW blue circles, CSW vermillion squares, SH green triangles, PCA orange crosses, brute
-/// force black diamonds without a line.
+/// A method's look: IsoSW blue circles, CSW vermillion squares, SH green triangles, PCA orange crosses, CPCA
+/// reddish-purple pluses, brute force black diamonds without a line.
 pub(crate) fn style(method: Method) -> SeriesStyle {
     match method {
         Method::IsoSw => SeriesStyle::palette(0),
@@ -15,6 +15,7 @@ pub(crate) fn style(method: Method) -> SeriesStyle {
         Method::Sh => SeriesStyle::palette(2),
         // The fourth palette colour (orange) with crosses: the diamond is brute force's.
         Method::Pca => SeriesStyle { marker: Marker::Cross, ..SeriesStyle::palette(3) },
+        Method::Cpca => SeriesStyle { marker: Marker::Plus, ..SeriesStyle::palette(5) },
         Method::BruteForce => SeriesStyle {
             color: [0, 0, 0],
             marker: Marker::Diamond,

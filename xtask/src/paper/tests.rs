@@ -101,15 +101,19 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
                 assert!(last <= first, "{scene} {lighting} {method:?}: {area:?}");
                 assert!(full <= first, "{scene} {lighting} {method:?}: floor {full} above {first}");
             }
-            // PCA: every count up to its rank, falling to the rank's error, and timed up to it.
-            let pca = r.curve(&Key::image(scene, lighting, Method::Pca, config.n, Choice::Rank));
-            let rank = config.pca_rank as f64;
-            assert!(pca.len() >= 2 && pca.last().map(|p| p.0) == Some(rank), "PCA: {pca:?}");
-            assert!(pca.last().map(|p| p.1) <= Some(pca[0].1), "PCA {scene} {lighting}: {pca:?}");
-            assert!(
-                r.timings.iter().any(|t| t.method == Method::Pca && t.lighting == lighting),
-                "PCA not timed"
-            );
+            // PCA and CPCA: every count up to the set's components, falling to their error, and timed.
+            for (method, rank) in
+                [(Method::Pca, config.pca_rank), (Method::Cpca, config.cpca.components())]
+            {
+                let curve = r.curve(&Key::image(scene, lighting, method, config.n, Choice::Rank));
+                let last = curve.last().copied();
+                assert!(curve.len() >= 2 && last.map(|p| p.0) == Some(rank as f64), "{curve:?}");
+                assert!(last.map(|p| p.1) <= Some(curve[0].1), "{method:?} {scene}: {curve:?}");
+                assert!(
+                    r.timings.iter().any(|t| t.method == method && t.lighting == lighting),
+                    "{method:?} not timed"
+                );
+            }
             let sh = r.curve(&Key::image(scene, lighting, Method::Sh, config.n, Choice::Degree));
             assert!(
                 sh.len() >= 3 && sh.last().map(|p| p.1) <= Some(sh[0].1),
