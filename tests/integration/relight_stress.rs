@@ -13,14 +13,17 @@
 //!   resident set is a failure). A heavy variant (N = 32, M = 6144, 32×32 pixels, 200 terms) is `#[ignore]`d:
 //!   `cargo test -p tests -- --ignored` runs it.
 //!
+//! - N = 128 (M = 98,304, issue 16) on both grids, 4×4 pixels: built by the streaming reader, all terms equal
+//!   brute force to 1e-5.
+//!
 //! The scene, the sun-and-sky map and the sequence loop are in `tests::stress`.
 
 use std::path::Path;
 use std::process::Command;
 
 use iai_io::{
-    Codec, EnvLayout, EnvMap, EnvMapOptions, Error, IaiReader, Image, LmapReader, Orientation,
-    Part, PictureOptions, QuantScale, Quantization, ReadOptions,
+    Codec, DirectionSource, EnvLayout, EnvMap, EnvMapOptions, Error, IaiReader, Image, LmapReader,
+    Orientation, Part, PictureOptions, QuantScale, Quantization, ReadOptions,
 };
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -333,4 +336,28 @@ fn ten_thousand_frames_heavy() {
         assert!(report.contains("growth"), "the resident set was not measured: {report}");
     }
     eprintln!("{report}");
+}
+
+/// N = 128 (M = 98,304 lights, issue 16) end to end through the library on both grids: capture-shaped `.iai`
+/// (4 × 4 pixels), lightmaps built streaming by positioned reads, the all-terms relight against brute force
+/// (eq. 3) under the sun-and-sky map, and a 200-term frame that is finite and no better than all terms.
+#[test]
+fn n128_grids_work_end_to_end() {
+    let env = sun_sky();
+    for source in [DirectionSource::Isocube { n: 128 }, DirectionSource::Cubemap { n: 128 }] {
+        let scene = Scene::new(&source, 4, 4);
+        let lmap = LmapReader::open(scene.lightmaps("f32.lmap", Codec::F32)).unwrap();
+        assert_eq!(lmap.lightmap_count(), 98_304, "{source:?}");
+        let iai = IaiReader::open_streaming(&scene.iai, &ReadOptions::default()).unwrap();
+        let brute = brute_force_env(&iai, &env, 0.7, Sampling::Area).unwrap();
+        let terms = all_terms(&lmap, &env, 0.7);
+        let err = relative_l2_error(&render(&lmap, &terms), &brute).unwrap();
+        assert!(err <= 1e-5, "{source:?}: all terms {err:e}");
+        let mut top = terms.clone();
+        let size = |t: &Term| t.weight.iter().map(|w| w.abs()).sum::<f32>();
+        top.sort_by(|a, b| size(b).total_cmp(&size(a)));
+        let partial = render(&lmap, &top[..200]);
+        assert!(partial.iter().all(|v| v.is_finite()), "{source:?}");
+        assert!(relative_l2_error(&partial, &brute).unwrap() >= err, "{source:?}");
+    }
 }
