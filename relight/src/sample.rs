@@ -38,18 +38,18 @@ pub enum Sampling {
     /// rotation about z (every map read with default options), the map, as a box function per pixel, is
     /// integrated over each texel's region by prefix sums along rows, and divided by the region's solid angle.
     /// Regions are resolved below a pixel: boundaries of constant latitude exactly; others where they cross the
-    /// centre line of each band (a row, cut at those latitudes, in 1 sub-band on the isocube and 4 on the cube
-    /// map, whose boundaries run nearly along rows over much of each face) — exact to second order where a
+    /// centre line of each band (a row, cut at those latitudes, in 1 sub-band on the isocube and 4 on the other
+    /// grids, the cube map's boundaries running nearly along rows over much of each face) — exact to second order where a
     /// boundary crosses a sub-band within one pixel, within half a sub-band elsewhere. No aliasing (a sun smaller
     /// than a texel counts with its true power, and the map's total power is kept for every rotation), a constant
     /// map is exact, and a rotation about z is a shift along the rows: a frame costs one prefix lookup per run of
     /// one texel along a band, and bands with the same runs (the isocube's whole equatorial zone, between
     /// meridians and circles of latitude) are merged first, so such a texel costs one lookup. Maps with more than
     /// 64·N columns are first reduced by 2×2 averaging with solid-angle weights (power kept exactly) to between
-    /// 32·N and 64·N columns, at least 8 pixels across a texel. A texel without a pixel (maps much coarser than
-    /// the grid) is point-sampled. Other layouts, other orientations, analytic lighting and the grids other than
-    /// the isocube and the cube map (the octahedral square, HEALPix) use
-    /// `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`, so `Area` works on every grid.
+    /// 32·N and 64·N columns, at least 8 pixels across a texel (N of the six-face grid with as many texels, on
+    /// the octahedral square and HEALPix). A texel without a pixel (maps much coarser than the grid) is
+    /// point-sampled. Every grid is integrated this way; other layouts, other orientations and analytic
+    /// lighting use `Supersample { per_side: AREA_FALLBACK_PER_SIDE }`, so `Area` works for every map.
     #[default]
     Area,
 }

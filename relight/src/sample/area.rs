@@ -101,7 +101,9 @@ fn latitude_boundaries(grid: &Grid) -> Vec<f64> {
             theta.dedup();
             theta
         }
-        // Not integrated exactly (LatLongArea::new declines it): no cuts.
+        // No texel edge of the octahedral square or of HEALPix is a circle of latitude (the square's are curves
+        // of constant u or v, HEALPix's run diagonally across its rings), so their bands need no cuts: every
+        // boundary is placed where it crosses a sub-band's centre line, as on the cube map.
         GridKind::Octahedral | GridKind::Healpix => Vec::new(),
         GridKind::Cubemap => {
             // The extreme latitudes of the gnomonic boundary lines c = 2j/N − 1: on the equatorial faces
@@ -118,6 +120,13 @@ fn latitude_boundaries(grid: &Grid) -> Vec<f64> {
             theta
         }
     }
+}
+
+/// The N of the six-face grid with about as many texels as `grid` (its own N on the isocube and the cube map):
+/// what the map reduction's pixels-per-texel target is stated for.
+fn six_face_n(grid: &Grid) -> u32 {
+    let texels = grid.texel_count() as f64;
+    ((texels / 6.0).sqrt().ceil() as u32).max(1)
 }
 
 /// (2π/w)(cos t0 − cos t1) without cancellation: the solid angle of one column of the band [t0, t1].
@@ -157,12 +166,26 @@ fn reduce(env: &EnvMap, n: u32) -> (usize, usize, std::borrow::Cow<'_, [f32]>) {
     (w, h, px)
 }
 
-/// A point of a band's centre line on the grid: its face and face coordinates scaled to texels (u·N, v·N).
+/// A point of a band's centre line on the grid: its face, its chart and face coordinates scaled to texels
+/// (u·N, v·N).
 #[derive(Clone, Copy)]
 struct FacePoint {
     face: u8,
+    /// A region over which (u, v) is continuous in the direction, so that texel edges between two points of one
+    /// chart are found by interpolation: the face itself, except on the octahedral square, whose lower
+    /// hemisphere folds out into the four corners of its one face (a circle of latitude below the equator jumps
+    /// between corners where it crosses x = 0 or y = 0): there each quadrant of that hemisphere is a chart.
+    chart: u8,
     u: f64,
     v: f64,
+}
+
+/// The chart of direction `d` on a face of `kind` (see [`FacePoint::chart`]).
+fn chart(kind: GridKind, face: u8, d: DVec3) -> u8 {
+    match kind {
+        GridKind::Octahedral if d.z < 0.0 => 1 + u8::from(d.x < 0.0) + 2 * u8::from(d.y < 0.0),
+        _ => face,
+    }
 }
 
 /// The runs (texel, x₀, x₁) of one band's centre line, built left to right.
@@ -199,7 +222,7 @@ impl CentreLine<'_> {
         let d = DVec3::new(self.sin_theta * cp, self.sin_theta * sp, self.cos_theta);
         let (face, uv) = self.grid.face_uv(d);
         let n = f64::from(self.n);
-        FacePoint { face, u: uv.x * n, v: uv.y * n }
+        FacePoint { face, chart: chart(self.grid.kind(), face, d), u: uv.x * n, v: uv.y * n }
     }
 
     /// The point at native column `x` (φ = (½ − x/w)·2π, the lat-long convention).
@@ -226,17 +249,17 @@ impl CentreLine<'_> {
         depth: u32,
         runs: &mut RunBuilder,
     ) {
-        if a.face != b.face {
+        if a.chart != b.chart {
             if depth >= 4 || xb - xa < 1e-9 {
                 return runs.change(self.texel(b), 0.5 * (xa + xb));
             }
-            // Bisect for the seam, to 2⁻⁴⁰ of the interval (so that a seam along a meridian is found at the same
+            // Bisect for the seam (of faces or charts), to 2⁻⁴⁰ of the interval (so that a seam along a meridian is found at the same
             // column, to 1e-12 pixel, in every band, and their bands merge).
             let (mut lo, mut hi) = ((xa, a), (xb, b));
             for _ in 0..40 {
                 let mid = 0.5 * (lo.0 + hi.0);
                 let p = self.point(mid);
-                if p.face == a.face {
+                if p.chart == a.chart {
                     lo = (mid, p);
                 } else {
                     hi = (mid, p);
@@ -275,6 +298,7 @@ impl CentreLine<'_> {
                     let m = 0.5 * (t + next);
                     let p = FacePoint {
                         face: a.face,
+                        chart: a.chart,
                         u: a.u + m * (b.u - a.u),
                         v: a.v + m * (b.v - a.v),
                     };
@@ -322,15 +346,13 @@ struct Group {
 const MERGE_TOLERANCE: f64 = 1e-9;
 
 impl LatLongArea {
-    /// `None` if the map is not lat-long, its orientation is not a rotation about z, or the grid is not one of
-    /// the six-face grids (the octahedral square's and HEALPix's texel edges are neither circles of latitude nor
-    /// great circles, which the bands are cut for).
+    /// `None` if the map is not lat-long or its orientation is not a rotation about z.
     pub(super) fn new(grid: &Grid, env: &EnvMap) -> Option<LatLongArea> {
-        if env.layout() != EnvLayout::LatLong || !GridKind::ALL.contains(&grid.kind()) {
+        if env.layout() != EnvLayout::LatLong {
             return None;
         }
         let beta = z_rotation(env)?;
-        let (w, h, pixels) = reduce(env, grid.n());
+        let (w, h, pixels) = reduce(env, six_face_n(grid));
         // Bands: the map's rows, cut at the grid's boundaries of constant latitude, each in sub_bands parts.
         let cuts = latitude_boundaries(grid);
         let row_height = PI / h as f64;

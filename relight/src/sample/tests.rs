@@ -31,7 +31,7 @@ fn constant_environment_is_exact_in_every_mode() {
         };
         let env =
             EnvMap::from_fn(layout, w, h, Orientation::IDENTITY, |_| [3.0, 0.5, 7.0]).unwrap();
-        for kind in GridKind::ALL {
+        for kind in GridKind::EVERY {
             // N = 16 is finer than the 64×32 map: some texels hold no pixel centre and are point-sampled.
             for n in [2, 5, 16] {
                 let grid = Grid::new(kind, n).unwrap();
@@ -58,8 +58,16 @@ fn constant_environment_is_exact_in_every_mode() {
 #[test]
 fn area_agrees_with_fine_supersampling_on_a_smooth_map() {
     let env = EnvMap::from_fn(EnvLayout::LatLong, 512, 256, Orientation::IDENTITY, smooth).unwrap();
-    for kind in GridKind::ALL {
-        let grid = Grid::new(kind, 8).unwrap();
+    // Grids of 256–768 texels: the map is reduced to about 8 pixels across a texel, so much larger texels
+    // (the octahedral square at S = 8 has 64) see a coarser map, whose box integral is further from the
+    // supersampled point values (1.1e-3 there).
+    for (kind, n) in [
+        (GridKind::Isocube, 8),
+        (GridKind::Cubemap, 8),
+        (GridKind::Octahedral, 16),
+        (GridKind::Healpix, 8),
+    ] {
+        let grid = Grid::new(kind, n).unwrap();
         let area = GridSampler::new(grid, &env, Sampling::Area).unwrap();
         assert!(area.is_exact_area());
         let fine = GridSampler::new(grid, &env, Sampling::Supersample { per_side: 16 }).unwrap();
@@ -100,7 +108,7 @@ fn area_sampling_keeps_a_small_sun_that_point_sampling_can_miss() {
         })
         .sum();
     assert!((power / (1e6 * TAU * (1.0 - radius.cos())) - 1.0).abs() < 0.1);
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         let grid = Grid::new(kind, 16).unwrap();
         let omega = grid.solid_angles();
         let energy = |s: Sampling| -> f64 {
@@ -125,7 +133,7 @@ fn rotation_moves_features_east() {
         [if hit { 100.0 } else { 1.0 }; 3]
     })
     .unwrap();
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         let grid = Grid::new(kind, 8).unwrap();
         for mode in modes() {
             let s = GridSampler::new(grid, &env, mode).unwrap();
@@ -156,7 +164,7 @@ fn rotation_by_one_pixel_is_a_column_shift() {
     }
     let env2 =
         EnvMap::from_pixels(EnvLayout::LatLong, w, h, shifted, Orientation::IDENTITY).unwrap();
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         let grid = Grid::new(kind, 4).unwrap();
         let a =
             GridSampler::new(grid, &env, Sampling::Area).unwrap().sample(TAU / w as f64).unwrap();
@@ -251,7 +259,7 @@ fn sampling_names_parse() {
 fn area_regions_match_texel_solid_angles() {
     let env =
         EnvMap::from_fn(EnvLayout::LatLong, 1024, 512, Orientation::IDENTITY, smooth).unwrap();
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         for n in [4, 8, 32] {
             let grid = Grid::new(kind, n).unwrap();
             let sampler = GridSampler::new(grid, &env, Sampling::Area).unwrap();
@@ -264,11 +272,13 @@ fn area_regions_match_texel_solid_angles() {
             let mean = errors.iter().sum::<f64>() / errors.len() as f64;
             // Measured (1024×512, N = 4, 8, 32): isocube mean 5e-7–1.6e-5, worst 2.9e-5–1.0e-4 (its boundaries
             // are circles of latitude, meridians and steep curves); cube map (4 sub-bands per row) mean
-            // 4.3e-4–5.7e-4, worst 1.4e-3–5.4e-3 (shallow great circles, placed within ⅛ pixel).
+            // 4.3e-4–5.7e-4, worst 1.4e-3–5.4e-3 (shallow great circles, placed within ⅛ pixel); octahedral
+            // square mean 2.8e-5–8.9e-5, worst 8.6e-5–1.8e-4; HEALPix mean 5.1e-5–2.6e-4, worst 1.1e-4–9.5e-4.
             let (worst_bound, mean_bound) = match kind {
                 GridKind::Isocube => (5e-4, 5e-5),
                 GridKind::Cubemap => (1e-2, 1e-3),
-                GridKind::Octahedral | GridKind::Healpix => unreachable!("not in GridKind::ALL"),
+                GridKind::Octahedral => (1e-3, 3e-4),
+                GridKind::Healpix => (3e-3, 1e-3),
             };
             assert!(
                 worst < worst_bound && mean < mean_bound,
@@ -282,7 +292,7 @@ fn area_regions_match_texel_solid_angles() {
 #[test]
 fn area_sampling_does_not_depend_on_the_thread_count() {
     let env = EnvMap::from_fn(EnvLayout::LatLong, 256, 128, Orientation::IDENTITY, smooth).unwrap();
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         let s = GridSampler::new(Grid::new(kind, 8).unwrap(), &env, Sampling::Area).unwrap();
         let runs: Vec<Vec<[f64; 3]>> = [1, 2, 3]
             .iter()
@@ -378,7 +388,7 @@ fn a_map_much_coarser_than_the_grid_keeps_its_power() {
     // 16×8 pixels against N = 128: a pixel spans about 32 texel edges along a row, beyond the stack buffer of
     // crossings.
     let env = EnvMap::from_fn(EnvLayout::LatLong, 16, 8, Orientation::IDENTITY, smooth).unwrap();
-    for kind in GridKind::ALL {
+    for kind in GridKind::EVERY {
         let grid = Grid::new(kind, 128).unwrap();
         let sampler = GridSampler::new(grid, &env, Sampling::Area).unwrap();
         let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
