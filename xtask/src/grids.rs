@@ -1,10 +1,10 @@
 //! `cargo xtask grids`: other equal-area grids (issue 17). Haar lightmaps of TEAPOT and BUNNY on every grid of
 //! [`SETTINGS`] (the isocube and the cube map from the quick run's cached captures, the equal-area octahedral
-//! square from new captures at its texel centres), relit by the `Relighter` (area-weighted selection) at each
-//! budget M′ of [`BUDGETS`] under the shipped maps, compared (eq. 16) with the quick run's importance-sampled
-//! dense control and timed (median frame time: projection, selection and render). Every grid is run twice: with
-//! the run's `Sampling::Area` (the exact area integral on the isocube and the cube map, 8 × 8 supersampling on
-//! the other grids) and with 8 × 8 supersampling on every grid, so the comparison is like for like.
+//! square and HEALPix from new captures at their texel centres), relit by the `Relighter` (area-weighted
+//! selection) at each budget M′ of [`BUDGETS`] under the shipped maps, compared (eq. 16) with the quick run's
+//! importance-sampled dense control and timed (median frame time: projection, selection and render). Every grid
+//! is run twice: with the run's `Sampling::Area` (the exact area integral, on every grid) and with 8 × 8
+//! supersampling on every grid, so that a finding holds for two integrators, not one.
 //!
 //! It reuses the quick run's cached datasets (`target/paper/data`) and caches its own captures and lightmaps in
 //! the output folder (`data/`, `lmap/`), so a second run only measures. Writes `target/grids/report.md`,
@@ -58,6 +58,19 @@ const TIME_BUDGETS_MS: [f64; 6] = [1.0, 2.0, 5.0, 10.0, 20.0, 50.0];
 /// Whether the grid's texels all have the same solid angle (every grid but the cube map).
 pub(crate) fn is_equal_area(kind: GridKind) -> bool {
     kind != GridKind::Cubemap
+}
+
+/// The settings of [`SETTINGS`] in words: `isocube N = 32 (M = 6,144; TEAPOT, BUNNY), …`.
+fn settings_text() -> String {
+    SETTINGS
+        .iter()
+        .map(|&(kind, n, scenes)| {
+            let m = Grid::new(kind, n).map_or(0, |g| g.texel_count());
+            let scenes: Vec<String> = scenes.iter().map(|s| s.to_uppercase()).collect();
+            format!("{kind} N = {n} (M = {m}; {})", scenes.join(", "))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The two samplings compared: the run's default and supersampling on every grid.
@@ -554,23 +567,25 @@ fn write_report(
     report.paragraph(format!(
         "Issue 17 asks whether equal area is what matters. TEAPOT and BUNNY (128², the quick run's scenes) with \
          Haar lightmaps on each grid: the isocube and the cube map (the quick run's captures, N = 32, and for \
-         TEAPOT N = 64) and the equal-area octahedral square (Clarberg 2008; captured at its texel centres, \
-         S = 64 with M = 4,096 lights, and for TEAPOT S = 128 with M = 16,384). Each set is relit by the engine's \
+         TEAPOT N = 64), the equal-area octahedral square (Clarberg 2008) and HEALPix (Górski et al. 2005, \
+         nested), both captured at their texel centres; the settings: {}. Each set is relit by the engine's \
          `Relighter` (area-weighted selection, zero lightmaps skipped) at M′ = {} terms under the shipped maps {} \
          at {} turns each ({}° apart), compared with the quick run's importance-sampled dense control by eq. 16 \
          (the relative squared image error, the mean over the frames) and timed: the median frame time \
          (projection, selection and render) over the same frames after one warm-up frame. Texel counts differ, \
          so compare the curves, not the counts.",
+        settings_text(),
         BUDGETS.map(|c| c.to_string()).join(", "),
         LIGHTINGS.join(" and "),
         o.frames / LIGHTINGS.len().max(1),
         FRAME_STRIDE * 3,
     ));
     report.paragraph(format!(
-        "Sampling: the engine's default `Sampling::Area` integrates the map exactly over each texel on the \
-         isocube and the cube map but falls back to {s}×{s} supersampling on the octahedral square, so the \
-         default comparison is not like for like. Every grid is therefore also run with {s}×{s} supersampling \
-         (the right-hand panels and columns), the same sampling on every grid.",
+        "Sampling: the engine's default `Sampling::Area` integrates the map over each texel's region on every \
+         grid (boundaries of constant latitude exactly, the others where they cross each sub-band of a map row). \
+         Every grid is also run with {s}×{s} supersampling (the right-hand panels and columns), the same \
+         sampling on every grid by another integrator, so a finding that holds under both does not depend on \
+         how the lighting is integrated.",
         s = AREA_FALLBACK_PER_SIDE
     ));
     let mut findings = Section::new("Findings");
