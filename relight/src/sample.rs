@@ -109,7 +109,6 @@ impl FromStr for Sampling {
 pub struct GridSampler {
     grid: Grid,
     sampling: Sampling,
-    env: EnvMap,
     method: Method,
 }
 
@@ -118,21 +117,25 @@ impl fmt::Debug for GridSampler {
         f.debug_struct("GridSampler")
             .field("grid", &self.grid)
             .field("sampling", &self.sampling)
-            .field("env", &self.env)
+            .field("keeps_map", &self.env().is_some())
             .field("exact_area", &self.is_exact_area())
             .finish()
     }
 }
 
+/// How a sampler samples, with what it keeps of the map: the lat-long tables hold what they need of it (copied
+/// and arranged once at setup), so only the generic lookups, and the area tables of a map too coarse for some
+/// texels (point-sampled), keep the map itself.
 #[derive(Clone)]
 enum Method {
-    Directions(Directions),
+    Directions(Directions, EnvMap),
     Bilinear(Box<LatLongBilinear>),
-    LatLong(Box<LatLongArea>),
+    LatLong(Box<LatLongArea>, Option<EnvMap>),
 }
 
 impl GridSampler {
-    /// Prepares sampling `env` onto `grid` with `sampling` (the map is cloned).
+    /// Prepares sampling `env` onto `grid` with `sampling` (what the sampler needs of the map is copied: its
+    /// tables for lat-long maps, else the map).
     ///
     /// # Errors
     /// [`Error::Argument`] for a supersampling rate outside 1..=64; [`Error::Resolution`] if the refined grid
@@ -142,18 +145,21 @@ impl GridSampler {
             let dirs = Directions::new(&grid, per_side)?;
             Ok(match LatLongBilinear::new(&dirs, env) {
                 Some(table) => Method::Bilinear(Box::new(table)),
-                None => Method::Directions(dirs),
+                None => Method::Directions(dirs, env.clone()),
             })
         };
         let method = match sampling {
             Sampling::Point => directions(1)?,
             Sampling::Supersample { per_side } => directions(per_side)?,
             Sampling::Area => match LatLongArea::new(&grid, env) {
-                Some(table) => Method::LatLong(Box::new(table)),
+                Some(table) => {
+                    let keep = (!table.point_texels.is_empty()).then(|| env.clone());
+                    Method::LatLong(Box::new(table), keep)
+                }
                 None => directions(AREA_FALLBACK_PER_SIDE)?,
             },
         };
-        Ok(GridSampler { grid, sampling, env: env.clone(), method })
+        Ok(GridSampler { grid, sampling, method })
     }
 
     /// The grid.
@@ -166,21 +172,28 @@ impl GridSampler {
         self.sampling
     }
 
-    /// The environment map.
-    pub fn env(&self) -> &EnvMap {
-        &self.env
+    /// The environment map, where the sampler keeps it: for the generic lookups (maps other than lat-long,
+    /// orientations other than a turn about z, supersampling without the lat-long table) and for area sampling of
+    /// a map so coarse that some texels hold no pixel. `None` where its tables hold all it needs (a 2048×1024 RGB
+    /// f32 map is 25 MB, whose copy was a fifth of a new map's setup).
+    pub fn env(&self) -> Option<&EnvMap> {
+        match &self.method {
+            Method::Directions(_, env) => Some(env),
+            Method::LatLong(_, env) => env.as_ref(),
+            Method::Bilinear(_) => None,
+        }
     }
 
     /// Whether the exact lat-long area integration is in use (see [`Sampling::Area`]).
     pub fn is_exact_area(&self) -> bool {
-        matches!(self.method, Method::LatLong(_))
+        matches!(self.method, Method::LatLong(..))
     }
 
     /// What a frame of the exact lat-long area integration touches (`None` for the other methods): its cost
     /// model, for benchmarks and capacity planning.
     pub fn area_cost(&self) -> Option<AreaCost> {
         match &self.method {
-            Method::LatLong(table) => Some(table.cost()),
+            Method::LatLong(table, _) => Some(table.cost()),
             _ => None,
         }
     }
@@ -195,11 +208,10 @@ impl GridSampler {
     pub fn sample_into(&self, rotation: f64, out: &mut [[f64; 3]]) -> Result<()> {
         check_out(&self.grid, rotation, out)?;
         match &self.method {
-            Method::LatLong(table) => table.sample(&self.env, rotation, out),
+            Method::LatLong(table, env) => table.sample(env.as_ref(), rotation, out),
             Method::Bilinear(table) => table.sample(rotation, out),
-            Method::Directions(dirs) => {
+            Method::Directions(dirs, env) => {
                 let (s, c) = (-rotation).sin_cos();
-                let env = &self.env;
                 dirs.sample(out, &|d| env.radiance(rotate_z(d, s, c).to_array()).map(f64::from));
             }
         }

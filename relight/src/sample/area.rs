@@ -503,7 +503,9 @@ impl LatLongArea {
         }
     }
 
-    pub(super) fn sample(&self, env: &EnvMap, rotation: f64, out: &mut [[f64; 3]]) {
+    /// The texels' radiance at `rotation` into `out`; `env` is the map, needed (and `Some`) only when some texels
+    /// hold no pixel and are point-sampled.
+    pub(super) fn sample(&self, env: Option<&EnvMap>, rotation: f64, out: &mut [[f64; 3]]) {
         let w = self.w;
         let wf = w as f64;
         let turns = (rotation + self.beta) / TAU;
@@ -552,10 +554,13 @@ impl LatLongArea {
         for ((o, p), &inv) in out.iter_mut().zip(&other).zip(&self.inv_area) {
             *o = std::array::from_fn(|c| (o[c] + p[c]) * inv);
         }
+        debug_assert!(env.is_some() || self.point_texels.is_empty(), "point texels need the map");
         let (sr, cr) = (-rotation).sin_cos();
-        for &(t, d) in &self.point_texels {
-            let r = rotate_z(d, sr, cr);
-            out[t as usize] = env.radiance(r.to_array()).map(f64::from);
+        if let Some(env) = env {
+            for &(t, d) in &self.point_texels {
+                let r = rotate_z(d, sr, cr);
+                out[t as usize] = env.radiance(r.to_array()).map(f64::from);
+            }
         }
     }
 }

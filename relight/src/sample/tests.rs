@@ -263,7 +263,7 @@ fn area_regions_match_texel_solid_angles() {
         for n in [4, 8, 32] {
             let grid = Grid::new(kind, n).unwrap();
             let sampler = GridSampler::new(grid, &env, Sampling::Area).unwrap();
-            let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
+            let Method::LatLong(table, _) = &sampler.method else { panic!("not exact") };
             let omega = grid.solid_angles();
             let errors: Vec<f64> = (0..grid.texel_count())
                 .map(|t| (1.0 / table.inv_area[t] / omega[t] - 1.0).abs())
@@ -285,6 +285,8 @@ fn area_regions_match_texel_solid_angles() {
                 "{grid}: region/texel area − 1: worst {worst:e}, mean {mean:e}"
             );
             assert!(table.point_texels.is_empty());
+            // Its tables hold all it needs of the map: the map is not kept.
+            assert!(sampler.env().is_none(), "{grid}");
         }
     }
 }
@@ -344,7 +346,7 @@ proptest::proptest! {
         let env = EnvMap::from_pixels(EnvLayout::LatLong, w, h, pixels, Orientation::IDENTITY).unwrap();
         let grid = Grid::new(if cube { GridKind::Cubemap } else { GridKind::Isocube }, n).unwrap();
         let sampler = GridSampler::new(grid, &env, Sampling::Area).unwrap();
-        let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
+        let Method::LatLong(table, _) = &sampler.method else { panic!("not exact") };
         let radiance = sampler.sample(rotation).unwrap();
         let mut power = [0.0f64; 3];
         for (t, l) in radiance.iter().enumerate() {
@@ -373,7 +375,7 @@ fn isocube_equatorial_texels_cost_one_lookup_per_frame() {
         EnvMap::from_fn(EnvLayout::LatLong, 1024, 512, Orientation::IDENTITY, smooth).unwrap();
     for n in [8, 32] {
         let sampler = GridSampler::new(Grid::isocube(n).unwrap(), &env, Sampling::Area).unwrap();
-        let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
+        let Method::LatLong(table, _) = &sampler.method else { panic!("not exact") };
         let runs = table.runs_per_texel();
         let equator = 4 * (n * n) as usize;
         assert!(runs[..equator].iter().all(|&r| r == 1), "N = {n}: {:?}", &runs[..8]);
@@ -391,7 +393,9 @@ fn a_map_much_coarser_than_the_grid_keeps_its_power() {
     for kind in GridKind::EVERY {
         let grid = Grid::new(kind, 128).unwrap();
         let sampler = GridSampler::new(grid, &env, Sampling::Area).unwrap();
-        let Method::LatLong(table) = &sampler.method else { panic!("not exact") };
+        let Method::LatLong(table, _) = &sampler.method else { panic!("not exact") };
+        // Texels without a pixel are point-sampled from the map, which the sampler then keeps.
+        assert_eq!(sampler.env().is_some(), !table.point_texels.is_empty(), "{kind}");
         let radiance = sampler.sample(0.3).unwrap();
         let mut power = [0.0f64; 3];
         for (l, &inv) in radiance.iter().zip(&table.inv_area) {
