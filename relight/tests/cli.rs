@@ -197,132 +197,76 @@ fn build_render_and_brute_agree_with_all_terms_on_both_grids() {
     }
 }
 
-/// The octahedral square through the command: an `.iai` whose lights are its S = 8 texel centres (explicit
-/// directions) builds with `--basis octahaar --n 8`, renders with all 64 terms as brute force to rounding (by
-/// `--compare-brute` and by `brute --like`), plays as a sequence, and `info` names the basis; an isocube `.iai`
-/// resamples onto the square as any explicit capture does.
+/// The fine grids through the command: an `.iai` whose lights are a grid's texel centres (explicit directions)
+/// builds with `--basis BASIS --n N`, renders with all M terms as brute force to rounding (by `--compare-brute`
+/// and by `brute --like`), plays as a sequence, and `info` names the basis; an isocube `.iai` resamples onto the
+/// grid as any explicit capture does, and an `--n` the grid does not have is refused.
 #[test]
-fn octahaar_builds_renders_and_equals_brute_force_with_all_terms() {
-    let dir = workspace();
-    let d = dir.path();
-    let grid = relight::Grid::octahedral(8).unwrap();
-    write_iai(&d.join("octa.iai"), relight::SphereGrid::direction_source(&grid));
-    let build = ["build", "octa.iai", "--basis", "octahaar", "--n", "8", "--precision", "f32"];
-    succeeds(d, &[&build[..], &["-o", "octa.lmap", "-q"]].concat());
-    assert_eq!(
-        LmapReader::open(d.join("octa.lmap")).unwrap().header().basis,
-        Basis::OctaHaar { n: 8 }
-    );
-    let out = relight(
-        d,
-        &["render", "octa.lmap", "--env", "sky.exr", "--coeffs", "64", "--rotate", "30"]
-            .into_iter()
-            .chain(["--compare-brute", "octa.iai", "-o", "all.exr"])
-            .collect::<Vec<_>>(),
-    );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let error: f64 = stderr
-        .split("relative L2 error against brute force over ")
-        .nth(1)
-        .and_then(|s| s.split(": ").nth(1))
-        .and_then(|s| s.split_whitespace().next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("no error printed: {stderr}"));
-    assert!(error < 1e-5, "{error}");
-    succeeds(
-        d,
-        &["brute", "octa.iai", "--env", "sky.exr", "--rotate", "30", "--like", "octa.lmap"]
-            .into_iter()
-            .chain(["-o", "brute.exr", "-q"])
-            .collect::<Vec<_>>(),
-    );
-    let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("brute.exr")));
-    assert!(relative_l2(all.pixels(), brute.pixels()) < 1e-5);
-    succeeds(
-        d,
-        &["brute", "octa.iai", "--env", "sky.exr", "--rotate", "30", "--basis", "octahaar"]
-            .into_iter()
-            .chain(["--n", "8", "-o", "n8.exr", "-q"])
-            .collect::<Vec<_>>(),
-    );
-    assert_eq!(read_rgb(&d.join("n8.exr")).pixels(), brute.pixels());
-    let frames = ["sequence", "octa.lmap", "--env", "sky.exr", "--frames", "2", "--step-deg", "90"];
-    succeeds(d, &[&frames[..], &["-o", "frames", "-q"]].concat());
-    assert_eq!(std::fs::read_dir(d.join("frames")).unwrap().count(), 2);
-    let info = succeeds(d, &["info", "octa.lmap"]);
-    assert!(info.contains("Haar wavelets on the octahedral square, N = 8 (M = 64)"), "{info}");
-    // Any .iai resamples onto the square: the isocube scene's 96 lights onto 64 texels.
-    succeeds(d, &["build", "scene.iai", "--basis", "octahaar", "--n", "8", "-o", "iso.lmap", "-q"]);
-    assert_eq!(LmapReader::open(d.join("iso.lmap")).unwrap().lightmap_count(), 64);
-    fails(d, &["build", "octa.iai", "--basis", "octahaar", "--n", "6", "-o", "x.lmap"], &["6"]);
+fn fine_grids_build_render_and_equal_brute_force_with_all_terms() {
+    let octahedral = relight::Grid::octahedral(8).unwrap();
+    let octahedral_info = "Haar wavelets on the octahedral square, N = 8 (M = 64)";
+    check_fine_grid("octahaar", &octahedral, octahedral_info, "6");
+    let healpix = relight::Grid::healpix(2).unwrap();
+    let healpix_info = "Haar wavelets on the HEALPix base pixels, Nside = 2 (M = 48)";
+    check_fine_grid("healpixhaar", &healpix, healpix_info, "3");
 }
 
-/// HEALPix through the command: an `.iai` whose lights are its Nside = 2 texel centres (explicit directions)
-/// builds with `--basis healpixhaar --n 2`, renders with all 48 terms as brute force to rounding (by
-/// `--compare-brute` and by `brute --like`), plays as a sequence, and `info` names the basis; an isocube `.iai`
-/// resamples onto it, and an Nside that is not a power of two is refused.
-#[test]
-fn healpixhaar_builds_renders_and_equals_brute_force_with_all_terms() {
+/// One grid of [`fine_grids_build_render_and_equal_brute_force_with_all_terms`]: `basis` is its `--basis` name,
+/// `info` the line `relight info` prints for it and `bad_n` an `--n` it refuses; every message names `basis`.
+fn check_fine_grid(basis: &str, grid: &relight::Grid, info: &str, bad_n: &str) {
+    use relight::SphereGrid;
     let dir = workspace();
     let d = dir.path();
-    let grid = relight::Grid::healpix(2).unwrap();
-    write_iai(&d.join("hpx.iai"), relight::SphereGrid::direction_source(&grid));
-    let build = ["build", "hpx.iai", "--basis", "healpixhaar", "--n", "2", "--precision", "f32"];
-    succeeds(d, &[&build[..], &["-o", "hpx.lmap", "-q"]].concat());
-    assert_eq!(
-        LmapReader::open(d.join("hpx.lmap")).unwrap().header().basis,
-        Basis::HealpixHaar { nside: 2 }
-    );
+    write_iai(&d.join("grid.iai"), grid.direction_source());
+    let (n, m) = (grid.n().to_string(), grid.texel_count().to_string());
+    let build = ["build", "grid.iai", "--basis", basis, "--n", &n, "--precision", "f32"];
+    succeeds(d, &[&build[..], &["-o", "grid.lmap", "-q"]].concat());
+    let lmap = LmapReader::open(d.join("grid.lmap")).unwrap();
+    assert_eq!(lmap.header().basis, grid.basis(), "{basis}");
     let out = relight(
         d,
-        &["render", "hpx.lmap", "--env", "sky.exr", "--coeffs", "48", "--rotate", "30"]
+        &["render", "grid.lmap", "--env", "sky.exr", "--coeffs", &m, "--rotate", "30"]
             .into_iter()
-            .chain(["--compare-brute", "hpx.iai", "-o", "all.exr"])
+            .chain(["--compare-brute", "grid.iai", "-o", "all.exr"])
             .collect::<Vec<_>>(),
     );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    assert!(out.status.success(), "{basis}: {stderr}");
     let error: f64 = stderr
         .split("relative L2 error against brute force over ")
         .nth(1)
         .and_then(|s| s.split(": ").nth(1))
         .and_then(|s| s.split_whitespace().next())
         .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("no error printed: {stderr}"));
-    assert!(error < 1e-5, "{error}");
+        .unwrap_or_else(|| panic!("{basis}: no error printed: {stderr}"));
+    assert!(error < 1e-5, "{basis}: {error}");
     succeeds(
         d,
-        &["brute", "hpx.iai", "--env", "sky.exr", "--rotate", "30", "--like", "hpx.lmap"]
+        &["brute", "grid.iai", "--env", "sky.exr", "--rotate", "30", "--like", "grid.lmap"]
             .into_iter()
             .chain(["-o", "brute.exr", "-q"])
             .collect::<Vec<_>>(),
     );
     let (all, brute) = (read_rgb(&d.join("all.exr")), read_rgb(&d.join("brute.exr")));
-    assert!(relative_l2(all.pixels(), brute.pixels()) < 1e-5);
+    assert!(relative_l2(all.pixels(), brute.pixels()) < 1e-5, "{basis}");
     succeeds(
         d,
-        &["brute", "hpx.iai", "--env", "sky.exr", "--rotate", "30", "--basis", "healpixhaar"]
+        &["brute", "grid.iai", "--env", "sky.exr", "--rotate", "30", "--basis", basis]
             .into_iter()
-            .chain(["--n", "2", "-o", "n2.exr", "-q"])
+            .chain(["--n", &n, "-o", "by-n.exr", "-q"])
             .collect::<Vec<_>>(),
     );
-    assert_eq!(read_rgb(&d.join("n2.exr")).pixels(), brute.pixels());
-    let frames = ["sequence", "hpx.lmap", "--env", "sky.exr", "--frames", "2", "--step-deg", "90"];
+    assert_eq!(read_rgb(&d.join("by-n.exr")).pixels(), brute.pixels(), "{basis}");
+    let frames = ["sequence", "grid.lmap", "--env", "sky.exr", "--frames", "2", "--step-deg", "90"];
     succeeds(d, &[&frames[..], &["-o", "frames", "-q"]].concat());
-    assert_eq!(std::fs::read_dir(d.join("frames")).unwrap().count(), 2);
-    let info = succeeds(d, &["info", "hpx.lmap"]);
-    assert!(
-        info.contains("Haar wavelets on the HEALPix base pixels, Nside = 2 (M = 48)"),
-        "{info}"
-    );
-    // Any .iai resamples onto HEALPix: the isocube scene's 96 lights onto 48 texels.
-    succeeds(
-        d,
-        &["build", "scene.iai", "--basis", "healpixhaar", "--n", "2", "-o", "iso.lmap", "-q"],
-    );
-    assert_eq!(LmapReader::open(d.join("iso.lmap")).unwrap().lightmap_count(), 48);
-    fails(d, &["build", "hpx.iai", "--basis", "healpixhaar", "--n", "3", "-o", "x.lmap"], &["3"]);
+    assert_eq!(std::fs::read_dir(d.join("frames")).unwrap().count(), 2, "{basis}");
+    let printed = succeeds(d, &["info", "grid.lmap"]);
+    assert!(printed.contains(info), "{basis}: {printed}");
+    // Any .iai resamples onto the grid: the isocube scene's 96 lights onto its M texels.
+    succeeds(d, &["build", "scene.iai", "--basis", basis, "--n", &n, "-o", "iso.lmap", "-q"]);
+    let count = LmapReader::open(d.join("iso.lmap")).unwrap().lightmap_count();
+    assert_eq!(count, grid.texel_count(), "{basis}");
+    fails(d, &["build", "grid.iai", "--basis", basis, "--n", bad_n, "-o", "x.lmap"], &[bad_n]);
 }
 
 /// Reads an environment map file as the command does by default (negative samples clamped, layout from the
