@@ -202,6 +202,15 @@ pub(crate) fn each_cluster_tile<T: Send>(
     )
 }
 
+/// The Gram matrix AᵀA (`cols` × `cols`, f64) of the `rows` × `cols` matrix A with entries `a(i, j)` (widened
+/// to f64 before the product, which is sequential so its sums have a fixed order).
+fn gram(rows: usize, cols: usize, a: impl Fn(usize, usize) -> f64) -> Mat<f64> {
+    let a = Mat::<f64>::from_fn(rows, cols, a);
+    let mut g = Mat::<f64>::zeros(cols, cols);
+    matmul(g.as_mut(), Accum::Replace, a.transpose(), a.as_ref(), 1.0, Par::Seq);
+    g
+}
+
 fn exact(
     src: &dyn TileSource,
     clusters: &RowClusters<'_>,
@@ -210,12 +219,7 @@ fn exact(
 ) -> Result<Vec<Factor>> {
     let m = src.columns();
     let mut grams: Vec<Mat<f64>> = (0..clusters.count).map(|_| Mat::<f64>::zeros(m, m)).collect();
-    let work = |_: usize, tile: &[f32], rows: usize| {
-        let t = Mat::<f64>::from_fn(rows, m, |i, j| tile[i * m + j] as f64);
-        let mut g = Mat::<f64>::zeros(m, m);
-        matmul(g.as_mut(), Accum::Replace, t.transpose(), t.as_ref(), 1.0, Par::Seq);
-        g
-    };
+    let work = |_: usize, tile: &[f32], rows: usize| gram(rows, m, |i, j| tile[i * m + j] as f64);
     each_cluster_tile(src, clusters, &work, &mut |c, g| grams[c] += g, advance)?;
     grams
         .iter()
@@ -278,9 +282,7 @@ fn randomized(
             let t = MatRef::from_row_major_slice(tile, rows, m);
             let mut z = Mat::<f32>::zeros(rows, l);
             matmul(z.as_mut(), Accum::Replace, t, q32[cluster].as_ref(), 1.0, Par::Seq);
-            let z64 = Mat::<f64>::from_fn(rows, l, |i, j| z[(i, j)] as f64);
-            let mut c = Mat::<f64>::zeros(l, l);
-            matmul(c.as_mut(), Accum::Replace, z64.transpose(), z64.as_ref(), 1.0, Par::Seq);
+            let c = gram(rows, l, |i, j| z[(i, j)] as f64);
             let y = (!last).then(|| {
                 let mut y = Mat::<f32>::zeros(m, l);
                 matmul(y.as_mut(), Accum::Replace, t.transpose(), z.as_ref(), 1.0, Par::Seq);
