@@ -9,7 +9,38 @@ use iai_io::{
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
+use crate::pca::TileSource;
 use crate::terms::Term;
+
+/// A dense row-major R × M matrix (R = `rows`, M = `m`) served in tiles of `tile_rows` rows: the PCA and
+/// clustered-PCA tests' transport.
+pub(crate) struct DenseTiles {
+    pub values: Vec<f32>,
+    pub rows: usize,
+    pub m: usize,
+    pub tile_rows: usize,
+}
+
+impl TileSource for DenseTiles {
+    fn columns(&self) -> usize {
+        self.m
+    }
+
+    fn tiles(&self) -> usize {
+        self.rows.div_ceil(self.tile_rows)
+    }
+
+    fn first_row(&self, t: usize) -> usize {
+        t * self.tile_rows
+    }
+
+    fn read(&self, t: usize, buf: &mut Vec<f32>) -> crate::Result<usize> {
+        let r = t * self.tile_rows..((t + 1) * self.tile_rows).min(self.rows);
+        buf.clear();
+        buf.extend_from_slice(&self.values[r.start * self.m..r.end * self.m]);
+        Ok(r.len())
+    }
+}
 
 /// A seeded generator.
 pub(crate) fn rng(seed: u64) -> Pcg64 {

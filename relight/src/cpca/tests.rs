@@ -6,36 +6,7 @@ use proptest::prelude::*;
 use rand::RngExt;
 
 use super::*;
-use crate::testutil::rng;
-
-/// A dense row-major matrix of `pixels × channels` rows and M columns, served in tiles of `tile_rows` rows.
-struct Dense {
-    values: Vec<f32>,
-    rows: usize,
-    m: usize,
-    tile_rows: usize,
-}
-
-impl TileSource for Dense {
-    fn columns(&self) -> usize {
-        self.m
-    }
-
-    fn tiles(&self) -> usize {
-        self.rows.div_ceil(self.tile_rows)
-    }
-
-    fn first_row(&self, t: usize) -> usize {
-        t * self.tile_rows
-    }
-
-    fn read(&self, t: usize, buf: &mut Vec<f32>) -> crate::Result<usize> {
-        let r = t * self.tile_rows..((t + 1) * self.tile_rows).min(self.rows);
-        buf.clear();
-        buf.extend_from_slice(&self.values[r.start * self.m..r.end * self.m]);
-        Ok(r.len())
-    }
-}
+use crate::testutil::{DenseTiles, rng};
 
 /// Pixel p (of `pixels`, `channels` rows each) of group p % `groups` is a positive random combination of `dim`
 /// random vectors (entries in [−1, 1), so the groups' subspaces are far apart) of its group, plus `noise`.
@@ -47,7 +18,7 @@ fn subspaces(
     groups: usize,
     dim: usize,
     noise: f64,
-) -> Dense {
+) -> DenseTiles {
     let mut r = rng(seed);
     let bases: Vec<Vec<f64>> =
         (0..groups * dim).map(|_| (0..m).map(|_| r.random_range(-1.0..1.0)).collect()).collect();
@@ -63,11 +34,11 @@ fn subspaces(
             }
         }
     }
-    Dense { values, rows: pixels * channels, m, tile_rows: 5 }
+    DenseTiles { values, rows: pixels * channels, m, tile_rows: 5 }
 }
 
 fn run(
-    src: &Dense,
+    src: &DenseTiles,
     channels: usize,
     clusters: usize,
     rank: usize,
@@ -126,7 +97,7 @@ fn one_cluster_of_factor_clusters_is_the_factorisation_of_its_rows() {
             let values =
                 rows.iter().flat_map(|&p| src.values[p * 24..(p + 1) * 24].to_vec()).collect();
             // The same rows, tiled otherwise: the f32 sums differ by rounding only.
-            let alone = Dense { values, rows: rows.len(), m: 24, tile_rows: 5 };
+            let alone = DenseTiles { values, rows: rows.len(), m: 24, tile_rows: 5 };
             let g = pca::factor(&alone, rank, &options, &mut |_| {}).unwrap();
             for (a, b) in f.report.singular_values.iter().zip(&g.report.singular_values) {
                 assert!(

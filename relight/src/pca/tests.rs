@@ -6,36 +6,7 @@ use proptest::prelude::*;
 use rand::RngExt;
 
 use super::*;
-use crate::testutil::rng;
-
-/// A dense row-major R × M matrix served in tiles of `tile_rows` rows.
-struct Dense {
-    values: Vec<f32>,
-    rows: usize,
-    m: usize,
-    tile_rows: usize,
-}
-
-impl TileSource for Dense {
-    fn columns(&self) -> usize {
-        self.m
-    }
-
-    fn tiles(&self) -> usize {
-        self.rows.div_ceil(self.tile_rows)
-    }
-
-    fn first_row(&self, t: usize) -> usize {
-        t * self.tile_rows
-    }
-
-    fn read(&self, t: usize, buf: &mut Vec<f32>) -> Result<usize> {
-        let r = t * self.tile_rows..((t + 1) * self.tile_rows).min(self.rows);
-        buf.clear();
-        buf.extend_from_slice(&self.values[r.start * self.m..r.end * self.m]);
-        Ok(r.len())
-    }
-}
+use crate::testutil::{DenseTiles, rng};
 
 /// Orthonormal columns (R × n) from a seeded random matrix, in f64.
 fn random_orthonormal(seed: u64, rows: usize, n: usize) -> Mat<f64> {
@@ -45,7 +16,7 @@ fn random_orthonormal(seed: u64, rows: usize, n: usize) -> Mat<f64> {
 }
 
 /// T = U diag(σ) Vᵀ with random orthonormal U (R × n) and V (M × n).
-fn with_spectrum(seed: u64, rows: usize, m: usize, sigma: &[f64], tile_rows: usize) -> Dense {
+fn with_spectrum(seed: u64, rows: usize, m: usize, sigma: &[f64], tile_rows: usize) -> DenseTiles {
     let n = sigma.len();
     let u = random_orthonormal(seed, rows, n);
     let v = random_orthonormal(seed ^ 0x5555, m, n);
@@ -53,11 +24,11 @@ fn with_spectrum(seed: u64, rows: usize, m: usize, sigma: &[f64], tile_rows: usi
     let mut t = Mat::<f64>::zeros(rows, m);
     matmul(t.as_mut(), Accum::Replace, us.as_ref(), v.transpose(), 1.0, Par::Seq);
     let values = (0..rows * m).map(|x| t[(x / m, x % m)] as f32).collect();
-    Dense { values, rows, m, tile_rows }
+    DenseTiles { values, rows, m, tile_rows }
 }
 
 /// ‖T − T V Vᵀ‖_F² for the factor's K light vectors, in f64.
-fn residual(t: &Dense, f: &Factor) -> f64 {
+fn residual(t: &DenseTiles, f: &Factor) -> f64 {
     let (m, k) = (t.m, f.vectors.len() / t.m);
     let mut total = 0.0;
     for row in t.values.chunks_exact(m) {
@@ -71,7 +42,7 @@ fn residual(t: &Dense, f: &Factor) -> f64 {
     total
 }
 
-fn run(t: &Dense, rank: usize, options: &PcaOptions) -> Factor {
+fn run(t: &DenseTiles, rank: usize, options: &PcaOptions) -> Factor {
     factor(t, rank, options, &mut |_| {}).unwrap()
 }
 
