@@ -156,11 +156,11 @@ impl LightingBasis {
 
     /// The `.lmap` basis.
     ///
-    /// # Panics
-    /// For a PCA basis on the octahedral square or HEALPix, which `.lmap` files cannot name (no `.lmap` or build
-    /// makes one).
-    pub fn basis(&self) -> Basis {
-        match *self {
+    /// # Errors
+    /// [`Error::Unsupported`] for a PCA basis on the octahedral square or HEALPix, which `.lmap` files cannot
+    /// name (no `.lmap` or build makes one).
+    pub fn basis(&self) -> Result<Basis> {
+        Ok(match *self {
             LightingBasis::Haar { grid, .. } => grid.basis(),
             LightingBasis::Sh { order, .. } => Basis::Sh { order },
             LightingBasis::Pca { grid, rank, .. } => Basis::Pca {
@@ -168,13 +168,17 @@ impl LightingBasis {
                     Grid::Isocube(_) => PcaGrid::Isocube,
                     Grid::Cubemap(_) => PcaGrid::Cubemap,
                     Grid::Octahedral(_) | Grid::Healpix(_) => {
-                        panic!("PCA on the octahedral square or HEALPix has no .lmap basis")
+                        return Err(Error::Unsupported {
+                            what: format!(
+                                "PCA on {grid}: an .lmap names PCA on the isocube or the cube map"
+                            ),
+                        });
                     }
                 },
                 n: grid.n(),
                 rank,
             },
-        }
+        })
     }
 
     /// The grid the lighting is sampled on.

@@ -557,7 +557,7 @@ fn pca_build(
         write_iai(&iai_path, &Scene { channels, ..Scene::new(grid.direction_source()) }, 31);
     }
     let iai = IaiReader::open(&iai_path).unwrap();
-    let basis = LightingBasis::Pca { grid, rank, weighting }.basis();
+    let basis = LightingBasis::Pca { grid, rank, weighting }.basis().unwrap();
     let options =
         BuildOptions { basis: Some(basis), weighting, block_pixels: 7, ..BuildOptions::default() };
     let report = build_lightmaps(&iai, &lmap_path, &options, &mut NoProgress).unwrap();
@@ -708,7 +708,7 @@ fn cpca_build(
         write_iai(&iai_path, &scene, 17);
     }
     let iai = IaiReader::open(&iai_path).unwrap();
-    let basis = LightingBasis::Pca { grid, rank, weighting }.basis();
+    let basis = LightingBasis::Pca { grid, rank, weighting }.basis().unwrap();
     let options = BuildOptions {
         basis: Some(basis),
         weighting,

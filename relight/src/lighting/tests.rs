@@ -192,7 +192,7 @@ fn bases_come_from_lmap_headers() {
     let b = LightingBasis::from_lmap(&h).unwrap();
     assert_eq!(b, LightingBasis::Sh { order: 3, quadrature: Grid::cubemap(8).unwrap() });
     assert_eq!(b.coefficient_count(), 16);
-    assert_eq!(b.basis(), Basis::Sh { order: 3 });
+    assert_eq!(b.basis().unwrap(), Basis::Sh { order: 3 });
 }
 
 /// A PCA header with light vectors that are an orthonormal rotation of the texel basis: the transform reads
@@ -218,7 +218,7 @@ fn pca_transforms_come_from_lmap_headers_and_reconstruct_with_every_term() {
         h.metadata.insert("weighting".into(), weighting.as_str().into());
         let b = LightingBasis::from_lmap(&h).unwrap();
         assert_eq!(b, LightingBasis::Pca { grid, rank: 6, weighting });
-        assert_eq!((b.basis(), b.grid(), b.coefficient_count()), (basis, grid, 6));
+        assert_eq!((b.basis().unwrap(), b.grid(), b.coefficient_count()), (basis, grid, 6));
         assert!(matches!(LightingTransform::new(&b), Err(Error::Argument { .. })));
         let p = Projector::for_lmap(&h, &env, Sampling::Area).unwrap();
         assert_eq!(p.transform().areas(), &[4.0 * PI; 6]);
@@ -290,4 +290,19 @@ fn mismatches_and_overflow_are_errors() {
     assert!(
         iai_io::EnvMap::from_pixels(EnvLayout::LatLong, 32, 16, px, Orientation::IDENTITY).is_err()
     );
+}
+
+/// PCA names an `.lmap` basis on the isocube and the cube map only: on the octahedral square and HEALPix,
+/// `LightingBasis::basis` is an `Unsupported` error, not a panic.
+#[test]
+fn pca_bases_on_grids_without_an_lmap_kind_are_errors() {
+    let weighting = Weighting::Transport;
+    let on = |grid| LightingBasis::Pca { grid, rank: 4, weighting }.basis();
+    let expected = Basis::Pca { grid: PcaGrid::Cubemap, n: 2, rank: 4 };
+    assert_eq!(on(Grid::cubemap(2).unwrap()).unwrap(), expected);
+    for grid in [Grid::octahedral(4).unwrap(), Grid::healpix(2).unwrap()] {
+        let err = on(grid).unwrap_err();
+        assert!(matches!(err, Error::Unsupported { .. }), "{grid}: {err}");
+        assert!(err.to_string().contains(&grid.to_string()), "{err}");
+    }
 }
