@@ -12,14 +12,13 @@
 
 use std::time::Instant;
 
-use iai_io::{
-    Basis, EnvLayout, EnvMap, IaiReader, LmapReader, Orientation, PcaGrid, PictureOptions,
-    SamplePolicy,
-};
+use iai_io::{Basis, LmapReader};
 use relight::{
-    BruteGrid, BuildOptions, Grid, NoProgress, PcaOptions, Priority, Projector, Relighter,
-    Sampling, SphereGrid, brute_force_env_on, build_lightmaps, metrics,
+    BuildOptions, NoProgress, PcaOptions, Priority, Projector, Relighter, Sampling, SphereGrid,
+    build_lightmaps, metrics,
 };
+
+mod common;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -34,56 +33,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let total = clusters * k;
     budgets.retain(|&t| t <= total as usize);
-    // As `relight render` reads maps: DCT ringing's few negative samples become 0.
-    let options = PictureOptions { negative: SamplePolicy::Clamp, ..PictureOptions::default() };
-    let picture = iai_io::read_picture(&env_path, &options)?;
-    let env = EnvMap::from_image(picture.image, EnvLayout::LatLong, Orientation::IDENTITY)?;
-    let iai = IaiReader::open(&iai_path)?;
-    let grid = Grid::from_direction_source(&iai.header().directions).ok_or("a grid .iai")?;
-    let dir = tempfile::tempdir()?;
-    println!(
-        "{iai_path}: {} covered pixels, {grid} (M = {}), under {env_path}",
-        iai.covered_pixels(),
-        grid.texel_count()
-    );
-    println!("| basis | build s | file MB | terms per frame | eq. 16 error |");
-    println!("|---|---:|---:|---:|---:|");
-    let mut brute: Option<Vec<f32>> = None;
+    let inputs = common::open(&iai_path, &env_path)?;
+    let (iai, env, grid) = (&inputs.iai, &inputs.env, inputs.grid);
+    let mut brute = common::Brute::default();
     let mut error = |lmap: &LmapReader, terms: usize, priority: Priority| -> relight::Result<f64> {
-        if brute.is_none() {
-            let on = BruteGrid::like_lmap(&iai, lmap.header())?;
-            brute = Some(brute_force_env_on(&iai, &env, 0.0, Sampling::Area, &on)?);
-        }
         let mut r = Relighter::builder().terms(terms).select(priority).build(lmap)?;
         let mut out = vec![0.0; r.output_len()];
-        let env_prepared = r.environment(&env)?;
+        let env_prepared = r.environment(env)?;
         if matches!(lmap.header().basis, Basis::Pca { .. }) {
             // The first `terms` components in stored order, projected alone, as the report's rank choice.
             let transform = env_prepared.projector().transform().truncated(terms)?;
-            let projector = Projector::from_transform(transform, &env, Sampling::Area)?;
+            let projector = Projector::from_transform(transform, env, Sampling::Area)?;
             let lighting = projector.project(0.0)?;
             r.renderer().render_into(&lighting.all_terms()[..terms], &mut out)?;
         } else {
             r.relight_into(&env_prepared, 0.0, &mut out)?;
         }
-        metrics::image_error(&out, brute.as_deref().unwrap_or_default())
+        metrics::image_error(&out, brute.frame(&inputs, lmap)?)
     };
-    let pca_grid = match grid {
-        Grid::Isocube(_) => PcaGrid::Isocube,
-        Grid::Cubemap(_) => PcaGrid::Cubemap,
-        Grid::Octahedral(_) | Grid::Healpix(_) => {
-            return Err("PCA on the octahedral square or HEALPix has no .lmap basis".into());
-        }
-    };
+    let pca_grid = common::pca_grid(grid)?;
     for (name, rank, clusters) in
         [(format!("cpca:{clusters}:{k}"), k, clusters as usize), (format!("pca:{total}"), total, 1)]
     {
         let basis = Basis::Pca { grid: pca_grid, n: grid.n(), rank };
-        let path = dir.path().join(format!("{clusters}x{rank}.lmap"));
+        let path = inputs.dir.path().join(format!("{clusters}x{rank}.lmap"));
         let t = Instant::now();
         let pca = PcaOptions { clusters, ..PcaOptions::default() };
         let options = BuildOptions { basis: Some(basis), pca, ..BuildOptions::default() };
-        let report = build_lightmaps(&iai, &path, &options, &mut NoProgress)?;
+        let report = build_lightmaps(iai, &path, &options, &mut NoProgress)?;
         let seconds = t.elapsed().as_secs_f64();
         if let Some(c) = &report.cpca {
             println!(
@@ -100,18 +77,5 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
-    let path = dir.path().join("haar.lmap");
-    let t = Instant::now();
-    let report = build_lightmaps(&iai, &path, &BuildOptions::default(), &mut NoProgress)?;
-    let seconds = t.elapsed().as_secs_f64();
-    let lmap = LmapReader::open(&path)?;
-    for &terms in &budgets {
-        let e = error(&lmap, terms, Priority::Area)?;
-        println!(
-            "| {} | {seconds:.1} | {:.1} | {terms} | {e:.3e} |",
-            grid.kind().basis_name(),
-            report.summary.file_bytes as f64 / 1e6
-        );
-    }
-    Ok(())
+    common::haar_rows(&inputs, &budgets, &mut error)
 }
