@@ -282,16 +282,9 @@ pub(crate) fn control_samples(
     cell_samples: usize,
     progress: &mut dyn Progress,
 ) -> anyhow::Result<(ControlDirections, EnvSamples)> {
-    let partition = Partition::new(base_resolution(dense));
-    let (leaves, rgb, refined) = refine(&partition, importance, lightings, cell_samples, progress)?;
-    let frames = Lightings::new(lightings).frames();
-    weighted(
-        &partition,
-        &leaves,
-        refined,
-        side_samples(cell_samples),
-        EnvSamples::new(leaves.len(), frames, rgb)?,
-    )
+    let refine_radiance =
+        |_: &Partition, _: &[Leaf], rgb| Ok((Lightings::new(lightings).frames(), rgb));
+    control(dense, importance, lightings, cell_samples, progress, refine_radiance)
 }
 
 /// The control refined by `importance` under `refine_by` (every frame the run's control serves), lit by
@@ -307,33 +300,36 @@ pub(crate) fn control_samples_lit_by(
     cell_samples: usize,
     progress: &mut dyn Progress,
 ) -> anyhow::Result<(ControlDirections, EnvSamples)> {
-    let partition = Partition::new(base_resolution(dense));
-    let (leaves, _, refined) = refine(&partition, importance, refine_by, cell_samples, progress)?;
-    let table = Lightings::new(lightings);
-    let frames = table.frames();
-    ensure!(frames > 0, "no frames to sample");
-    let k = side_samples(cell_samples);
-    let mut rgb = vec![0.0f32; leaves.len() * frames * 3];
-    rgb.par_chunks_mut(frames * 3).zip(&leaves).for_each(|(out, &leaf)| {
-        partition.average(leaf, k, &table, out);
-    });
-    weighted(
-        &partition,
-        &leaves,
-        refined,
-        side_samples(cell_samples),
-        EnvSamples::new(leaves.len(), frames, rgb)?,
-    )
+    let lit = |partition: &Partition, leaves: &[Leaf], _| {
+        let table = Lightings::new(lightings);
+        let frames = table.frames();
+        ensure!(frames > 0, "no frames to sample");
+        let k = side_samples(cell_samples);
+        let mut rgb = vec![0.0f32; leaves.len() * frames * 3];
+        rgb.par_chunks_mut(frames * 3).zip(leaves).for_each(|(out, &leaf)| {
+            partition.average(leaf, k, &table, out);
+        });
+        Ok((frames, rgb))
+    };
+    control(dense, importance, refine_by, cell_samples, progress, lit)
 }
 
-/// The weighted directions of `leaves` with their radiance.
-fn weighted(
-    partition: &Partition,
-    leaves: &[Leaf],
-    refined: usize,
-    k: usize,
-    env: EnvSamples,
+/// What both `control_samples*` share: the partition for `dense` refined by `importance` under `refine_by`, and
+/// its leaves' weighted directions with the radiance `radiance(partition, leaves, refine_rgb)` returns as
+/// (frames, `[leaf][frame][rgb]`), where `refine_rgb` is the leaves' radiance under `refine_by`.
+fn control(
+    dense: usize,
+    importance: Option<&Importance>,
+    refine_by: &[(&EnvMap, &Sequence)],
+    cell_samples: usize,
+    progress: &mut dyn Progress,
+    radiance: impl FnOnce(&Partition, &[Leaf], Vec<f32>) -> anyhow::Result<(usize, Vec<f32>)>,
 ) -> anyhow::Result<(ControlDirections, EnvSamples)> {
+    let partition = Partition::new(base_resolution(dense));
+    let (leaves, rgb, refined) = refine(&partition, importance, refine_by, cell_samples, progress)?;
+    let (frames, rgb) = radiance(&partition, &leaves, rgb)?;
+    let env = EnvSamples::new(leaves.len(), frames, rgb)?;
+    let k = side_samples(cell_samples);
     let dirs: Vec<Vec3> = leaves.iter().map(|&l| partition.direction(l, k).as_vec3()).collect();
     let factors = leaves.iter().map(|&l| Partition::factor(l)).collect();
     let directions =
