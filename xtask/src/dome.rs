@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use capture::{Bars, CaptureConfig, Scale};
+use capture::CaptureConfig;
 use iai_io::IaiReader;
 use relight::metrics::image_error;
 use relight::{
@@ -21,6 +21,8 @@ use relight::{
 };
 use report::{Axis, HLine, Plot, PlotGrid, Report, Section, Series, SeriesStyle, Table};
 use serde_json::json;
+
+use crate::experiment::{self, QuickData};
 
 /// The dome layouts: light counts on the upper hemisphere.
 pub(crate) const LAYOUTS: [usize; 2] = [49, 100];
@@ -85,15 +87,11 @@ pub(crate) fn run(
     quiet: bool,
 ) -> anyhow::Result<()> {
     let start = Instant::now();
-    let bars = if quiet { Bars::Hidden } else { Bars::Shown };
-    let mut config = CaptureConfig::new(Scale::Quick, repo_root);
-    if let Some(d) = data {
-        config.out_dir = d;
-    }
     // Only the isocube N = 32 IAIs (the controls and lightings as the quick run has them, so their cache keys
     // match).
-    config.iais.retain(|s| s.grid == grid());
-    let datasets = capture::ensure(&config, bars)?;
+    let keep = |config: &mut CaptureConfig| config.iais.retain(|s| s.grid == grid());
+    let QuickData { config, datasets, bars } =
+        experiment::open_quick(repo_root, data, quiet, keep)?;
     let grid = grid();
     let mut outcome = Outcome::default();
     let mut capture_seconds = 0.0;

@@ -14,7 +14,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use capture::{Bars, CaptureConfig, Scale};
 use iai_io::{IaiReader, LmapReader};
 use relight::metrics::image_error;
 use relight::{
@@ -23,6 +22,8 @@ use relight::{
 };
 use report::{Axis, Plot, PlotGrid, Report, Section, Series, SeriesStyle, Table};
 use serde_json::json;
+
+use crate::experiment::{self, QuickData};
 
 /// One grid of the experiment: its kind, its resolution N (texels per face side) and the scenes measured on it.
 /// A new grid joins the experiment by one line here (its captures are made at its texel centres).
@@ -111,12 +112,8 @@ pub(crate) fn run(
     quiet: bool,
 ) -> anyhow::Result<()> {
     let start = Instant::now();
-    let bars = if quiet { Bars::Hidden } else { Bars::Shown };
-    let mut config = CaptureConfig::new(Scale::Quick, repo_root);
-    if let Some(d) = data {
-        config.out_dir = d;
-    }
-    let datasets = capture::ensure(&config, bars)?;
+    let QuickData { config, datasets, bars } =
+        experiment::open_quick(repo_root, data, quiet, |_| {})?;
     let (mut capture_seconds, mut build_seconds) = (0.0, 0.0);
     let mut outcome = Outcome::default();
     for scene_name in SCENES {

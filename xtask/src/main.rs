@@ -9,6 +9,7 @@
 
 mod bench;
 mod dome;
+mod experiment;
 mod fuzz;
 mod grids;
 mod paper;
