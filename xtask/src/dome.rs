@@ -8,7 +8,7 @@
 //! controls) and captures only the dome IAIs (a few hundred reference images). Writes `target/dome/report.md`,
 //! `target/dome/dome.png` and `target/dome/results.json`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -22,7 +22,7 @@ use relight::{
 use report::{Axis, HLine, Plot, PlotGrid, Report, Section, Series, SeriesStyle, Table};
 use serde_json::json;
 
-use crate::experiment::{self, QuickData};
+use crate::experiment::{self, ExperimentArgs, QuickData};
 
 /// The dome layouts: light counts on the upper hemisphere.
 pub(crate) const LAYOUTS: [usize; 2] = [49, 100];
@@ -79,19 +79,15 @@ pub(crate) struct Outcome {
     pub(crate) frames: usize,
 }
 
-/// Runs the experiment; `data` is the quick run's dataset folder, `out` the report folder.
-pub(crate) fn run(
-    repo_root: &Path,
-    data: Option<PathBuf>,
-    out: &Path,
-    quiet: bool,
-) -> anyhow::Result<()> {
+/// Runs the experiment on the quick run's datasets, writing the report to `--out` (default: `target/dome`).
+pub(crate) fn run(repo_root: &Path, args: &ExperimentArgs) -> anyhow::Result<()> {
     let start = Instant::now();
+    let out = &args.out_dir(repo_root, "dome");
     // Only the isocube N = 32 IAIs (the controls and lightings as the quick run has them, so their cache keys
     // match).
     let keep = |config: &mut CaptureConfig| config.iais.retain(|s| s.grid == grid());
     let QuickData { config, datasets, bars } =
-        experiment::open_quick(repo_root, data, quiet, keep)?;
+        experiment::open_quick(repo_root, args.data.clone(), args.quiet, keep)?;
     let grid = grid();
     let mut outcome = Outcome::default();
     let mut capture_seconds = 0.0;

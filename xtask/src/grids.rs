@@ -23,7 +23,7 @@ use relight::{
 use report::{Axis, Plot, PlotGrid, Report, Section, Series, SeriesStyle, Table};
 use serde_json::json;
 
-use crate::experiment::{self, QuickData};
+use crate::experiment::{self, ExperimentArgs, QuickData};
 
 /// One grid of the experiment: its kind, its resolution N (texels per face side) and the scenes measured on it.
 /// A new grid joins the experiment by one line here (its captures are made at its texel centres).
@@ -104,16 +104,13 @@ pub(crate) struct Outcome {
     pub(crate) frames: usize,
 }
 
-/// Runs the experiment; `data` is the quick run's dataset folder, `out` the report folder.
-pub(crate) fn run(
-    repo_root: &Path,
-    data: Option<PathBuf>,
-    out: &Path,
-    quiet: bool,
-) -> anyhow::Result<()> {
+/// Runs the experiment on the quick run's datasets, writing the report to `--out` (default: `target/grids`).
+pub(crate) fn run(repo_root: &Path, args: &ExperimentArgs) -> anyhow::Result<()> {
     let start = Instant::now();
+    let out = &args.out_dir(repo_root, "grids");
+    let quiet = args.quiet;
     let QuickData { config, datasets, bars } =
-        experiment::open_quick(repo_root, data, quiet, |_| {})?;
+        experiment::open_quick(repo_root, args.data.clone(), quiet, |_| {})?;
     let (mut capture_seconds, mut build_seconds) = (0.0, 0.0);
     let mut outcome = Outcome::default();
     for scene_name in SCENES {

@@ -91,31 +91,11 @@ enum Command {
     /// The dome experiment (issue 18): TEAPOT and BUNNY under 49- and 100-light upper-hemisphere domes,
     /// reconstructed by each `relight build --reconstruct` mode, relit under the shipped maps and compared with the
     /// dense control and the full IAI; writes `target/dome/report.md`. Reuses the quick run's cached datasets.
-    Dome {
-        /// The quick run's dataset folder (default: `<repo>/target/paper/data`; missing datasets are captured).
-        #[arg(long)]
-        data: Option<PathBuf>,
-        /// Output directory (default: `<repo>/target/dome`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Hide the progress bars.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Dome(experiment::ExperimentArgs),
     /// The equal-area-grids experiment (issue 17): Haar lightmaps of TEAPOT and BUNNY on the isocube, the cube map
     /// and the octahedral square, error against the dense control versus median frame time at shared budgets M′;
     /// writes `target/grids/report.md`. Reuses the quick run's cached datasets and caches its own captures.
-    Grids {
-        /// The quick run's dataset folder (default: `<repo>/target/paper/data`; missing datasets are captured).
-        #[arg(long)]
-        data: Option<PathBuf>,
-        /// Output directory (default: `<repo>/target/grids`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Hide the progress bars.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Grids(experiment::ExperimentArgs),
     /// Radiance statistics of the shipped environment maps (energy above the horizon, compactness).
     EnvStats,
     /// Benchmark the scene capture: shadow rays/s (fast pass vs per-ray obvhs) and stage wall times.
@@ -170,16 +150,8 @@ fn run() -> anyhow::Result<()> {
             };
             capture(scale, fresh, out, mesh, up, quiet)?;
         }
-        Command::Dome { data, out, quiet } => {
-            let root = repo_root();
-            let out = out.unwrap_or_else(|| root.join("target").join("dome"));
-            dome::run(&root, data, &out, quiet)?;
-        }
-        Command::Grids { data, out, quiet } => {
-            let root = repo_root();
-            let out = out.unwrap_or_else(|| root.join("target").join("grids"));
-            grids::run(&root, data, &out, quiet)?;
-        }
+        Command::Dome(args) => dome::run(&repo_root(), &args)?,
+        Command::Grids(args) => grids::run(&repo_root(), &args)?,
         Command::EnvStats => env_stats()?,
         Command::BenchCapture { quick, frames, progress } => {
             let mut options = BenchOptions {
