@@ -197,6 +197,21 @@ fn build_render_and_brute_agree_with_all_terms_on_both_grids() {
     }
 }
 
+/// The relative L2 error `render --compare-brute` printed on stderr, from its successful run `out`; failures
+/// name `what`.
+#[track_caller]
+fn compare_brute_error(out: &Output, what: &str) -> f64 {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{what}: {stderr}");
+    stderr
+        .split("relative L2 error against brute force over ")
+        .nth(1)
+        .and_then(|s| s.split(": ").nth(1))
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{what}: no error printed: {stderr}"))
+}
+
 /// The fine grids through the command: an `.iai` whose lights are a grid's texel centres (explicit directions)
 /// builds with `--basis BASIS --n N`, renders with all M terms as brute force to rounding (by `--compare-brute`
 /// and by `brute --like`), plays as a sequence, and `info` names the basis; an isocube `.iai` resamples onto the
@@ -230,15 +245,7 @@ fn check_fine_grid(basis: &str, grid: &relight::Grid, info: &str, bad_n: &str) {
             .chain(["--compare-brute", "grid.iai", "-o", "all.exr"])
             .collect::<Vec<_>>(),
     );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{basis}: {stderr}");
-    let error: f64 = stderr
-        .split("relative L2 error against brute force over ")
-        .nth(1)
-        .and_then(|s| s.split(": ").nth(1))
-        .and_then(|s| s.split_whitespace().next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("{basis}: no error printed: {stderr}"));
+    let error = compare_brute_error(&out, basis);
     assert!(error < 1e-5, "{basis}: {error}");
     succeeds(
         d,
@@ -1098,15 +1105,7 @@ fn brute_force_matches_any_build() {
             "frame.exr",
         ],
     );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let error: f64 = stderr
-        .split("relative L2 error against brute force over ")
-        .nth(1)
-        .and_then(|s| s.split(": ").nth(1))
-        .and_then(|s| s.split_whitespace().next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("no error printed: {stderr}"));
+    let error = compare_brute_error(&out, "captured.iai");
     assert!(error < 1e-5, "{error}");
     succeeds(
         d,
