@@ -3,8 +3,8 @@
 //! Run `cargo xtask --help` for the commands. The work lives in three parts, each with its own narrow surface:
 //! the ray caster (the `capture` crate, `xtask/capture`), the report toolkit (the `report` crate,
 //! `xtask/report`) and the paper's experiments ([`paper`], which uses both; [`dome`], the sparse-light-set
-//! experiment, and [`grids`], the equal-area-grids experiment, too); [`fuzz`] drives cargo-fuzz. This file
-//! is only the command line.
+//! experiment, and [`grids`], the equal-area-grids experiment, too, sharing [`experiment`]); [`fuzz`] drives
+//! cargo-fuzz. This file is only the command line.
 #![allow(clippy::print_stdout)]
 
 mod bench;
