@@ -11,7 +11,7 @@ use super::config::{PAPER_TABLE, PaperConfig, SCENES, SEQUENCES, setting_name};
 use super::figures::FigureResult;
 use super::method::{Method, scheme_label};
 use super::outcome::PaperOutcome;
-use super::params::{command, cpu_model, utc_now};
+use super::params::{command, cpu_model, load_text, utc_now};
 use super::samples::{AREA, Choice, Key, Metric, Results};
 use super::tables::control_error;
 use super::tables::{headline_table, headline_table_for, spread_cells};
@@ -245,8 +245,8 @@ pub(crate) fn report_text(
     report.push(
         Section::new("Run time against error")
             .paragraph(format!(
-                "Median wall time per frame of the `Relighter` (projection of the rotated environment, selection, render) over {} frames spread over each lighting sequence after a warm-up frame, and of brute force (grid sampling + eq. 3 over every light, `relight::brute_force_into`) over {} frame(s); the error of each point is Fig. 14's mean for that setting and count, and its time was measured under the same lighting (the projection, the selection and which lightmaps a frame reads depend on it). Machine: {}, {threads} threads, {}; other jobs may share the cores, so only ratios within this run are meaningful. TEAPOT is also shown at N = {} (hollow markers). {}",
-                cfg.timing_frames, cfg.brute_timing_frames, cpu_model(), utc_now(), cfg.n_fine,
+                "Median wall time per frame of the `Relighter` (projection of the rotated environment, selection, render) over {} frames spread over each lighting sequence after a warm-up frame, and of brute force (grid sampling + eq. 3 over every light, `relight::brute_force_into`) over {} frame(s); the error of each point is Fig. 14's mean for that setting and count, and its time was measured under the same lighting (the projection, the selection and which lightmaps a frame reads depend on it). Machine: {}, {threads} threads, {}, {}; other jobs may share the cores, so only ratios within this run are meaningful. TEAPOT is also shown at N = {} (hollow markers). {}",
+                cfg.timing_frames, cfg.brute_timing_frames, cpu_model(), utc_now(), load_text(), cfg.n_fine,
                 fine_floor_sentence(cfg, r)
             ))
             .image("Pareto", "pareto.png")

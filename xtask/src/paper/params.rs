@@ -20,6 +20,27 @@ pub(crate) fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+/// The system's load averages over the last 1, 5 and 15 minutes (`/proc/loadavg`), `None` where unreadable:
+/// how busy the shared machine was while a run timed its frames.
+pub(crate) fn load_average() -> Option<[f64; 3]> {
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let mut values = text.split_whitespace().map(|v| v.parse::<f64>().ok());
+    Some([values.next()??, values.next()??, values.next()??])
+}
+
+/// The load sentence of a report: `load average over the last 15 minutes at the end: 1.3 (2 logical CPUs)`.
+pub(crate) fn load_text() -> String {
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match load_average() {
+        Some([_, _, fifteen]) => {
+            format!(
+                "load average over the last 15 minutes at the end: {fifteen:.1} ({cpus} logical CPUs)"
+            )
+        }
+        None => "load average unknown".to_owned(),
+    }
+}
+
 /// The current UTC date and time, `YYYY-MM-DD HH:MM UTC`.
 pub(crate) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
@@ -58,7 +79,7 @@ pub(crate) fn params_json(
         "scale": scale_name(cfg.scale),
         "date": utc_now(),
         "git_revision": o.git_revision,
-        "machine": { "cpu": cpu_model(), "threads": rayon::current_num_threads(), "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) },
+        "machine": { "cpu": cpu_model(), "threads": rayon::current_num_threads(), "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "load_average_1_5_15_min_at_end": load_average() },
         "capture": {
             "resolution": cfg.capture.resolution,
             "cell_samples": cfg.capture.cell_samples,
