@@ -556,7 +556,7 @@ fn write_report(
     }
     iai_io::write_atomic(out.join("results.csv"), csv.as_bytes())?;
     let mut report = Report::new(
-        "Other equal-area grids: Haar on the octahedral square against the isocube and the cube map",
+        "Other equal-area grids: Haar on the octahedral square and HEALPix against the isocube and the cube map",
     );
     report.paragraph(format!(
         "Issue 17 asks whether equal area is what matters. TEAPOT and BUNNY (128², the quick run's scenes) with \
