@@ -43,7 +43,10 @@ use files::{
 };
 pub use index::{ControlDataset, Datasets, IaiDataset, LightingData, StageReport};
 pub(crate) use keys::material_json;
-use keys::{control_name, control_params, env_params, iai_name, iai_params, lighting_keys};
+use keys::{
+    control_name, control_params, convergence_name, convergence_params, env_params, iai_name,
+    iai_params, lighting_keys,
+};
 use scenes::Scenes;
 
 use crate::control::{ControlDirections, EnvSamples};
@@ -528,10 +531,17 @@ pub fn convergence_controls(
     let mut scenes = Scenes { loaded: Vec::new() };
     let si = scenes.get(scene, &config.data_dir)?;
     let label = scenes.loaded[si].1.name.clone();
-    let params =
-        convergence_params(config, scene, &scenes.loaded[si].1, resolution, controls, lightings)?;
+    let params = convergence_params(
+        config,
+        scene,
+        &scenes.loaded[si].1,
+        resolution,
+        controls,
+        lightings,
+        CAPTURE_VERSION,
+    )?;
     let key = dataset_key(&params);
-    let name = format!("convergence-{label}-{resolution}px-{}", &key[..16]);
+    let name = convergence_name(&scenes.loaded[si].1, resolution, &key);
     let dir = config.out_dir.join(&name);
     if !config.fresh && is_complete(&dir) {
         match files::read_convergence(&dir) {
@@ -595,38 +605,6 @@ pub fn convergence_controls(
     let repo_root = config.data_dir.parent().unwrap_or(&config.data_dir);
     build.finish("convergence", repo_root, details)?;
     Ok((label, out))
-}
-
-/// The cache key's parameters of [`convergence_controls`]' images.
-fn convergence_params(
-    config: &CaptureConfig,
-    kind: &crate::scene::SceneKind,
-    scene: &Scene,
-    resolution: u32,
-    controls: &[(usize, Option<Importance>)],
-    lightings: &[Sequence],
-) -> anyhow::Result<Value> {
-    let keys = |ls: &[Sequence]| {
-        ls.iter().map(|l| l.key(&config.data_dir)).collect::<anyhow::Result<Vec<_>>>()
-    };
-    let refined_by =
-        if controls.iter().any(|c| c.1.is_some()) { keys(&config.lightings)? } else { Vec::new() };
-    Ok(json!({
-        "kind": "convergence",
-        "capture_version": CAPTURE_VERSION,
-        "scene": keys::scene_key(kind, scene, &config.data_dir)?,
-        "width": resolution,
-        "height": resolution,
-        "controls": controls.iter().map(|(d, importance)| json!({
-            "dense": d,
-            "dense_lattice": "spherical fibonacci",
-            "importance": importance.as_ref().map(Importance::key),
-        })).collect::<Vec<_>>(),
-        "cell_samples": config.cell_samples,
-        "lightings": keys(lightings)?,
-        "refined_by": refined_by,
-        "background": 0,
-    }))
 }
 
 /// Captures `scene` (as `config` sets it up: camera, material, `config.resolution`²) under the explicit light

@@ -8,7 +8,9 @@ use serde_json::{Value, json};
 
 use super::config::{CaptureConfig, ControlSpec, IaiSpec, PREVIEW_WIDTH};
 use crate::directions::grid_label;
+use crate::env::Sequence;
 use crate::hash::file_sha256;
+use crate::importance::Importance;
 use crate::mesh::UpAxis;
 use crate::scene::{Material, Scene, SceneKind};
 
@@ -133,4 +135,41 @@ pub(crate) fn control_name(
         config.resolution,
         &key[..16]
     )
+}
+
+/// The parameters of the control-convergence images of `scene` (`kind`) at `resolution`² pixels for `controls`
+/// (D and refinement) lit by `lightings` (the run's lightings refine the importance-sampled ones).
+pub(crate) fn convergence_params(
+    config: &CaptureConfig,
+    kind: &SceneKind,
+    scene: &Scene,
+    resolution: u32,
+    controls: &[(usize, Option<Importance>)],
+    lightings: &[Sequence],
+    version: u32,
+) -> anyhow::Result<Value> {
+    let refined_by =
+        if controls.iter().any(|c| c.1.is_some()) { lighting_keys(config)? } else { Vec::new() };
+    let lightings: Vec<Value> =
+        lightings.iter().map(|l| l.key(&config.data_dir)).collect::<anyhow::Result<_>>()?;
+    Ok(json!({
+        "kind": "convergence",
+        "capture_version": version,
+        "scene": scene_key(kind, scene, &config.data_dir)?,
+        "width": resolution,
+        "height": resolution,
+        "controls": controls.iter().map(|(d, importance)| json!({
+            "dense": d,
+            "dense_lattice": "spherical fibonacci",
+            "importance": importance.as_ref().map(Importance::key),
+        })).collect::<Vec<_>>(),
+        "cell_samples": config.cell_samples,
+        "lightings": lightings,
+        "refined_by": refined_by,
+        "background": 0,
+    }))
+}
+
+pub(crate) fn convergence_name(scene: &Scene, resolution: u32, key: &str) -> String {
+    format!("convergence-{}-{resolution}px-{}", scene.name, &key[..16])
 }
