@@ -1,23 +1,35 @@
 //! `cargo xtask publish`: commits a run of `cargo xtask paper` into the repository. It copies `report.md`,
 //! `results.csv`, `params.json` (with the machine's absolute paths made relative to the repository) and every
-//! PNG the report shows from the run's folder into `docs/results/<scale>/`, and rewrites the marked results block
-//! of the top-level `README.md` from the copied results: the README quotes the committed run and nothing else,
-//! and a test (`readme_quotes_the_committed_results`) fails when the two differ.
+//! PNG the report shows from the run's folder into `docs/results/<scale>/` (`quick` or `full`), and rewrites the
+//! marked results block of that scale in the top-level `README.md` from the copied results: the README quotes the
+//! committed runs and nothing else, and a test (`readme_quotes_the_committed_results`) fails when they differ.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
+use capture::Scale;
 
 use crate::paper::{budget_markdown, headline_markdown};
 
-/// The first line of the README's generated block.
-pub(crate) const BEGIN: &str =
-    "<!-- results:quick:begin (written by `cargo xtask publish`: edit nothing in here) -->";
-/// The last line of the README's generated block.
-pub(crate) const END: &str = "<!-- results:quick:end -->";
+/// The scales a run can be published at, with the name `params.json` gives each.
+pub(crate) const PUBLISHED: [(Scale, &str); 2] = [(Scale::Quick, "quick"), (Scale::Full, "full")];
 
-/// The committed quick run, relative to the repository.
-pub(crate) const QUICK_DIR: &str = "docs/results/quick";
+/// The first line of the README's generated block of the run named `scale` (`quick` or `full`).
+pub(crate) fn begin_marker(scale: &str) -> String {
+    format!(
+        "<!-- results:{scale}:begin (written by `cargo xtask publish`: edit nothing in here) -->"
+    )
+}
+
+/// The last line of the README's generated block of the run named `scale`.
+pub(crate) fn end_marker(scale: &str) -> String {
+    format!("<!-- results:{scale}:end -->")
+}
+
+/// The committed run named `scale`, relative to the repository: `docs/results/<scale>`.
+pub(crate) fn results_dir(scale: &str) -> String {
+    format!("docs/results/{scale}")
+}
 
 /// Arguments of `cargo xtask publish`.
 #[derive(Clone, Debug, clap::Args)]
@@ -30,7 +42,8 @@ pub(crate) struct PublishArgs {
 /// Runs `cargo xtask publish`.
 ///
 /// # Errors
-/// If the run's files are missing or unreadable, its scale is not `quick`, or a file cannot be written.
+/// If the run's files are missing or unreadable, its scale is neither `quick` nor `full`, or a file cannot be
+/// written.
 pub(crate) fn run(root: &Path, args: &PublishArgs) -> anyhow::Result<()> {
     let from = args.from.clone().unwrap_or_else(|| root.join("target/paper"));
     let read = |name: &str| {
@@ -39,10 +52,14 @@ pub(crate) fn run(root: &Path, args: &PublishArgs) -> anyhow::Result<()> {
     };
     let (report, csv, params) = (read("report.md")?, read("results.csv")?, read("params.json")?);
     let parsed: serde_json::Value = serde_json::from_str(&params).context("params.json")?;
-    if parsed["scale"] != "quick" {
-        bail!("{}: only a quick run is published (scale {})", from.display(), parsed["scale"]);
-    }
-    let to = root.join(QUICK_DIR);
+    let Some(&(scale, name)) = PUBLISHED.iter().find(|(_, name)| parsed["scale"] == *name) else {
+        bail!(
+            "{}: only a quick or full run is published (scale {})",
+            from.display(),
+            parsed["scale"]
+        );
+    };
+    let to = root.join(results_dir(name));
     std::fs::create_dir_all(&to).with_context(|| format!("creating {}", to.display()))?;
     let write = |name: &str, text: &str| {
         iai_io::write_atomic(to.join(name), text.as_bytes())
@@ -60,9 +77,10 @@ pub(crate) fn run(root: &Path, args: &PublishArgs) -> anyhow::Result<()> {
     }
     let readme_path = root.join("README.md");
     let readme = std::fs::read_to_string(&readme_path).context("reading README.md")?;
-    let block = readme_block(&csv, &parsed)?;
-    let updated = replace_block(&readme, &block)
-        .with_context(|| format!("README.md has no `{BEGIN}` … `{END}` block"))?;
+    let block = readme_block(scale, &csv, &parsed)?;
+    let updated = replace_block(&readme, name, &block).with_context(|| {
+        format!("README.md has no `{}` … `{}` block", begin_marker(name), end_marker(name))
+    })?;
     iai_io::write_atomic(&readme_path, updated.as_bytes()).context("writing README.md")?;
     eprintln!("published {} into {} and README.md", from.display(), to.display());
     Ok(())
@@ -91,60 +109,87 @@ fn report_images(report: &str) -> Vec<String> {
     out
 }
 
-/// The README's results block from a run's `results.csv` and `params.json`: where it comes from, the
-/// headline table and the best method per frame-time and byte budget, recomputed from the CSV.
-pub(crate) fn readme_block(csv: &str, params: &serde_json::Value) -> anyhow::Result<String> {
-    let table = headline_markdown(csv)?;
-    let budgets = budget_markdown(csv)?;
+/// The README's results block of a run at `scale` from its `results.csv` and `params.json`: where it comes from,
+/// the headline table and the best method per frame-time and byte budget, recomputed from the CSV.
+pub(crate) fn readme_block(
+    scale: Scale,
+    csv: &str,
+    params: &serde_json::Value,
+) -> anyhow::Result<String> {
+    let name = PUBLISHED
+        .iter()
+        .find(|(s, _)| *s == scale)
+        .map(|(_, n)| *n)
+        .context("only quick and full runs are published")?;
+    let dir = results_dir(name);
+    let table = headline_markdown(scale, csv)?;
+    let budgets = budget_markdown(scale, csv)?;
     let text = |v: &serde_json::Value| v.as_str().unwrap_or("?").to_owned();
     Ok(format!(
-        "{BEGIN}\nThe headline table of the committed quick run ([{QUICK_DIR}/report.md]({QUICK_DIR}/report.md), which has every plot and the discussion; `results.csv` and `params.json` beside it): run {} at git `{}` on {} with {} threads. The \"paper\" columns are the seed paper's.\n\n{}\n\nThe method with the lowest mean image error (eq. 16) within each frame-time budget (median ms per frame on that machine: projection, selection and render) and each storage budget (bytes a frame needs stored), per setting, with that error (the report's section \"Every method at equal frame time and equal bytes\"; — where nothing fits or nothing was recorded):\n\n{}\n{END}",
+        "{}\nThe headline table of the committed {name} run ([{dir}/report.md]({dir}/report.md), which has every plot and the discussion; `results.csv` and `params.json` beside it): run {} at git `{}` on {} with {} threads. The \"paper\" columns are the seed paper's.\n\n{}\n\nThe method with the lowest mean image error (eq. 16) within each frame-time budget (median ms per frame on that machine: projection, selection and render) and each storage budget (bytes a frame needs stored), per setting, with that error (the report's section \"Every method at equal frame time and equal bytes\"; — where nothing fits or nothing was recorded):\n\n{}\n{}",
+        begin_marker(name),
         text(&params["date"]),
         text(&params["git_revision"]),
         text(&params["machine"]["cpu"]),
         params["machine"]["threads"],
         table.trim_end(),
-        budgets.trim_end()
+        budgets.trim_end(),
+        end_marker(name),
     ))
 }
 
-/// Where the block between [`BEGIN`] and [`END`] (inclusive) lies in `readme`, if it has one.
-fn block_range(readme: &str) -> Option<std::ops::Range<usize>> {
-    let start = readme.find(BEGIN)?;
-    let end = readme[start..].find(END)? + start + END.len();
+/// Where the block of the run named `scale` lies in `readme` (its markers included), if it has one.
+fn block_range(readme: &str, scale: &str) -> Option<std::ops::Range<usize>> {
+    let (begin, end) = (begin_marker(scale), end_marker(scale));
+    let start = readme.find(&begin)?;
+    let end = readme[start..].find(&end)? + start + end.len();
     Some(start..end)
 }
 
-/// `readme` with its block between [`BEGIN`] and [`END`] (inclusive) replaced by `block`; `None` without one.
-pub(crate) fn replace_block(readme: &str, block: &str) -> Option<String> {
-    let r = block_range(readme)?;
+/// `readme` with the block of the run named `scale` (markers included) replaced by `block`; `None` without one.
+pub(crate) fn replace_block(readme: &str, scale: &str, block: &str) -> Option<String> {
+    let r = block_range(readme, scale)?;
     Some(format!("{}{block}{}", &readme[..r.start], &readme[r.end..]))
 }
 
-/// The block of `readme` between [`BEGIN`] and [`END`] (inclusive), if any.
+/// The block of the run named `scale` in `readme` (markers included), if any.
 #[cfg(test)]
-fn current_block(readme: &str) -> Option<&str> {
-    block_range(readme).map(|r| &readme[r])
+fn current_block<'a>(readme: &'a str, scale: &str) -> Option<&'a str> {
+    block_range(readme, scale).map(|r| &readme[r])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The README's block is exactly what `publish` writes from the committed run: its headline table is
-    /// recomputed from `docs/results/quick/results.csv`, so a number typed into the README, or a CSV changed
-    /// without re-publishing, fails here.
+    /// Each README block is exactly what `publish` writes from the committed run: its headline table is
+    /// recomputed from `docs/results/<scale>/results.csv`, so a number typed into the README, or a CSV changed
+    /// without re-publishing, fails here. The quick run is always committed; a full run's block is there exactly
+    /// when its folder is.
     #[test]
     fn readme_quotes_the_committed_results() {
         let root = crate::repo_root();
         let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-        let block = current_block(&readme).expect("README.md has the results block");
-        let dir = root.join(QUICK_DIR);
+        for (scale, name) in PUBLISHED {
+            let dir = root.join(results_dir(name));
+            let block = current_block(&readme, name);
+            if name != "quick" && !dir.join("results.csv").is_file() {
+                assert!(block.is_none(), "README.md quotes a {name} run that is not committed");
+                continue;
+            }
+            let block = block.unwrap_or_else(|| panic!("README.md has the {name} results block"));
+            check_committed(&root, &dir, block, scale);
+        }
+    }
+
+    /// The committed run in `dir` is what `block` quotes, shows only committed images and names no folder of
+    /// the machine that ran it.
+    fn check_committed(root: &Path, dir: &Path, block: &str, scale: Scale) {
         let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
         let params: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("params.json")).unwrap())
                 .unwrap();
-        assert_eq!(block, readme_block(&csv, &params).unwrap());
+        assert_eq!(block, readme_block(scale, &csv, &params).unwrap());
         // The committed report shows only files that are committed beside it.
         let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
         for image in report_images(&report) {
@@ -159,9 +204,15 @@ mod tests {
 
     #[test]
     fn blocks_are_replaced_and_images_found() {
-        let readme = format!("a\n{BEGIN}\nold\n{END}\nb\n");
-        assert_eq!(replace_block(&readme, "new").unwrap(), "a\nnew\nb\n");
-        assert!(replace_block("no block", "new").is_none());
+        let (begin, end) = (begin_marker("quick"), end_marker("quick"));
+        let full = format!("{}\nfull\n{}", begin_marker("full"), end_marker("full"));
+        let readme = format!("a\n{begin}\nold\n{end}\n{full}\nb\n");
+        assert_eq!(replace_block(&readme, "quick", "new").unwrap(), format!("a\nnew\n{full}\nb\n"));
+        assert_eq!(
+            replace_block(&readme, "full", "new").unwrap(),
+            format!("a\n{begin}\nold\n{end}\nnew\nb\n")
+        );
+        assert!(replace_block("no block", "quick", "new").is_none());
         let report = "![x](fig13.png) ![y](figures/fig1.png) [z](https://e.com/a.png) ![w](../up.png) ![v](fig13.png)";
         assert_eq!(report_images(report), ["fig13.png", "figures/fig1.png"]);
         let params = r#"{"path": "/repo/target/paper/a.lmap", "root": "/repo"}"#;

@@ -11,7 +11,7 @@ use super::config::{PAPER_TABLE, PaperConfig, SCENES, SEQUENCES, setting_name};
 use super::figures::FigureResult;
 use super::method::{Method, scheme_label};
 use super::outcome::PaperOutcome;
-use super::params::{command, cpu_model, load_text, utc_now};
+use super::params::{command, cpu_model, load_text, resources_text, utc_now};
 use super::samples::{AREA, Choice, Key, Metric, Results};
 use super::tables::control_error;
 use super::tables::{headline_table, headline_table_for, spread_cells};
@@ -42,8 +42,8 @@ pub(crate) fn report_text(
         "Isocube spherical wavelets for image-based relighting: the paper's experiments",
     );
     report.paragraph(format!(
-        "Written by `{}` on {} at git revision `{}`, on {} with {threads} threads; the whole run took {:.1} s wall. Every number below was computed in this run; the columns labelled \"paper\" are the seed paper's (Wan et al. 2011, Section IV) for comparison.",
-        command(cfg), utc_now(), o.git_revision, cpu_model(), o.seconds
+        "Written by `{}` on {} at git revision `{}`, on {} with {threads} threads; the whole run took {:.1} s wall ({}). Every number below was computed in this run; the columns labelled \"paper\" are the seed paper's (Wan et al. 2011, Section IV) for comparison.",
+        command(cfg), utc_now(), o.git_revision, cpu_model(), o.seconds, resources_text(data, o)
     ));
 
     // Headline.

@@ -44,23 +44,23 @@ use relight::SphereGrid;
 
 pub(crate) use config::PaperConfig;
 
-/// The headline table (markdown) recomputed from a quick run's `results.csv`: what the README quotes.
+/// The headline table (markdown) recomputed from the `results.csv` of a run at `scale`: what the README quotes.
 ///
 /// # Errors
 /// A malformed `results.csv`.
-pub(crate) fn headline_markdown(csv: &str) -> anyhow::Result<String> {
+pub(crate) fn headline_markdown(scale: capture::Scale, csv: &str) -> anyhow::Result<String> {
     let results = samples::Results::from_csv(csv)?;
-    let cfg = PaperConfig::new(capture::Scale::Quick, &crate::repo_root());
+    let cfg = PaperConfig::new(scale, &crate::repo_root());
     Ok(tables::headline_table(&cfg, &results).to_string())
 }
-/// The best method per frame-time and byte budget (markdown) recomputed from a quick run's `results.csv`: what
-/// the README quotes beside the headline.
+/// The best method per frame-time and byte budget (markdown) recomputed from the `results.csv` of a run at
+/// `scale`: what the README quotes beside the headline.
 ///
 /// # Errors
 /// A malformed `results.csv`.
-pub(crate) fn budget_markdown(csv: &str) -> anyhow::Result<String> {
+pub(crate) fn budget_markdown(scale: capture::Scale, csv: &str) -> anyhow::Result<String> {
     let results = samples::Results::from_csv(csv)?;
-    let cfg = PaperConfig::new(capture::Scale::Quick, &crate::repo_root());
+    let cfg = PaperConfig::new(scale, &crate::repo_root());
     Ok(pareto::budget_markdown(&cfg, &results))
 }
 use config::{SCENES, SEQUENCES};

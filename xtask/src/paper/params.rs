@@ -41,6 +41,49 @@ pub(crate) fn load_text() -> String {
     }
 }
 
+/// The process's peak resident set so far in bytes (`VmHWM` of `/proc/self/status`), `None` where unreadable.
+/// Pages of memory-mapped files the run touched count in it.
+pub(crate) fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// The bytes on disk of everything under `path` (a file, or a folder walked recursively; 0 where unreadable).
+fn bytes_under(path: &std::path::Path) -> u64 {
+    let Ok(meta) = std::fs::symlink_metadata(path) else { return 0 };
+    if !meta.is_dir() {
+        return meta.len();
+    }
+    std::fs::read_dir(path)
+        .map(|entries| entries.flatten().map(|e| bytes_under(&e.path())).sum())
+        .unwrap_or(0)
+}
+
+/// The bytes on disk of the datasets (each IAI's and control's folder) and lightmap sets a run used: what a
+/// run at its scale needs free.
+pub(crate) fn disk_bytes(data: &Datasets, o: &PaperOutcome) -> u64 {
+    let iais: u64 = data.iais.iter().map(|i| bytes_under(i.path.parent().unwrap_or(&i.path))).sum();
+    let controls: u64 = data.controls.iter().map(|c| bytes_under(&c.dir)).sum();
+    let lmaps: u64 = o.lmaps.iter().map(|l| bytes_under(&l.path)).sum();
+    iais + controls + lmaps
+}
+
+/// The resources sentence of a report: `peak resident memory 1.23 GB; the datasets and lightmaps it used take
+/// 45.6 GB of disk`.
+pub(crate) fn resources_text(data: &Datasets, o: &PaperOutcome) -> String {
+    let gb = |b: u64| b as f64 / 1e9;
+    let rss = peak_resident_bytes().map_or_else(
+        || "peak resident memory unknown".to_owned(),
+        |b| format!("peak resident memory {:.2} GB", gb(b)),
+    );
+    format!(
+        "{rss}; the datasets and lightmaps it used take {:.1} GB of disk",
+        gb(disk_bytes(data, o))
+    )
+}
+
 /// The current UTC date and time, `YYYY-MM-DD HH:MM UTC`.
 pub(crate) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
@@ -79,7 +122,8 @@ pub(crate) fn params_json(
         "scale": scale_name(cfg.scale),
         "date": utc_now(),
         "git_revision": o.git_revision,
-        "machine": { "cpu": cpu_model(), "threads": rayon::current_num_threads(), "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "load_average_1_5_15_min_at_end": load_average() },
+        "machine": { "cpu": cpu_model(), "threads": rayon::current_num_threads(), "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "load_average_1_5_15_min_at_end": load_average(), "peak_resident_bytes": peak_resident_bytes() },
+        "disk_bytes": disk_bytes(data, o),
         "capture": {
             "resolution": cfg.capture.resolution,
             "cell_samples": cfg.capture.cell_samples,
