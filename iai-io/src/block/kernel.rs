@@ -24,13 +24,16 @@
 //! instructions, except the sparse scatters, which are `#[inline(never)]` and so baseline code in both builds
 //! (their AVX2 build measured slower). Rust never contracts `a * b + c` into a fused multiply-add nor reassociates float operations,
 //! and every loop is element-wise (no reduction is split across lanes), so both builds give the same bits; the
-//! tests check that on every encoding. This is the crate's only `unsafe`: the call of the AVX2 build, after the
-//! features were detected.
+//! tests check that on every encoding. The colour-frame strips are the exception to "plain loops": their AVX2
+//! build is written with intrinsics (`frame_strip_avx2`), since the compiler neither keeps their accumulators in
+//! registers nor unpacks the planes in the vector lanes by itself; it does the same products and sums in the same
+//! order as the plain loop. This module holds the crate's only `unsafe`: the call of the AVX2 build, after the
+//! features were detected, and the intrinsics' loads and stores.
 
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::planes::{plane_ranges, plane_values, unpack_plane};
+use super::planes::{plane_ranges, plane_values};
 use super::{BlockData, BlockView, ColourFrame, PixelIndex};
 
 /// Values per dense chunk: a multiple of 3 (channels) and of 16 (f32 lanes of the widest SIMD register), so the
@@ -39,6 +42,73 @@ const LANES: usize = 48;
 
 /// f16 values converted per step of the dense f16 kernels: a multiple of `LANES` that stays in L1.
 const HALF_CHUNK: usize = 16 * LANES;
+
+/// Plane values of a colour-frame strip: its three accumulators are 12 AVX registers. A strip of a 4-bit plane
+/// is one half of a nibble group.
+const STRIP: usize = 32;
+
+/// Colour-frame terms per batch of [`BlockAccumulator::frame_terms`] (a stack array).
+const FRAME_BATCH: usize = 64;
+
+/// One colour-frame term's plane j, for [`BlockAccumulator::frame_terms`].
+#[derive(Clone, Copy)]
+struct FrameTerm<'a> {
+    /// weight · step for the three channels, each repeated over 8 lanes (so the AVX2 strip multiplies by
+    /// memory operands instead of broadcasting the weights into registers).
+    w: [[f32; 8]; 3],
+    /// The plane's width: 4, 8, 12 or 16.
+    width: u8,
+    /// The plane's bytes ([`plane_bytes`](super::plane_bytes) long).
+    plane: &'a [u8],
+}
+
+impl FrameTerm<'_> {
+    const EMPTY: FrameTerm<'static> = FrameTerm { w: [[0.0; 8]; 3], width: 0, plane: &[] };
+}
+
+/// Where the bytes of strip `s` (a multiple of `STRIP`) of a plane of `values` values lie: (the first byte
+/// of the i8/i16 part, the first nibble byte, whether the strip's nibbles are the high ones). The nibbles of
+/// values s.. lie in bytes 32g + s % 32.. of the nibble part, low nibbles in the first half of group g.
+#[inline(always)]
+fn strip_bytes(w: u8, values: usize, s: usize) -> (usize, usize, bool) {
+    let nibbles = (s / 64) * 32 + if w == 12 { values } else { 0 };
+    (if w == 16 { 2 * s } else { s }, nibbles, s % 64 >= 32)
+}
+
+/// `N` bytes of `plane` from `at` (bounds-checked: a corrupt block panics nowhere, as `BlockView::new`
+/// checked the plane lengths).
+#[inline(always)]
+fn bytes_at<const N: usize>(plane: &[u8], at: usize) -> &[u8; N] {
+    plane[at..at + N].try_into().unwrap_or_else(|_| unreachable!("plane lengths are checked"))
+}
+
+/// Values `s..s + STRIP` of a plane of width `w` holding `values` values (`plane` its bytes; `s` a multiple of
+/// `STRIP` below `values`), as f32: [`unpack_plane`](super::planes::unpack_plane)'s decoding, one strip at a
+/// time.
+#[inline(always)]
+fn strip_values(plane: &[u8], w: u8, values: usize, s: usize) -> [f32; STRIP] {
+    let (at, nibbles, high) = strip_bytes(w, values, s);
+    let nibble = |b: u8| if high { b >> 4 } else { b & 0xF };
+    match w {
+        4 => {
+            let b = bytes_at::<STRIP>(plane, nibbles);
+            std::array::from_fn(|i| (((nibble(b[i]) << 4) as i8) >> 4) as f32)
+        }
+        8 => {
+            let b = bytes_at::<STRIP>(plane, at);
+            std::array::from_fn(|i| b[i] as i8 as f32)
+        }
+        12 => {
+            let (h, l) = (bytes_at::<STRIP>(plane, at), bytes_at::<STRIP>(plane, nibbles));
+            std::array::from_fn(|i| (((h[i] as i8 as i32) << 4) | nibble(l[i]) as i32) as f32)
+        }
+        16 => {
+            let b = bytes_at::<{ 2 * STRIP }>(plane, at);
+            std::array::from_fn(|i| i16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as f32)
+        }
+        _ => [0.0; STRIP],
+    }
+}
 
 /// Stored pixels of a sparse block decoded per step.
 const CHUNK: usize = 256;
@@ -223,9 +293,33 @@ fn sum_terms_avx2(
 }
 
 /// How a build of the kernels turns f16 values into f32 (exactly: every f16 is an f32).
+///
+/// It also runs the colour-frame strips ([`frame_strip`](HalfToF32::frame_strip)), whose register accumulators
+/// the compiler does not keep in registers by itself.
 trait HalfToF32: Copy {
     /// `dst[i] = src[i]` as f32, for `i < src.len()` (`dst` is at least as long).
     fn convert(self, src: &[f16], dst: &mut [f32]);
+
+    /// `acc[c][i] += t.w[c] · q_t(s + i)` for each term t of `terms` in order, c = 0, 1, 2 and i < `STRIP`,
+    /// with q_t the values of `t.plane` ([`strip_values`]; `values` per plane, `s` a multiple of `STRIP`
+    /// below it): a product then a sum per value, so every build gives the same bits.
+    #[inline(always)]
+    fn frame_strip(
+        self,
+        terms: &[FrameTerm<'_>],
+        values: usize,
+        s: usize,
+        acc: &mut [[f32; STRIP]; 3],
+    ) {
+        for t in terms {
+            let q = strip_values(t.plane, t.width, values, s);
+            for (a, w) in acc.iter_mut().zip(&t.w) {
+                for (a, &x) in a.iter_mut().zip(&q) {
+                    *a += w[0] * x;
+                }
+            }
+        }
+    }
 }
 
 /// The baseline build's conversion: the `half` crate's slice conversion, which detects F16C itself.
@@ -253,6 +347,120 @@ impl HalfToF32 for F16c {
         // SAFETY: an `F16c` exists only where F16C was detected (see the type).
         unsafe {
             f16c_to_f32(src, dst)
+        }
+    }
+
+    #[inline(always)]
+    fn frame_strip(
+        self,
+        terms: &[FrameTerm<'_>],
+        values: usize,
+        s: usize,
+        acc: &mut [[f32; STRIP]; 3],
+    ) {
+        #[allow(unsafe_code)]
+        // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
+        unsafe {
+            frame_strip_avx2(terms, values, s, acc)
+        }
+    }
+}
+
+/// [`HalfToF32::frame_strip`] with AVX2: the twelve accumulator vectors stay in registers over all the terms;
+/// each term's 32 values are unpacked in the vector lanes (sign or zero extension, nibble shifts), then
+/// multiplied and added (`vmulps`, `vaddps`: no fused multiply-add, so the bits are the baseline's). Each term
+/// also prefetches its bytes 64 values on, which no hardware prefetcher predicts across the batch's planes.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[allow(unsafe_code)]
+unsafe fn frame_strip_avx2(
+    terms: &[FrameTerm<'_>],
+    values: usize,
+    s: usize,
+    acc: &mut [[f32; STRIP]; 3],
+) {
+    use std::arch::x86_64::*;
+    const _: () = assert!(STRIP == 32);
+    /// `K` bytes of `b` from `at` in the low lanes of a vector (K = 8 or 16).
+    #[inline(always)]
+    fn load<const N: usize, const K: usize>(b: &[u8; N], at: usize) -> __m128i {
+        let part: &[u8; K] = b[at..at + K].try_into().unwrap_or_else(|_| unreachable!());
+        // SAFETY: `part` is K readable bytes; both loads take unaligned pointers and read K bytes.
+        unsafe {
+            if K == 8 {
+                _mm_loadl_epi64(part.as_ptr().cast::<__m128i>())
+            } else {
+                _mm_loadu_si128(part.as_ptr().cast::<__m128i>())
+            }
+        }
+    }
+    let (_, nibbles, high) = strip_bytes(4, values, s);
+    // A nibble goes to the top of each 32-bit lane, then down with the sign (4-bit) or without (the low part of
+    // a 12-bit value).
+    let up = _mm_cvtsi32_si128(if high { 24 } else { 28 });
+    let mut a = [_mm256_setzero_ps(); 12];
+    for (c, row) in acc.iter().enumerate() {
+        for k in 0..4 {
+            // SAFETY: `row` holds 32 f32, so the 8 from 8k on are in it; unaligned load.
+            a[4 * c + k] = unsafe { _mm256_loadu_ps(row.as_ptr().add(8 * k)) };
+        }
+    }
+    for t in terms {
+        let ahead =
+            |at: usize| _mm_prefetch::<_MM_HINT_T0>(t.plane.as_ptr().wrapping_add(at).cast::<i8>());
+        let mut q = [_mm256_setzero_si256(); 4];
+        match t.width {
+            4 => {
+                ahead(nibbles + 32);
+                let b = bytes_at::<32>(t.plane, nibbles);
+                for (k, q) in q.iter_mut().enumerate() {
+                    let x = _mm256_cvtepu8_epi32(load::<32, 8>(b, 8 * k));
+                    *q = _mm256_srai_epi32::<28>(_mm256_sll_epi32(x, up));
+                }
+            }
+            8 => {
+                ahead(s + 64);
+                let b = bytes_at::<32>(t.plane, s);
+                for (k, q) in q.iter_mut().enumerate() {
+                    *q = _mm256_cvtepi8_epi32(load::<32, 8>(b, 8 * k));
+                }
+            }
+            12 => {
+                ahead(s + 64);
+                ahead(values + nibbles + 32);
+                let h = bytes_at::<32>(t.plane, s);
+                let l = bytes_at::<32>(t.plane, values + nibbles);
+                for (k, q) in q.iter_mut().enumerate() {
+                    let hi = _mm256_slli_epi32::<4>(_mm256_cvtepi8_epi32(load::<32, 8>(h, 8 * k)));
+                    let lo = _mm256_cvtepu8_epi32(load::<32, 8>(l, 8 * k));
+                    *q = _mm256_or_si256(hi, _mm256_srli_epi32::<28>(_mm256_sll_epi32(lo, up)));
+                }
+            }
+            16 => {
+                ahead(2 * s + 128);
+                let b = bytes_at::<64>(t.plane, 2 * s);
+                for (k, q) in q.iter_mut().enumerate() {
+                    *q = _mm256_cvtepi16_epi32(load::<64, 16>(b, 16 * k));
+                }
+            }
+            _ => continue,
+        }
+        let q = q.map(|q| _mm256_cvtepi32_ps(q));
+        for c in 0..3 {
+            // SAFETY: `t.w[c]` holds 8 f32; unaligned load.
+            let w = unsafe { _mm256_loadu_ps(t.w[c].as_ptr()) };
+            for k in 0..4 {
+                a[4 * c + k] = _mm256_add_ps(a[4 * c + k], _mm256_mul_ps(w, q[k]));
+            }
+        }
+    }
+    for (c, row) in acc.iter_mut().enumerate() {
+        for k in 0..4 {
+            // SAFETY: as for the loads.
+            unsafe { _mm256_storeu_ps(row.as_mut_ptr().add(8 * k), a[4 * c + k]) };
         }
     }
 }
@@ -317,6 +525,9 @@ fn sum_terms<H: HalfToF32>(
         acc.add(half, v.data(), channels, w, out);
     }
     std::hint::black_box(sink);
+    if acc.used.frame {
+        acc.frame_terms(half, views, weights);
+    }
     acc.finish_into(out, frames);
 }
 
@@ -444,49 +655,83 @@ impl BlockAccumulator {
                 let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
                 self.sparse(index, value, channels, w, |v, d, wp| weighted(v, d, wp, |q| q as f32));
             }
-            BlockData::FramePlanes { step, widths, planes, .. } => {
-                self.used.frame = true;
-                self.frame_planes(
-                    [weight[0] * step, weight[1] * step, weight[2] * step],
-                    widths,
-                    planes,
-                );
-            }
+            // Summed after the other terms, all colour-frame terms at once (`frame_terms`).
+            BlockData::FramePlanes { .. } => self.used.frame = true,
         }
     }
 
-    /// Adds a fixed-point colour-frame block (`w` = weight · step): per plane j and chunk of up to `CHUNK`
-    /// values, unpack the integers into the staging array (a contiguous pass), then add `w[c] · q` into the
-    /// accumulator planes (3c + j) for c = 0, 1, 2, three contiguous streams.
+    /// Sums every colour-frame term of the call (`w` = weight · step) into the nine accumulator planes: plane
+    /// by plane j, strip by strip of `STRIP` values, batch by batch of up to `FRAME_BATCH` terms, the strip's
+    /// three accumulators (3c + j, c = 0, 1, 2; 3 × `STRIP` f32, in registers) take every term of the batch in
+    /// order: unpack the strip's integers of the term's plane j (one loop per width, [`strip_values`]) and add
+    /// `w[c] · q`. Each accumulator value sees the same products in the same (term) order as a term-by-term
+    /// pass would give it, so the sums do not depend on the strips or batches; only the memory traffic does: a
+    /// term-by-term pass reads and writes the whole block's accumulators (36 KiB at 1024 pixels) once per term,
+    /// this pass once per batch.
     #[inline(always)]
-    fn frame_planes(&mut self, w: [f32; 3], widths: [u8; 3], planes: &[u8]) {
-        let values = plane_values(self.pixels);
+    fn frame_terms<H: HalfToF32>(
+        &mut self,
+        half: H,
+        views: &[BlockView<'_>],
+        weights: &[[f32; 3]],
+    ) {
+        let pixels = self.pixels;
+        let values = plane_values(pixels);
         let stride = self.frame_stride;
-        for (j, range) in plane_ranges(self.pixels, widths).into_iter().enumerate() {
-            if range.is_empty() {
-                continue;
-            }
-            let plane = &planes[range];
-            let [a0, a1, a2] = self
-                .frame
-                .get_disjoint_mut([
-                    j * stride..j * stride + values,
-                    (3 + j) * stride..(3 + j) * stride + values,
-                    (6 + j) * stride..(6 + j) * stride + values,
-                ])
-                .unwrap_or_else(|_| unreachable!("disjoint planes inside the accumulator"));
-            for s0 in (0..values).step_by(CHUNK) {
-                let len = CHUNK.min(values - s0);
-                let stage = &mut self.staging[..len];
-                unpack_plane(plane, widths[j], values, s0, stage);
-                let (a0, a1, a2) =
-                    (&mut a0[s0..s0 + len], &mut a1[s0..s0 + len], &mut a2[s0..s0 + len]);
-                for (((a0, a1), a2), &x) in
-                    a0.iter_mut().zip(a1.iter_mut()).zip(a2.iter_mut()).zip(&*stage)
+        for j in 0..3 {
+            let mut batch = [FrameTerm::EMPTY; FRAME_BATCH];
+            let mut terms = weights.iter().zip(views).filter_map(|(&w, v)| match v.data() {
+                BlockData::FramePlanes { step, widths, planes, .. } if widths[j] != 0 => {
+                    let range = plane_ranges(pixels, widths)[j].clone();
+                    Some(FrameTerm {
+                        w: [w[0] * step, w[1] * step, w[2] * step].map(|w| [w; 8]),
+                        width: widths[j],
+                        plane: &planes[range],
+                    })
+                }
+                _ => None,
+            });
+            let mut first = true;
+            loop {
+                let mut n = 0;
+                for (b, t) in batch.iter_mut().zip(&mut terms) {
+                    *b = t;
+                    n += 1;
+                }
+                if n == 0 && !first {
+                    break;
+                }
+                let [r0, r1, r2] = self
+                    .frame
+                    .get_disjoint_mut([
+                        j * stride..j * stride + values,
+                        (3 + j) * stride..(3 + j) * stride + values,
+                        (6 + j) * stride..(6 + j) * stride + values,
+                    ])
+                    .unwrap_or_else(|_| unreachable!("disjoint planes inside the accumulator"));
+                for (s, ((r0, r1), r2)) in r0
+                    .chunks_exact_mut(STRIP)
+                    .zip(r1.chunks_exact_mut(STRIP))
+                    .zip(r2.chunks_exact_mut(STRIP))
+                    .enumerate()
                 {
-                    *a0 += w[0] * x;
-                    *a1 += w[1] * x;
-                    *a2 += w[2] * x;
+                    let s = s * STRIP;
+                    let strip = |r: &[f32]| -> [f32; STRIP] {
+                        if first {
+                            [0.0; STRIP]
+                        } else {
+                            r.try_into().unwrap_or_else(|_| unreachable!())
+                        }
+                    };
+                    let mut a = [strip(r0), strip(r1), strip(r2)];
+                    half.frame_strip(&batch[..n], values, s, &mut a);
+                    r0.copy_from_slice(&a[0]);
+                    r1.copy_from_slice(&a[1]);
+                    r2.copy_from_slice(&a[2]);
+                }
+                first = false;
+                if n < FRAME_BATCH {
+                    break;
                 }
             }
         }
@@ -613,7 +858,7 @@ impl BlockAccumulator {
                     o[c] += e1[c] * a(0) + e2[c] * a(1) + n[c] * a(2);
                 }
             }
-            self.frame.fill(0.0);
+            // No zeroing: `frame_terms` overwrites the block's values of every plane.
         }
         self.used = Used::default();
     }
@@ -792,7 +1037,8 @@ fn touch(data: BlockData<'_>) -> u32 {
         BlockData::SparseF32 { index: i, value } => index(i) ^ lines(value, f32::to_bits),
         BlockData::SparseF16 { index: i, value } => index(i) ^ lines(value, |x| x.to_bits().into()),
         BlockData::Quantized { index: i, value, .. } => index(i) ^ lines(value, |x| x as u8 as u32),
-        BlockData::FramePlanes { planes, .. } => lines(planes, u32::from),
+        // Colour-frame payloads are prefetched strip by strip by `frame_terms`, which reads them pixel-major.
+        BlockData::FramePlanes { .. } => 0,
     }
 }
 

@@ -217,3 +217,68 @@ fn blocks_of_different_shapes_are_refused() {
     ];
     BlockSum::new(8, Simd::Best).sum_into(&views, &[[1.0; 3]; 2], &mut [0.0; 6]);
 }
+
+#[test]
+fn colour_frame_strips_decode_every_width_like_the_plane_layout() {
+    let values = 192;
+    let mut r = rng(15);
+    for w in [4u8, 8, 12, 16] {
+        let qmax = (1i32 << (w - 1)) - 1;
+        let q: Vec<i32> = (0..values).map(|_| r.random_range(-qmax..=qmax)).collect();
+        let mut plane = Vec::new();
+        crate::block::pack_plane(&q, w, &mut plane);
+        for s in (0..values).step_by(STRIP) {
+            let got = strip_values(&plane, w, values, s);
+            let want: [f32; STRIP] = std::array::from_fn(|i| q[s + i] as f32);
+            assert_eq!(got, want, "width {w}, strip {s}");
+        }
+    }
+}
+
+/// Many colour-frame terms (several batches of `frame_terms`) sum to the bits of the term-by-term definition:
+/// per accumulator 3c + j, `Σ_t (w_t[c] · step_t) · q_tj(p)` in term order from 0, then the rotation of
+/// `finish_into`.
+#[test]
+fn colour_frame_sums_over_several_batches_have_the_bits_of_the_term_by_term_sum() {
+    for pixels in [1usize, 100, 300, 1024] {
+        let mut r = rng(pixels as u64 + 150);
+        let terms = 2 * FRAME_BATCH + 7;
+        let stored: Vec<Stored> =
+            (0..terms).map(|_| Stored::random(&mut r, pixels, 3, 1.0)).collect();
+        let views: Vec<BlockView<'_>> = stored.iter().map(|s| s.view(pixels, 3, 6)).collect();
+        let weights: Vec<[f32; 3]> =
+            (0..terms).map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0))).collect();
+        let values = plane_values(pixels);
+        let mut want = vec![0f32; 3 * pixels];
+        for p in 0..pixels {
+            let mut f = [0f32; 9];
+            for (v, w) in views.iter().zip(&weights) {
+                let BlockData::FramePlanes { step, widths, planes, .. } = v.data() else {
+                    unreachable!()
+                };
+                for (j, range) in plane_ranges(pixels, widths).into_iter().enumerate() {
+                    if !range.is_empty() {
+                        let q =
+                            crate::block::planes::plane_value(&planes[range], widths[j], values, p);
+                        for c in 0..3 {
+                            f[3 * c + j] += w[c] * step * q as f32;
+                        }
+                    }
+                }
+            }
+            let [e1, e2, n] = stored[0].frames[p].axes();
+            for c in 0..3 {
+                want[3 * p + c] =
+                    0.0 + (e1[c] * f[3 * c] + e2[c] * f[3 * c + 1] + n[c] * f[3 * c + 2]);
+            }
+        }
+        for simd in [Simd::Best, Simd::Baseline] {
+            let mut out = vec![f32::NAN; 3 * pixels];
+            BlockSum::new(1024, simd).sum_into(&views, &weights, &mut out);
+            assert!(
+                out.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{pixels} px, {simd:?}"
+            );
+        }
+    }
+}
