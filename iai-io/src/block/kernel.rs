@@ -24,10 +24,11 @@
 //! instructions, except the sparse scatters, which are `#[inline(never)]` and so baseline code in both builds
 //! (their AVX2 build measured slower). Rust never contracts `a * b + c` into a fused multiply-add nor reassociates float operations,
 //! and every loop is element-wise (no reduction is split across lanes), so both builds give the same bits; the
-//! tests check that on every encoding. The colour-frame strips are the exception to "plain loops": their AVX2
-//! build is written with intrinsics (`frame_strip_avx2`), since the compiler neither keeps their accumulators in
-//! registers nor unpacks the planes in the vector lanes by itself; it does the same products and sums in the same
-//! order as the plain loop. This module holds the crate's only `unsafe`: the call of the AVX2 build, after the
+//! tests check that on every encoding. The colour-frame strips and the application of the frames are the
+//! exception to "plain loops": their AVX2 builds are written with intrinsics (`frame_strip_avx2`,
+//! `frame_finish_avx2`), since the compiler neither keeps the strips' accumulators in registers nor unpacks the
+//! planes in the vector lanes nor vectorises over the interleaved frames by itself; they do the same products and
+//! sums in the same order as the plain loops. This module holds the crate's only `unsafe`: the call of the AVX2 build, after the
 //! features were detected, and the intrinsics' loads and stores.
 
 use half::f16;
@@ -300,6 +301,13 @@ trait HalfToF32: Copy {
     /// `dst[i] = src[i]` as f32, for `i < src.len()` (`dst` is at least as long).
     fn convert(self, src: &[f16], dst: &mut [f32]);
 
+    /// `out[3i + c] += e₁[c] · F(3c, i) + e₂[c] · F(3c + 1, i) + n[c] · F(3c + 2, i)` for every pixel i of
+    /// `out`, with `frames[i]`'s axes and F(r, i) = `f[r · stride + i]`: the colour-frame sums turned into RGB.
+    #[inline(always)]
+    fn frame_finish(self, out: &mut [f32], frames: &[ColourFrame], f: &[f32], stride: usize) {
+        frame_finish_from(0, out, frames, f, stride);
+    }
+
     /// `acc[c][i] += t.w[c] · q_t(s + i)` for each term t of `terms` in order, c = 0, 1, 2 and i < `STRIP`,
     /// with q_t the values of `t.plane` ([`strip_values`]; `values` per plane, `s` a multiple of `STRIP`
     /// below it): a product then a sum per value, so every build gives the same bits.
@@ -351,6 +359,15 @@ impl HalfToF32 for F16c {
     }
 
     #[inline(always)]
+    fn frame_finish(self, out: &mut [f32], frames: &[ColourFrame], f: &[f32], stride: usize) {
+        #[allow(unsafe_code)]
+        // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
+        unsafe {
+            frame_finish_avx2(out, frames, f, stride)
+        }
+    }
+
+    #[inline(always)]
     fn frame_strip(
         self,
         terms: &[FrameTerm<'_>],
@@ -364,6 +381,72 @@ impl HalfToF32 for F16c {
             frame_strip_avx2(terms, values, s, acc)
         }
     }
+}
+
+/// [`HalfToF32::frame_finish`] from pixel `first` on, as a plain loop.
+#[inline(always)]
+fn frame_finish_from(
+    first: usize,
+    out: &mut [f32],
+    frames: &[ColourFrame],
+    f: &[f32],
+    stride: usize,
+) {
+    for (i, (o, frame)) in out.chunks_exact_mut(3).zip(frames).enumerate().skip(first) {
+        let [e1, e2, n] = frame.axes();
+        for c in 0..3 {
+            let a = |j: usize| f[(3 * c + j) * stride + i];
+            o[c] += e1[c] * a(0) + e2[c] * a(1) + n[c] * a(2);
+        }
+    }
+}
+
+/// [`HalfToF32::frame_finish`] with AVX2, eight pixels at a time: the frames gathered into lanes (e₂ = n × e₁
+/// computed as [`ColourFrame::axes`] does), the three sums of each channel in the plain loop's order, then added
+/// to the interleaved output one value at a time; the last pixels by the plain loop.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[allow(unsafe_code)]
+unsafe fn frame_finish_avx2(out: &mut [f32], frames: &[ColourFrame], f: &[f32], stride: usize) {
+    use std::arch::x86_64::*;
+    let pixels = (out.len() / 3).min(frames.len());
+    let full = pixels / 8 * 8;
+    let flat: &[f32] = bytemuck::cast_slice(&frames[..full]);
+    let lanes = _mm256_setr_epi32(0, 6, 12, 18, 24, 30, 36, 42);
+    let (mul, add, sub) = (_mm256_mul_ps, _mm256_add_ps, _mm256_sub_ps);
+    for i in (0..full).step_by(8) {
+        let fr: &[f32; 48] = flat[6 * i..6 * i + 48].try_into().unwrap_or_else(|_| unreachable!());
+        // SAFETY: lane l reads fr[6l + k] with l < 8 and k < 6, inside `fr`'s 48 values.
+        let g = |k: usize| unsafe { _mm256_i32gather_ps::<4>(fr.as_ptr().add(k), lanes) };
+        let (e1, n) = ([g(0), g(1), g(2)], [g(3), g(4), g(5)]);
+        let e2 = [
+            sub(mul(n[1], e1[2]), mul(n[2], e1[1])),
+            sub(mul(n[2], e1[0]), mul(n[0], e1[2])),
+            sub(mul(n[0], e1[1]), mul(n[1], e1[0])),
+        ];
+        let mut x = [[0f32; 8]; 3];
+        for (c, x) in x.iter_mut().enumerate() {
+            let a = |j: usize| {
+                let r: &[f32; 8] = f[(3 * c + j) * stride + i..][..8]
+                    .try_into()
+                    .unwrap_or_else(|_| unreachable!());
+                // SAFETY: `r` holds 8 f32; unaligned load.
+                unsafe { _mm256_loadu_ps(r.as_ptr()) }
+            };
+            let v = add(add(mul(e1[c], a(0)), mul(e2[c], a(1))), mul(n[c], a(2)));
+            // SAFETY: `x` holds 8 f32; unaligned store.
+            unsafe { _mm256_storeu_ps(x.as_mut_ptr(), v) };
+        }
+        for (k, o) in out[3 * i..3 * i + 24].chunks_exact_mut(3).enumerate() {
+            for c in 0..3 {
+                o[c] += x[c][k];
+            }
+        }
+    }
+    frame_finish_from(full, out, frames, f, stride);
 }
 
 /// [`HalfToF32::frame_strip`] with AVX2: the twelve accumulator vectors stay in registers over all the terms;
@@ -528,7 +611,7 @@ fn sum_terms<H: HalfToF32>(
     if acc.used.frame {
         acc.frame_terms(half, views, weights);
     }
-    acc.finish_into(out, frames);
+    acc.finish_into(half, out, frames);
 }
 
 /// Which accumulators hold something.
@@ -823,7 +906,7 @@ impl BlockAccumulator {
     /// accumulated into it; the colour-frame sum of channel c at pixel p is
     /// `e₁[c] · F(3c) + e₂[c] · F(3c + 1) + n[c] · F(3c + 2)` with `frames[p]`'s axes.
     #[inline(always)]
-    fn finish_into(&mut self, out: &mut [f32], frames: &[ColourFrame]) {
+    fn finish_into<H: HalfToF32>(&mut self, half: H, out: &mut [f32], frames: &[ColourFrame]) {
         let p = self.pixels;
         debug_assert_eq!(out.len(), 3 * p);
         let used = self.used;
@@ -849,15 +932,7 @@ impl BlockAccumulator {
             self.sparse[..self.block_pixels].fill([0.0; 4]);
         }
         if used.frame {
-            let stride = self.frame_stride;
-            let f = &self.frame;
-            for (i, (o, frame)) in out.chunks_exact_mut(3).zip(frames).enumerate() {
-                let [e1, e2, n] = frame.axes();
-                for c in 0..3 {
-                    let a = |j: usize| f[(3 * c + j) * stride + i];
-                    o[c] += e1[c] * a(0) + e2[c] * a(1) + n[c] * a(2);
-                }
-            }
+            half.frame_finish(out, frames, &self.frame, self.frame_stride);
             // No zeroing: `frame_terms` overwrites the block's values of every plane.
         }
         self.used = Used::default();
