@@ -43,7 +43,7 @@ pub(crate) fn report_text(
     );
     report.paragraph(format!(
         "Written by `{}` on {} at git revision `{}`, on {} with {threads} threads; the whole run took {:.1} s wall ({}). Every number below was computed in this run; the columns labelled \"paper\" are the seed paper's (Wan et al. 2011, Section IV) for comparison.",
-        command(cfg), utc_now(), o.git_revision, cpu_model(), o.seconds, resources_text(data, o)
+        command(cfg), utc_now(), o.git_revision, cpu_model(), o.seconds, resources_text(o)
     ));
 
     // Headline.

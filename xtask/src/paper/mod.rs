@@ -241,6 +241,7 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
     clock.lap("image figures");
 
     let seconds = clock.start.elapsed().as_secs_f64();
+    let disk_bytes = params::disk_bytes(&data, &lmaps)?;
     let mut outcome = PaperOutcome {
         report: config.out_dir.join("report.md"),
         plots: Vec::new(),
@@ -252,6 +253,8 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
         stages: clock.stages,
         git_revision,
         seconds,
+        peak_resident_bytes: params::peak_resident_bytes(),
+        disk_bytes,
         warnings: Vec::new(),
     };
     write_all(config, &data, &mut outcome)?;

@@ -32,6 +32,10 @@ pub(crate) struct PaperOutcome {
     pub(crate) git_revision: String,
     /// Wall seconds of the whole run.
     pub(crate) seconds: f64,
+    /// The process's peak resident set at the end of the experiments ([`super::params::peak_resident_bytes`]).
+    pub(crate) peak_resident_bytes: Option<u64>,
+    /// The bytes on disk of the datasets and lightmap sets the run used.
+    pub(crate) disk_bytes: u64,
     /// Plot warnings (dropped points), one line per plot.
     pub(crate) warnings: Vec<String>,
 }

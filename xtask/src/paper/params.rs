@@ -1,10 +1,12 @@
 //! `params.json`: every parameter of a run with the machine and the git revision, and the facts both it and
 //! `report.md` state (the command, the CPU, the date).
 
+use anyhow::Context;
 use capture::{Datasets, Scale, grid_label};
 use serde_json::json;
 
 use super::config::{FIGURE_COUNTS, PARETO_COUNTS, PaperConfig};
+use super::lightmaps::LmapFile;
 use super::outcome::PaperOutcome;
 
 /// The CPU model from `/proc/cpuinfo` (`unknown` elsewhere).
@@ -50,38 +52,29 @@ pub(crate) fn peak_resident_bytes() -> Option<u64> {
     kib.checked_mul(1024)
 }
 
-/// The bytes on disk of everything under `path` (a file, or a folder walked recursively; 0 where unreadable).
-fn bytes_under(path: &std::path::Path) -> u64 {
-    let Ok(meta) = std::fs::symlink_metadata(path) else { return 0 };
-    if !meta.is_dir() {
-        return meta.len();
+/// The bytes on disk of the datasets and lightmap sets a run used: what a run at its scale needs free.
+///
+/// # Errors
+/// If a dataset folder cannot be listed or a set's size read.
+pub(crate) fn disk_bytes(data: &Datasets, lmaps: &[LmapFile]) -> anyhow::Result<u64> {
+    let mut bytes = data.disk_bytes()?;
+    for l in lmaps {
+        bytes += std::fs::metadata(&l.path)
+            .with_context(|| format!("reading {}", l.path.display()))?
+            .len();
     }
-    std::fs::read_dir(path)
-        .map(|entries| entries.flatten().map(|e| bytes_under(&e.path())).sum())
-        .unwrap_or(0)
-}
-
-/// The bytes on disk of the datasets (each IAI's and control's folder) and lightmap sets a run used: what a
-/// run at its scale needs free.
-pub(crate) fn disk_bytes(data: &Datasets, o: &PaperOutcome) -> u64 {
-    let iais: u64 = data.iais.iter().map(|i| bytes_under(i.path.parent().unwrap_or(&i.path))).sum();
-    let controls: u64 = data.controls.iter().map(|c| bytes_under(&c.dir)).sum();
-    let lmaps: u64 = o.lmaps.iter().map(|l| bytes_under(&l.path)).sum();
-    iais + controls + lmaps
+    Ok(bytes)
 }
 
 /// The resources sentence of a report: `peak resident memory 1.23 GB; the datasets and lightmaps it used take
 /// 45.6 GB of disk`.
-pub(crate) fn resources_text(data: &Datasets, o: &PaperOutcome) -> String {
+pub(crate) fn resources_text(o: &PaperOutcome) -> String {
     let gb = |b: u64| b as f64 / 1e9;
-    let rss = peak_resident_bytes().map_or_else(
+    let rss = o.peak_resident_bytes.map_or_else(
         || "peak resident memory unknown".to_owned(),
         |b| format!("peak resident memory {:.2} GB", gb(b)),
     );
-    format!(
-        "{rss}; the datasets and lightmaps it used take {:.1} GB of disk",
-        gb(disk_bytes(data, o))
-    )
+    format!("{rss}; the datasets and lightmaps it used take {:.1} GB of disk", gb(o.disk_bytes))
 }
 
 /// The current UTC date and time, `YYYY-MM-DD HH:MM UTC`.
@@ -122,8 +115,8 @@ pub(crate) fn params_json(
         "scale": scale_name(cfg.scale),
         "date": utc_now(),
         "git_revision": o.git_revision,
-        "machine": { "cpu": cpu_model(), "threads": rayon::current_num_threads(), "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "load_average_1_5_15_min_at_end": load_average(), "peak_resident_bytes": peak_resident_bytes() },
-        "disk_bytes": disk_bytes(data, o),
+        "machine": { "cpu": cpu_model(), "threads": rayon::current_num_threads(), "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "load_average_1_5_15_min_at_end": load_average(), "peak_resident_bytes": o.peak_resident_bytes },
+        "disk_bytes": o.disk_bytes,
         "capture": {
             "resolution": cfg.capture.resolution,
             "cell_samples": cfg.capture.cell_samples,

@@ -75,6 +75,30 @@ fn smoke_pipeline_writes_everything_and_errors_fall() -> anyhow::Result<()> {
     let params: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&outcome.params)?)?;
     assert!(params["git_revision"].is_string() && params["machine"]["threads"].as_u64() >= Some(1));
+    // The resources are measured once and both files state them: the disk counts every set and every `.iai`.
+    assert_eq!(params["disk_bytes"].as_u64(), Some(outcome.disk_bytes));
+    assert_eq!(params["machine"]["peak_resident_bytes"].as_u64(), outcome.peak_resident_bytes);
+    let mut used: u64 =
+        outcome.lmaps.iter().map(|l| std::fs::metadata(&l.path).map_or(0, |m| m.len())).sum();
+    for entry in std::fs::read_dir(dir.path().join("data"))? {
+        let folder = entry?.path();
+        if folder.file_name().is_some_and(|n| n.to_string_lossy().starts_with("iai-")) {
+            for file in std::fs::read_dir(&folder)? {
+                let file = file?.path();
+                if file.extension().is_some_and(|e| e == "iai") {
+                    used += std::fs::metadata(&file)?.len();
+                }
+            }
+        }
+    }
+    assert!(
+        used > 0 && outcome.disk_bytes > used,
+        "{} bytes for {used} of sets and IAIs",
+        outcome.disk_bytes
+    );
+    if cfg!(target_os = "linux") {
+        assert!(outcome.peak_resident_bytes.is_some_and(|b| b > 0), "no peak resident set");
+    }
 
     // Errors fall as coefficients rise: every coefficient (brute force) is no worse than the first count.
     let r = &outcome.results;

@@ -203,4 +203,20 @@ impl Datasets {
     pub fn lighting(&self, name: &str) -> Option<&LightingData> {
         self.lightings.iter().find(|l| l.sequence.name == name)
     }
+
+    /// The bytes on disk of these datasets' folders (the environment's, each IAI's and each control's; other
+    /// datasets cached in the same output directory are not counted).
+    ///
+    /// # Errors
+    /// If a folder cannot be listed.
+    pub fn disk_bytes(&self) -> anyhow::Result<u64> {
+        let dirs = std::iter::once(&self.env_dir)
+            .chain(self.iais.iter().map(|i| &i.dir))
+            .chain(self.controls.iter().map(|c| &c.dir));
+        let mut files = Vec::new();
+        for dir in dirs {
+            super::files::list_files(dir, dir, &mut files)?;
+        }
+        Ok(files.iter().map(|(_, bytes)| bytes).sum())
+    }
 }
