@@ -9,10 +9,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use capture::Scale;
 
+use crate::paper::params::scale_name;
 use crate::paper::{budget_markdown, headline_markdown};
 
-/// The scales a run can be published at, with the name `params.json` gives each.
-pub(crate) const PUBLISHED: [(Scale, &str); 2] = [(Scale::Quick, "quick"), (Scale::Full, "full")];
+/// The scales a run can be published at (named in files by [`scale_name`]).
+pub(crate) const PUBLISHED: [Scale; 2] = [Scale::Quick, Scale::Full];
 
 /// The first line of the README's generated block of the run named `scale` (`quick` or `full`).
 pub(crate) fn begin_marker(scale: &str) -> String {
@@ -52,13 +53,14 @@ pub(crate) fn run(root: &Path, args: &PublishArgs) -> anyhow::Result<()> {
     };
     let (report, csv, params) = (read("report.md")?, read("results.csv")?, read("params.json")?);
     let parsed: serde_json::Value = serde_json::from_str(&params).context("params.json")?;
-    let Some(&(scale, name)) = PUBLISHED.iter().find(|(_, name)| parsed["scale"] == *name) else {
+    let Some(&scale) = PUBLISHED.iter().find(|&&s| parsed["scale"] == scale_name(s)) else {
         bail!(
             "{}: only a quick or full run is published (scale {})",
             from.display(),
             parsed["scale"]
         );
     };
+    let name = scale_name(scale);
     let to = root.join(results_dir(name));
     std::fs::create_dir_all(&to).with_context(|| format!("creating {}", to.display()))?;
     let write = |name: &str, text: &str| {
@@ -116,11 +118,7 @@ pub(crate) fn readme_block(
     csv: &str,
     params: &serde_json::Value,
 ) -> anyhow::Result<String> {
-    let name = PUBLISHED
-        .iter()
-        .find(|(s, _)| *s == scale)
-        .map(|(_, n)| *n)
-        .context("only quick and full runs are published")?;
+    let name = scale_name(scale);
     let dir = results_dir(name);
     let table = headline_markdown(scale, csv)?;
     let budgets = budget_markdown(scale, csv)?;
@@ -170,7 +168,8 @@ mod tests {
     fn readme_quotes_the_committed_results() {
         let root = crate::repo_root();
         let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-        for (scale, name) in PUBLISHED {
+        for scale in PUBLISHED {
+            let name = scale_name(scale);
             let dir = root.join(results_dir(name));
             let block = current_block(&readme, name);
             if name != "quick" && !dir.join("results.csv").is_file() {

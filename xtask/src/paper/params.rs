@@ -97,7 +97,8 @@ pub(crate) fn utc_now() -> String {
     format!("{y:04}-{mo:02}-{d:02} {:02}:{:02} UTC", rem / 3600, rem % 3600 / 60)
 }
 
-fn scale_name(s: Scale) -> &'static str {
+/// The name of a scale in `params.json`, the command line and `docs/results/<name>`.
+pub(crate) fn scale_name(s: Scale) -> &'static str {
     match s {
         Scale::Quick => "quick",
         Scale::Full => "full",
