@@ -243,14 +243,13 @@ impl<'a> BlockView<'a> {
                 // value_c = Σ_j (step · q_j) · e_j[c], planes in order: what the kernels compute per term.
                 out.fill(0.0);
                 let values = plane_values(self.pixels);
-                let mut q = [0f32; 64];
                 for (j, range) in plane_ranges(self.pixels, widths).into_iter().enumerate() {
                     if range.is_empty() {
                         continue;
                     }
                     let plane = &planes[range];
-                    for g in (0..values).step_by(64) {
-                        planes::unpack_plane(plane, widths[j], values, g, &mut q);
+                    for g in (0..values).step_by(planes::STRIP) {
+                        let q = planes::strip_values(plane, widths[j], values, g);
                         for (i, &x) in q.iter().enumerate().take(self.pixels.saturating_sub(g)) {
                             let e = frames[g + i].axes()[j];
                             let o = &mut out[3 * (g + i)..3 * (g + i) + 3];

@@ -34,7 +34,7 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::planes::{plane_ranges, plane_values};
+use super::planes::{STRIP, bytes_at, plane_ranges, plane_values, strip_bytes, strip_values};
 use super::{BlockData, BlockView, ColourFrame, PixelIndex};
 
 /// Values per dense chunk: a multiple of 3 (channels) and of 16 (f32 lanes of the widest SIMD register), so the
@@ -43,10 +43,6 @@ const LANES: usize = 48;
 
 /// f16 values converted per step of the dense f16 kernels: a multiple of `LANES` that stays in L1.
 const HALF_CHUNK: usize = 16 * LANES;
-
-/// Plane values of a colour-frame strip: its three accumulators are 12 AVX registers. A strip of a 4-bit plane
-/// is one half of a nibble group.
-const STRIP: usize = 32;
 
 /// Colour-frame terms per batch of [`BlockAccumulator::frame_terms`] (a stack array).
 const FRAME_BATCH: usize = 64;
@@ -65,50 +61,6 @@ struct FrameTerm<'a> {
 
 impl FrameTerm<'_> {
     const EMPTY: FrameTerm<'static> = FrameTerm { w: [[0.0; 8]; 3], width: 0, plane: &[] };
-}
-
-/// Where the bytes of strip `s` (a multiple of `STRIP`) of a plane of `values` values lie: (the first byte
-/// of the i8/i16 part, the first nibble byte, whether the strip's nibbles are the high ones). The nibbles of
-/// values s.. lie in bytes 32g + s % 32.. of the nibble part, low nibbles in the first half of group g.
-#[inline(always)]
-fn strip_bytes(w: u8, values: usize, s: usize) -> (usize, usize, bool) {
-    let nibbles = (s / 64) * 32 + if w == 12 { values } else { 0 };
-    (if w == 16 { 2 * s } else { s }, nibbles, s % 64 >= 32)
-}
-
-/// `N` bytes of `plane` from `at` (bounds-checked: a corrupt block panics nowhere, as `BlockView::new`
-/// checked the plane lengths).
-#[inline(always)]
-fn bytes_at<const N: usize>(plane: &[u8], at: usize) -> &[u8; N] {
-    plane[at..at + N].try_into().unwrap_or_else(|_| unreachable!("plane lengths are checked"))
-}
-
-/// Values `s..s + STRIP` of a plane of width `w` holding `values` values (`plane` its bytes; `s` a multiple of
-/// `STRIP` below `values`), as f32: [`unpack_plane`](super::planes::unpack_plane)'s decoding, one strip at a
-/// time.
-#[inline(always)]
-fn strip_values(plane: &[u8], w: u8, values: usize, s: usize) -> [f32; STRIP] {
-    let (at, nibbles, high) = strip_bytes(w, values, s);
-    let nibble = |b: u8| if high { b >> 4 } else { b & 0xF };
-    match w {
-        4 => {
-            let b = bytes_at::<STRIP>(plane, nibbles);
-            std::array::from_fn(|i| (((nibble(b[i]) << 4) as i8) >> 4) as f32)
-        }
-        8 => {
-            let b = bytes_at::<STRIP>(plane, at);
-            std::array::from_fn(|i| b[i] as i8 as f32)
-        }
-        12 => {
-            let (h, l) = (bytes_at::<STRIP>(plane, at), bytes_at::<STRIP>(plane, nibbles));
-            std::array::from_fn(|i| (((h[i] as i8 as i32) << 4) | nibble(l[i]) as i32) as f32)
-        }
-        16 => {
-            let b = bytes_at::<{ 2 * STRIP }>(plane, at);
-            std::array::from_fn(|i| i16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as f32)
-        }
-        _ => [0.0; STRIP],
-    }
 }
 
 /// Stored pixels of a sparse block decoded per step.

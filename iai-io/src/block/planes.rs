@@ -101,52 +101,55 @@ pub(crate) fn pack_plane(q: &[i32], w: u8, out: &mut Vec<u8>) {
     }
 }
 
-/// Decodes values `first..first + out.len()` of a plane of width `w` holding `values` values (`plane` its
-/// bytes, [`plane_bytes`] long) into `out` as f32; `first` and `out.len()` are multiples of 64 within `values`.
-/// Element-wise loops, vectorised by the compiler.
+/// Plane values of a strip, the unit the decoders work in: a 4-bit plane's strip is one half of a nibble group
+/// (the kernels keep a colour-frame strip's three accumulators in 12 AVX registers).
+pub(crate) const STRIP: usize = 32;
+
+/// Where the bytes of strip `s` (a multiple of `STRIP`) of a plane of `values` values lie: (the first byte
+/// of the i8/i16 part, the first nibble byte, whether the strip's nibbles are the high ones). The nibbles of
+/// values s.. lie in bytes 32g + s % 32.. of the nibble part, low nibbles in the first half of group g.
 #[inline(always)]
-pub(crate) fn unpack_plane(plane: &[u8], w: u8, values: usize, first: usize, out: &mut [f32]) {
-    let n = out.len();
+pub(crate) fn strip_bytes(w: u8, values: usize, s: usize) -> (usize, usize, bool) {
+    let nibbles = (s / 64) * 32 + if w == 12 { values } else { 0 };
+    (if w == 16 { 2 * s } else { s }, nibbles, s % 64 >= 32)
+}
+
+/// `N` bytes of `plane` from `at` (bounds-checked: a corrupt block panics nowhere, as `BlockView::new`
+/// checked the plane lengths).
+#[inline(always)]
+pub(crate) fn bytes_at<const N: usize>(plane: &[u8], at: usize) -> &[u8; N] {
+    plane[at..at + N].try_into().unwrap_or_else(|_| unreachable!("plane lengths are checked"))
+}
+
+/// Values `s..s + STRIP` of a plane of width `w` holding `values` values (`plane` its bytes, [`plane_bytes`]
+/// long; `s` a multiple of `STRIP` below `values`), as f32: the one decoder of the layout above (the kernels'
+/// baseline build and `BlockView::decode_into`; the kernels' AVX2 build does the same in vector lanes).
+#[inline(always)]
+pub(crate) fn strip_values(plane: &[u8], w: u8, values: usize, s: usize) -> [f32; STRIP] {
+    let (at, nibbles, high) = strip_bytes(w, values, s);
+    let nibble = |b: u8| if high { b >> 4 } else { b & 0xF };
     match w {
         4 => {
-            let src = &plane[first / 2..(first + n) / 2];
-            for (s, d) in src.chunks_exact(32).zip(out.chunks_exact_mut(64)) {
-                let (lo, hi) = d.split_at_mut(32);
-                for ((&b, l), h) in s.iter().zip(lo).zip(hi) {
-                    *l = (((b << 4) as i8) >> 4) as f32;
-                    *h = ((b as i8) >> 4) as f32;
-                }
-            }
+            let b = bytes_at::<STRIP>(plane, nibbles);
+            std::array::from_fn(|i| (((nibble(b[i]) << 4) as i8) >> 4) as f32)
         }
         8 => {
-            for (d, &b) in out.iter_mut().zip(&plane[first..first + n]) {
-                *d = b as i8 as f32;
-            }
+            let b = bytes_at::<STRIP>(plane, at);
+            std::array::from_fn(|i| b[i] as i8 as f32)
         }
         12 => {
-            let high = &plane[first..first + n];
-            let low = &plane[values + first / 2..values + (first + n) / 2];
-            for ((s, d), h) in
-                low.chunks_exact(32).zip(out.chunks_exact_mut(64)).zip(high.chunks_exact(64))
-            {
-                let (lo, hi) = d.split_at_mut(32);
-                let (hl, hh) = h.split_at(32);
-                for i in 0..32 {
-                    lo[i] = (((hl[i] as i8 as i32) << 4) | (s[i] & 0xF) as i32) as f32;
-                    hi[i] = (((hh[i] as i8 as i32) << 4) | (s[i] >> 4) as i32) as f32;
-                }
-            }
+            let (h, l) = (bytes_at::<STRIP>(plane, at), bytes_at::<STRIP>(plane, nibbles));
+            std::array::from_fn(|i| (((h[i] as i8 as i32) << 4) | nibble(l[i]) as i32) as f32)
         }
         16 => {
-            for (d, b) in out.iter_mut().zip(plane[2 * first..2 * (first + n)].chunks_exact(2)) {
-                *d = i16::from_le_bytes([b[0], b[1]]) as f32;
-            }
+            let b = bytes_at::<{ 2 * STRIP }>(plane, at);
+            std::array::from_fn(|i| i16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as f32)
         }
-        _ => out.fill(0.0),
+        _ => [0.0; STRIP],
     }
 }
 
-/// The integer value `i` of a plane (for verification): see [`unpack_plane`].
+/// The integer value `i` of a plane (for verification): see [`strip_values`].
 pub(crate) fn plane_value(plane: &[u8], w: u8, values: usize, i: usize) -> i32 {
     let (g, r) = (i / 64, i % 64);
     let nibble = |base: usize| {
@@ -174,8 +177,8 @@ mod tests {
             let mut bytes = Vec::new();
             pack_plane(&q, w, &mut bytes);
             assert_eq!(bytes.len(), plane_bytes(128, w));
-            let mut out = vec![0f32; 64];
-            unpack_plane(&bytes, w, 128, 64, &mut out);
+            let out: Vec<f32> =
+                (64..128).step_by(STRIP).flat_map(|s| strip_values(&bytes, w, 128, s)).collect();
             for (i, &x) in q.iter().enumerate() {
                 assert_eq!(plane_value(&bytes, w, 128, i), x, "w {w} value {i}");
             }
