@@ -99,3 +99,27 @@ impl LmapReader {
         LmapReader::from_storage(storage, path.to_path_buf(), options)
     }
 }
+
+/// Drops the pages of `map` from this process's resident set (`madvise(MADV_DONTNEED)` over the whole map): the
+/// pages stay in the OS page cache, and a later read faults them back in with the same bytes. Does nothing off
+/// Unix.
+///
+/// # Errors
+/// The `madvise` error.
+pub(crate) fn release_resident(map: &memmap2::Mmap) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        // SAFETY: `map` is a read-only shared file mapping (memmap2's `Mmap::map`: `PROT_READ`, `MAP_SHARED`).
+        // On such a mapping MADV_DONTNEED only removes the page-table entries; every later access refills them
+        // from the file, whose bytes the contract of the constructors above (`open_mmap`: the file is not
+        // modified while mapped) keeps unchanged — so every slice borrowed from the map, in this thread or
+        // another, keeps reading the same bytes. The zero-fill semantics that make the advice unsafe in general
+        // apply only to private and anonymous mappings.
+        unsafe { map.unchecked_advise(memmap2::UncheckedAdvice::DontNeed) }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = map;
+        Ok(())
+    }
+}

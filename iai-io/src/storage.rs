@@ -85,6 +85,23 @@ impl Deref for Storage {
     }
 }
 
+impl Storage {
+    /// Whether the bytes are a memory map (whose resident pages [`release_resident`](Storage::release_resident)
+    /// can drop).
+    pub(crate) fn is_mapped(&self) -> bool {
+        matches!(self, Storage::Mapped(_))
+    }
+
+    /// Drops a memory map's pages from the process's resident set (they stay in the page cache); nothing for
+    /// bytes in memory, which are the process's own.
+    pub(crate) fn release_resident(&self) -> std::io::Result<()> {
+        match self {
+            Storage::Owned(_) => Ok(()),
+            Storage::Mapped(m) => crate::mmap::release_resident(m),
+        }
+    }
+}
+
 /// Reads exactly `buf.len()` bytes of `file` at byte `offset`, without moving a shared cursor, so threads may read
 /// one `File` at once (`pread` on Unix, `seek_read` on Windows).
 ///

@@ -341,12 +341,43 @@ impl LmapReader {
 
     /// Verifies every block of every lightmap.
     ///
+    /// A memory-mapped reader drops the pages it has verified from the process's resident set every
+    /// 256 lightmaps and at the end (see
+    /// [`release_resident`](LmapReader::release_resident)), so verifying a file larger than memory keeps the
+    /// resident set bounded.
+    ///
     /// # Errors
-    /// As [`verify_block`](LmapReader::verify_block).
+    /// As [`verify_block`](LmapReader::verify_block), and `Error::Io` if the pages cannot be released.
     pub fn verify(&self) -> Result<()> {
-        (0..self.m).try_for_each(|k| self.verify_lightmap(k))
+        for k in 0..self.m {
+            self.verify_lightmap(k)?;
+            if (k + 1) % VERIFY_RELEASE_LIGHTMAPS == 0 {
+                self.release_resident()?;
+            }
+        }
+        self.release_resident()
+    }
+
+    /// Drops the pages of a memory-mapped reader from this process's resident set (`madvise(MADV_DONTNEED)`
+    /// over the map, on Unix): they stay in the OS page cache, and a later read of any block faults them back
+    /// in with the same bytes, so views borrowed from the reader stay valid. Call it between phases of work that
+    /// touch different lightmaps to keep the resident set to what one phase reads: a map's pages otherwise stay
+    /// resident (and counted in RSS) until it is dropped. Does nothing for a reader in memory.
+    ///
+    /// # Errors
+    /// `Error::Io` if the kernel refuses the advice.
+    pub fn release_resident(&self) -> Result<()> {
+        self.storage.release_resident().map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// Whether the reader is a memory map ([`open_mmap`](LmapReader::open_mmap)) rather than bytes in memory.
+    pub fn is_mapped(&self) -> bool {
+        self.storage.is_mapped()
     }
 }
+
+/// How many lightmaps [`LmapReader::verify`] verifies between releases of a memory map's resident pages.
+const VERIFY_RELEASE_LIGHTMAPS: usize = 256;
 
 fn parse(storage: Storage, path: PathBuf) -> Result<LmapReader> {
     let bytes: &[u8] = &storage;

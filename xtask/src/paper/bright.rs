@@ -258,6 +258,8 @@ pub(crate) fn bright_errors(
                 frame: *t,
                 value: image_error(&rendered, control)?,
             });
+            // One frame's lightmaps resident at a time (a memory map keeps what it read until released).
+            lmap.release_resident()?;
             progress.advance(1);
         }
     }

@@ -291,6 +291,9 @@ pub(crate) fn image_errors(
                     out.push(Sample { key, count: c, frame: *t, value });
                 }
             }
+            // A memory map keeps every page a frame read resident until released: one frame's lightmaps at a
+            // time.
+            lmap.release_resident()?;
             progress.advance(1);
         }
         if method.is_wavelet() {
@@ -443,10 +446,11 @@ pub(crate) fn triangulate(
 
 /// Σₖ λₖ μₖ(t) over every lightmap k for every frame t at once (= brute force, eq. 3, by the exactness of the
 /// full-coefficient relight): per block of lightmaps and channel, one f64 GEMM (frames × lightmaps) ·
-/// (lightmaps × pixels). Returns covered pixels × 3 per frame.
+/// (lightmaps × pixels). Returns covered pixels × 3 per frame. A memory-mapped `lmap`'s pages are released after
+/// each block of lightmaps.
 ///
 /// # Errors
-/// If a lightmap cannot be read.
+/// If a lightmap cannot be read or a map's pages released.
 pub(crate) fn full_renders(
     lmap: &LmapReader,
     coefficients: &[Vec<[f32; 3]>],
@@ -470,13 +474,23 @@ pub(crate) fn full_renders(
                 Array2::from_shape_fn((frames, b), |(t, j)| f64::from(coefficients[t][k0 + j][c]));
             ndarray::linalg::general_mat_mul(1.0, &mu, &lam, 1.0, acc);
         }
+        // Every lightmap is read once: a memory map's pages are released block by block, so the resident set
+        // stays at one block of lightmaps whatever the set's size.
+        lmap.release_resident()?;
     }
     Ok((0..frames).map(|t| (0..p * 3).map(|i| acc[i % 3][[t, i / 3]] as f32).collect()).collect())
 }
 
+/// How many frames [`time_lmap`] renders untimed and then times before it releases a memory map's pages: the
+/// untimed pass makes the timed one read resident pages (as from memory) rather than page faults, and the timed
+/// pass starts with the group's first frame again, so it finds in cache no more than a run of consecutive
+/// frames would.
+pub(crate) const TIMING_GROUP: usize = 8;
+
 /// The run-time experiment for one lightmap set under one sequence: the median time per frame of the
 /// `Relighter` (projection, selection, render) at each count of [`PARETO_COUNTS`] below M, over
-/// `timing_frames` frames spread over the sequence after one warm-up frame; SH by degree prefix at the SH
+/// `timing_frames` frames spread over the sequence, each group of [`TIMING_GROUP`] of them timed after an untimed
+/// pass over the same group; SH by degree prefix at the SH
 /// counts nearest to them, projecting only that prefix's degrees; PCA at each of those counts K' ≤ K by its first K' components, projected by the
 /// truncated transform (K' dot products of length M: a frame pays for what a K'-component set would do).
 ///
@@ -529,25 +543,36 @@ pub(crate) fn time_lmap(
             let projector = Projector::from_transform(transform, &seq.map, cfg.sampling)?;
             let mut lighting = projector.new_lighting();
             let renderer = relighter.renderer();
-            for (i, &t) in std::iter::once(&frames[0]).chain(&frames).enumerate() {
-                let t0 = Instant::now();
-                projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
-                let terms = &lighting.all_terms()[..count];
-                let t1 = Instant::now();
-                renderer.render_into(terms, &mut frame)?;
-                let t2 = Instant::now();
-                if i > 0 {
-                    totals.push((t2 - t0).as_secs_f64() * 1e3);
-                    renders.push((t2 - t1).as_secs_f64() * 1e3);
+            for group in frames.chunks(TIMING_GROUP) {
+                for timed in [false, true] {
+                    for &t in group {
+                        let t0 = Instant::now();
+                        projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+                        let terms = &lighting.all_terms()[..count];
+                        let t1 = Instant::now();
+                        renderer.render_into(terms, &mut frame)?;
+                        let t2 = Instant::now();
+                        if timed {
+                            totals.push((t2 - t0).as_secs_f64() * 1e3);
+                            renders.push((t2 - t1).as_secs_f64() * 1e3);
+                        }
+                    }
                 }
+                lmap.release_resident()?;
             }
         } else {
-            for (i, &t) in std::iter::once(&frames[0]).chain(&frames).enumerate() {
-                let timings = relighter.relight_into(&env, seq.data.angle_rad(t), &mut frame)?;
-                if i > 0 {
-                    totals.push(timings.total().as_secs_f64() * 1e3);
-                    renders.push(timings.render.as_secs_f64() * 1e3);
+            for group in frames.chunks(TIMING_GROUP) {
+                for timed in [false, true] {
+                    for &t in group {
+                        let timings =
+                            relighter.relight_into(&env, seq.data.angle_rad(t), &mut frame)?;
+                        if timed {
+                            totals.push(timings.total().as_secs_f64() * 1e3);
+                            renders.push(timings.render.as_secs_f64() * 1e3);
+                        }
+                    }
                 }
+                lmap.release_resident()?;
             }
         }
         out.push(Timing {

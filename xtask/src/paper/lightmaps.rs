@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use capture::{Bars, Datasets, IaiDataset, dataset_key};
-use iai_io::{Basis, IaiReader};
+use iai_io::{Basis, IaiReader, LmapReader};
 use relight::{BuildOptions, Grid, SphereGrid, build_lightmaps};
 use serde_json::json;
 
@@ -115,4 +115,20 @@ pub(crate) fn ensure_lmap(
     file.cached = false;
     file.seconds = start.elapsed().as_secs_f64();
     Ok(file)
+}
+
+/// Opens a cached set for the experiments: memory-mapped, so a set larger than memory is read page by page, and
+/// verified in full (every block's checksum and values, as [`LmapReader::open`] does, releasing the pages it
+/// verified as it goes). The experiments release the map's pages between frames
+/// ([`LmapReader::release_resident`]), so the run's resident set is bounded by what a frame reads, not by the set.
+///
+/// # Errors
+/// If the file cannot be mapped or fails verification.
+pub(crate) fn open_verified(path: &Path) -> anyhow::Result<LmapReader> {
+    let options = iai_io::ReadOptions::default();
+    // SAFETY: the cache's sets are written by `LmapWriter` (a new file renamed over the old, which leaves a live
+    // map of the old one intact) and nothing modifies them in place while the run maps them.
+    #[allow(unsafe_code)]
+    let lmap = unsafe { LmapReader::open_mmap_with(path, &options) };
+    lmap.with_context(|| format!("reading {}", path.display()))
 }

@@ -39,7 +39,6 @@ use std::time::Instant;
 
 use anyhow::Context;
 use capture::{Bars, Datasets, StageReport};
-use iai_io::LmapReader;
 use relight::SphereGrid;
 
 pub(crate) use config::PaperConfig;
@@ -144,8 +143,7 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
             .collect::<anyhow::Result<Vec<_>>>()?;
         let mut brute_sets = Vec::new();
         for file in lmaps.iter().filter(|l| l.scene == scene) {
-            let lmap = LmapReader::open(&file.path)
-                .with_context(|| format!("reading {}", file.path.display()))?;
+            let lmap = lightmaps::open_verified(&file.path)?;
             let name = format!("{scene} {}-n{}", file.label, file.n());
             let mut bar = bars.stage(&name, "frames");
             let main = ImageRun::Main;
@@ -196,6 +194,7 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
                 for p in panels.iter_mut().filter(|p| p.spec.scene == scene) {
                     p.render(config, &data, file.method, &lmap)?;
                 }
+                lmap.release_resident()?;
                 clock.lap(format!("figure panels {name}"));
             }
             // Timed under each lighting: a frame's projection, selection and what the selection reads depend on

@@ -554,3 +554,67 @@ fn bad_colour_frame_files_are_rejected() {
     let mut out = vec![0f32; lazy.covered_pixels() * 3];
     lazy.read_lightmap_into(0, &mut out).unwrap();
 }
+
+/// The resident kilobytes of this process's mappings of `path` (the `Rss:` lines of its `/proc/self/smaps`
+/// entries), so other tests' memory does not count.
+#[cfg(target_os = "linux")]
+fn mapped_resident_kb(path: &std::path::Path) -> u64 {
+    let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap();
+    let name = path.to_str().unwrap();
+    let mut inside = false;
+    let mut kb = 0;
+    for line in smaps.lines() {
+        // A mapping's header line starts with its address range ("7f…-7f… r--s …"); its fields follow.
+        if line.split_whitespace().next().is_some_and(|w| w.contains('-') && !w.ends_with(':')) {
+            inside = line.ends_with(name);
+        } else if inside && let Some(v) = line.strip_prefix("Rss:") {
+            kb += v.trim().trim_end_matches("kB").trim().parse::<u64>().unwrap();
+        }
+    }
+    kb
+}
+
+/// A memory map read end to end is resident; `release_resident` drops it from the resident set, views borrowed
+/// before the release read the same values after it, and `verify` leaves the map released.
+#[cfg(target_os = "linux")]
+#[test]
+fn release_resident_drops_a_mapped_files_pages_and_keeps_its_bytes() {
+    let (_d, path) = scratch("resident.lmap");
+    let hd = header(Basis::IsoHaar { n: 8 }, 64, 64, Channels::Rgb, 1024, None);
+    let p = hd.covered_pixels();
+    let mut r = rng(9);
+    let maps: Maps = (0..hd.lightmap_count())
+        .map(|_| (0..p * 3).map(|_| r.random_range(-1.0f32..1.0)).collect())
+        .collect();
+    write(&path, &hd, &LmapWriteOptions { codec: Codec::F32, ..Default::default() }, &maps);
+    let file_kb = std::fs::metadata(&path).unwrap().len() / 1024;
+    // SAFETY: the test owns the file and does not modify it while mapped.
+    #[allow(unsafe_code)]
+    let mapped = unsafe { LmapReader::open_mmap(&path) }.unwrap();
+    assert!(mapped.is_mapped());
+    let view = mapped.block(3, 1);
+    let mut before = vec![0.0; view.pixels() * 3];
+    view.decode_into(&mut before);
+    let mut out = vec![0.0; p * 3];
+    for k in 0..mapped.lightmap_count() {
+        mapped.read_lightmap_into(k, &mut out).unwrap();
+        assert_eq!(out, maps[k]);
+    }
+    let resident = mapped_resident_kb(&path);
+    assert!(resident * 10 > file_kb * 9, "{resident} of {file_kb} kB resident after reading all");
+    mapped.release_resident().unwrap();
+    let released = mapped_resident_kb(&path);
+    assert!(released * 20 < file_kb, "{released} of {file_kb} kB resident after the release");
+    let mut after = vec![0.0; before.len()];
+    view.decode_into(&mut after);
+    assert_eq!(before, after);
+    mapped.verify().unwrap();
+    let verified = mapped_resident_kb(&path);
+    assert!(verified * 20 < file_kb, "{verified} of {file_kb} kB resident after verify");
+    // In memory, releasing is a no-op.
+    let in_memory = LmapReader::open(&path).unwrap();
+    assert!(!in_memory.is_mapped());
+    in_memory.release_resident().unwrap();
+    in_memory.read_lightmap_into(5, &mut out).unwrap();
+    assert_eq!(out, maps[5]);
+}
