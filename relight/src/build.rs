@@ -563,7 +563,10 @@ impl std::fmt::Display for Shard {
 /// Merges the K shards of one build ([`build_shard`], any order) into a new `.lmap` at `path`, encoded with
 /// `write`: the file [`build_lightmaps`] writes with those write options, byte for byte. Each shard is verified
 /// (checksums) before it is read; blocks are decoded from the shard that holds them and handed to the writer in
-/// the order a one-machine build does, so the coefficient records' sums run in the same order.
+/// the order a one-machine build does, so the coefficient records' sums run in the same order. Memory-mapped
+/// shards have their pages released as they are verified and after each block they hand over
+/// ([`LmapReader::release_resident`](iai_io::LmapReader::release_resident)), so the resident set is one block of
+/// every lightmap, not the shards.
 ///
 /// # Errors
 /// [`Error::Argument`] if the shards are not the K distinct parts of one build (a missing, repeated or foreign
@@ -627,6 +630,9 @@ pub fn merge_shards(
                 lmap.block(k, b).decode_into(&mut values);
                 writer.write_block(k, b, &values)?;
             }
+            // A memory-mapped shard keeps what it read resident until released: one block of every lightmap
+            // at a time, not the shard.
+            lmap.release_resident()?;
         }
     }
     Ok(writer.finish()?)

@@ -28,7 +28,7 @@ use std::fmt::Write as _;
 use report::{Cell, Spread, Table, format_sig};
 
 use super::config::{PaperConfig, SCENES, SEQUENCES, setting_name};
-use super::experiments::{BruteImages, Controls, DecodedLighting};
+use super::experiments::{BruteImages, Controls, DecodedLighting, render_released};
 use super::lightmaps::LmapFile;
 use super::method::Method;
 use super::samples::{AREA, Choice, Key, Metric, Results, Sample};
@@ -237,7 +237,7 @@ pub(crate) fn bright_errors(
             }
             transform.forward(&rest_radiance, &mut rest)?;
             let terms = selector.select(rest.coefficients(), count)?;
-            renderer.render_into(&terms, &mut rendered)?;
+            render_released(&renderer, lmap, &terms, &mut rendered)?;
             let with_bright: Vec<f32> = rendered
                 .iter()
                 .zip(&bright_part)
@@ -251,15 +251,13 @@ pub(crate) fn bright_errors(
             });
             // Plain wavelets reading as many images: M′ + 4 B lightmaps.
             let plain = selector.select(lighting.coefficients(), count + 4 * bright.len())?;
-            renderer.render_into(&plain, &mut rendered)?;
+            render_released(&renderer, lmap, &plain, &mut rendered)?;
             out.push(Sample {
                 key: key(AREA, Metric::ImageBrightPlain),
                 count,
                 frame: *t,
                 value: image_error(&rendered, control)?,
             });
-            // One frame's lightmaps resident at a time (a memory map keeps what it read until released).
-            lmap.release_resident()?;
             progress.advance(1);
         }
     }

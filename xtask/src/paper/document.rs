@@ -245,9 +245,8 @@ pub(crate) fn report_text(
     report.push(
         Section::new("Run time against error")
             .paragraph(format!(
-                "Median wall time per frame of the `Relighter` (projection of the rotated environment, selection, render) over {} frames spread over each lighting sequence (in groups of {}, each timed after an untimed pass over it, so a memory-mapped set's pages are resident), and of brute force (grid sampling + eq. 3 over every light, `relight::brute_force_into`) over {} frame(s); the error of each point is Fig. 14's mean for that setting and count, and its time was measured under the same lighting (the projection, the selection and which lightmaps a frame reads depend on it). Machine: {}, {threads} threads, {}, {}; other jobs may share the cores, so only ratios within this run are meaningful. TEAPOT is also shown at N = {} (hollow markers). {}",
+                "Median wall time per frame of the `Relighter` (projection of the rotated environment, selection, render) over {} frames spread over each lighting sequence (each timed after an untimed render of the same frame, so a memory-mapped set's pages are resident), and of brute force (grid sampling + eq. 3 over every light, `relight::brute_force_into`) over {} frame(s); the error of each point is Fig. 14's mean for that setting and count, and its time was measured under the same lighting (the projection, the selection and which lightmaps a frame reads depend on it). Machine: {}, {threads} threads, {}, {}; other jobs may share the cores, so only ratios within this run are meaningful. TEAPOT is also shown at N = {} (hollow markers). {}",
                 cfg.timing_frames,
-                super::experiments::TIMING_GROUP,
                 cfg.brute_timing_frames,
                 cpu_model(), utc_now(), load_text(), cfg.n_fine,
                 fine_floor_sentence(cfg, r)

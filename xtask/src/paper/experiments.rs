@@ -196,6 +196,39 @@ pub(crate) enum ImageRun {
 /// covered pixels × 3).
 pub(crate) type BruteImages = Vec<(String, usize, Vec<f32>)>;
 
+/// The most terms [`render_released`] renders between releases of a memory map's pages.
+///
+/// A mapped set's pages stay resident until released, and the kernel maps 64 KiB around each page a read faults
+/// in (fault-around), so with the default 1,024-pixel blocks a term makes about ten times its own bytes resident
+/// (at N = 64 and 256², some 2.7 MB a lightmap): 100 terms bound that to a few hundred MB.
+pub(crate) const RELEASE_TERMS: usize = 100;
+
+/// [`Renderer::render_into`] of `terms` into `out` in pieces of at most [`RELEASE_TERMS`] terms, summed in order
+/// into `out`, with `lmap`'s pages released after each piece (for an in-memory reader the release is a no-op).
+/// Up to [`RELEASE_TERMS`] terms the image is `render_into`'s bit for bit; beyond, the pieces' images are added
+/// in f32.
+///
+/// # Errors
+/// Render errors, or a map's pages that cannot be released.
+pub(crate) fn render_released(
+    renderer: &Renderer<'_>,
+    lmap: &LmapReader,
+    terms: &[Term],
+    out: &mut [f32],
+) -> anyhow::Result<()> {
+    let mut pieces = terms.chunks(RELEASE_TERMS);
+    renderer.render_into(pieces.next().unwrap_or(&[]), out)?;
+    lmap.release_resident()?;
+    let mut piece_image = Vec::new();
+    for piece in pieces {
+        piece_image.resize(out.len(), 0.0);
+        renderer.render_into(piece, &mut piece_image)?;
+        out.iter_mut().zip(&piece_image).for_each(|(o, p)| *o += p);
+        lmap.release_resident()?;
+    }
+    Ok(())
+}
+
 /// Figs. 14 and 15, the selection schemes and the floor: eq. 16 of one lightmap set against the controls, at
 /// every count (rendered incrementally: the top M′ of a priority list is a prefix of the top M″), for every
 /// scheme (all three at the main N, area-weighted at the fine N and with point sampling; SH by degree), and brute
@@ -282,7 +315,7 @@ pub(crate) fn image_errors(
                 for &c in &counts {
                     let end = c.min(terms.len());
                     if end > done {
-                        renderer.render_into(&terms[done..end], &mut delta)?;
+                        render_released(&renderer, lmap, &terms[done..end], &mut delta)?;
                         accum.iter_mut().zip(&delta).for_each(|(a, d)| *a += d);
                         done = end;
                     }
@@ -291,9 +324,6 @@ pub(crate) fn image_errors(
                     out.push(Sample { key, count: c, frame: *t, value });
                 }
             }
-            // A memory map keeps every page a frame read resident until released: one frame's lightmaps at a
-            // time.
-            lmap.release_resident()?;
             progress.advance(1);
         }
         if method.is_wavelet() {
@@ -481,16 +511,11 @@ pub(crate) fn full_renders(
     Ok((0..frames).map(|t| (0..p * 3).map(|i| acc[i % 3][[t, i / 3]] as f32).collect()).collect())
 }
 
-/// How many frames [`time_lmap`] renders untimed and then times before it releases a memory map's pages: the
-/// untimed pass makes the timed one read resident pages (as from memory) rather than page faults, and the timed
-/// pass starts with the group's first frame again, so it finds in cache no more than a run of consecutive
-/// frames would.
-pub(crate) const TIMING_GROUP: usize = 8;
-
 /// The run-time experiment for one lightmap set under one sequence: the median time per frame of the
 /// `Relighter` (projection, selection, render) at each count of [`PARETO_COUNTS`] below M, over
-/// `timing_frames` frames spread over the sequence, each group of [`TIMING_GROUP`] of them timed after an untimed
-/// pass over the same group; SH by degree prefix at the SH
+/// `timing_frames` frames spread over the sequence, each timed after an untimed render of the same frame (so the
+/// timed one reads resident pages, as from memory, not page faults), with a memory map's pages released after
+/// each frame (what a frame reads is what stays resident); SH by degree prefix at the SH
 /// counts nearest to them, projecting only that prefix's degrees; PCA at each of those counts K' ≤ K by its first K' components, projected by the
 /// truncated transform (K' dot products of length M: a frame pays for what a K'-component set would do).
 ///
@@ -543,33 +568,29 @@ pub(crate) fn time_lmap(
             let projector = Projector::from_transform(transform, &seq.map, cfg.sampling)?;
             let mut lighting = projector.new_lighting();
             let renderer = relighter.renderer();
-            for group in frames.chunks(TIMING_GROUP) {
+            for &t in &frames {
                 for timed in [false, true] {
-                    for &t in group {
-                        let t0 = Instant::now();
-                        projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
-                        let terms = &lighting.all_terms()[..count];
-                        let t1 = Instant::now();
-                        renderer.render_into(terms, &mut frame)?;
-                        let t2 = Instant::now();
-                        if timed {
-                            totals.push((t2 - t0).as_secs_f64() * 1e3);
-                            renders.push((t2 - t1).as_secs_f64() * 1e3);
-                        }
+                    let t0 = Instant::now();
+                    projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+                    let terms = &lighting.all_terms()[..count];
+                    let t1 = Instant::now();
+                    renderer.render_into(terms, &mut frame)?;
+                    let t2 = Instant::now();
+                    if timed {
+                        totals.push((t2 - t0).as_secs_f64() * 1e3);
+                        renders.push((t2 - t1).as_secs_f64() * 1e3);
                     }
                 }
                 lmap.release_resident()?;
             }
         } else {
-            for group in frames.chunks(TIMING_GROUP) {
+            for &t in &frames {
                 for timed in [false, true] {
-                    for &t in group {
-                        let timings =
-                            relighter.relight_into(&env, seq.data.angle_rad(t), &mut frame)?;
-                        if timed {
-                            totals.push(timings.total().as_secs_f64() * 1e3);
-                            renders.push(timings.render.as_secs_f64() * 1e3);
-                        }
+                    let timings =
+                        relighter.relight_into(&env, seq.data.angle_rad(t), &mut frame)?;
+                    if timed {
+                        totals.push(timings.total().as_secs_f64() * 1e3);
+                        renders.push(timings.render.as_secs_f64() * 1e3);
                     }
                 }
                 lmap.release_resident()?;

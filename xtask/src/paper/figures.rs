@@ -113,6 +113,7 @@ impl Panels {
             let mut relighter = builder.terms(count).build(lmap)?;
             let mut covered = vec![0.0; relighter.output_len()];
             relighter.relight_into(&env, angle, &mut covered)?;
+            lmap.release_resident()?;
             let error = image_error(&covered, &control)?;
             let layout = relighter.renderer().layout();
             if self.control.is_none() {

@@ -194,7 +194,6 @@ pub(crate) fn run(config: &PaperConfig, bars: Bars) -> anyhow::Result<PaperOutco
                 for p in panels.iter_mut().filter(|p| p.spec.scene == scene) {
                     p.render(config, &data, file.method, &lmap)?;
                 }
-                lmap.release_resident()?;
                 clock.lap(format!("figure panels {name}"));
             }
             // Timed under each lighting: a frame's projection, selection and what the selection reads depend on

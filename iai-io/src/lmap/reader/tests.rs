@@ -596,9 +596,9 @@ fn release_resident_drops_a_mapped_files_pages_and_keeps_its_bytes() {
     let mut before = vec![0.0; view.pixels() * 3];
     view.decode_into(&mut before);
     let mut out = vec![0.0; p * 3];
-    for k in 0..mapped.lightmap_count() {
+    for (k, map) in maps.iter().enumerate() {
         mapped.read_lightmap_into(k, &mut out).unwrap();
-        assert_eq!(out, maps[k]);
+        assert_eq!(&out, map);
     }
     let resident = mapped_resident_kb(&path);
     assert!(resident * 10 > file_kb * 9, "{resident} of {file_kb} kB resident after reading all");
