@@ -512,15 +512,20 @@ pub(crate) fn full_renders(
 }
 
 /// The run-time experiment for one lightmap set under one sequence: the median time per frame of the
-/// `Relighter` (projection, selection, render) at each count of [`PARETO_COUNTS`] below M, over
-/// `timing_frames` frames spread over the sequence, each timed after an untimed render of the same frame (so the
-/// timed one reads resident pages, as from memory, not page faults), with a memory map's pages released after
-/// each frame (what a frame reads is what stays resident); SH by degree prefix at the SH
-/// counts nearest to them, projecting only that prefix's degrees; PCA at each of those counts K' ≤ K by its first K' components, projected by the
-/// truncated transform (K' dot products of length M: a frame pays for what a K'-component set would do).
+/// `Relighter`'s steps (projection, selection, render) at each count of [`PARETO_COUNTS`] below M, over
+/// `timing_frames` frames spread over the sequence, each timed after an untimed run of the same frame; SH by
+/// degree prefix at the SH counts nearest to them, projecting only that prefix's degrees; PCA at each of those
+/// counts K' ≤ K by its first K' components, projected by the truncated transform (K' dot products of length M:
+/// a frame pays for what a K'-component set would do).
+///
+/// Frames are rendered from memory, as a viewer holding the set would, but from a copy of the set that holds only
+/// the lightmaps the timed frames read ([`timing_copy`]: their blocks byte for byte, every other lightmap zero),
+/// so that the run's resident set is those lightmaps rather than the whole set. The Haar frames select with the
+/// full set's selector (its priorities and its zero-lightmap mask), so they select the same terms and render the
+/// same blocks as from the set itself.
 ///
 /// # Errors
-/// Relighter errors.
+/// Relighter, read or write errors.
 pub(crate) fn time_lmap(
     cfg: &PaperConfig,
     file: &LmapFile,
@@ -544,30 +549,68 @@ pub(crate) fn time_lmap(
         Method::Pca | Method::Cpca => PARETO_COUNTS.iter().copied().filter(|&c| c <= m).collect(),
         _ => PARETO_COUNTS.iter().copied().filter(|&c| c < m).collect(),
     };
-    let mut frame = Vec::new();
+    let max_count = counts.iter().copied().max().unwrap_or(0);
     let builder = Relighter::builder()
         .select(Priority::Area)
         .sampling(cfg.sampling)
         .skip_zero_lightmaps(cfg.skip_zero_lightmaps);
     // The environment's sampling tables depend only on the grid: prepared once for every count.
     let env = builder.build(lmap)?.environment(&seq.map)?;
+    let projector = env.projector();
+    // The Relighter's selector (`RelighterBuilder::build`), made from the full set.
+    let mut selector = Selector::for_lmap(Priority::Area, lmap);
+    if cfg.skip_zero_lightmaps {
+        let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
+        selector = selector.skipping(&zero);
+    }
+    let haar = !(method == Method::Sh || method.is_pca());
+    // What the timed frames read: the top `max_count` terms of each frame (the top M′ of every smaller count are
+    // among them), or the first `max_count` lightmaps for SH and PCA.
+    let mut keep = vec![false; m];
+    if haar {
+        let (mut lighting, mut terms) = (projector.new_lighting(), Vec::new());
+        for &t in &frames {
+            projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+            selector.select_into(lighting.coefficients(), max_count, &mut terms)?;
+            terms.iter().for_each(|term| keep[term.k as usize] = true);
+        }
+    } else {
+        keep.iter_mut().take(max_count).for_each(|k| *k = true);
+    }
+    let copy_path = cfg.lmap_dir.join(format!(".timing-{}.lmap", std::process::id()));
+    let copy = timing_copy(lmap, &keep, &file.options.write, &copy_path)?;
+    let renderer = Renderer::new(&copy);
+    let mut frame = vec![0.0f32; renderer.output_len()];
     for count in counts {
-        let mut relighter = builder.terms(count).build(lmap)?;
-        frame.resize(relighter.output_len(), 0.0);
         let (mut totals, mut renders) = (Vec::new(), Vec::new());
-        if method == Method::Sh || method.is_pca() {
+        if haar {
+            let (mut lighting, mut terms) = (projector.new_lighting(), Vec::new());
+            for &t in &frames {
+                for timed in [false, true] {
+                    let t0 = Instant::now();
+                    projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+                    selector.select_into(lighting.coefficients(), count, &mut terms)?;
+                    let t1 = Instant::now();
+                    renderer.render_into(&terms, &mut frame)?;
+                    let t2 = Instant::now();
+                    if timed {
+                        totals.push((t2 - t0).as_secs_f64() * 1e3);
+                        renders.push((t2 - t1).as_secs_f64() * 1e3);
+                    }
+                }
+            }
+        } else {
             // A frame of K' terms projects only those: PCA by its first K' light vectors, SH up to the degree
             // l with (l + 1)² = K' (the same first coefficients as the set's full degree, on its quadrature).
-            let transform = match *env.projector().transform().basis() {
+            let transform = match *projector.transform().basis() {
                 LightingBasis::Sh { quadrature, .. } => {
                     let order = (count as f64).sqrt().round() as u32 - 1;
                     relight::LightingTransform::new(&LightingBasis::Sh { order, quadrature })?
                 }
-                _ => env.projector().transform().truncated(count)?,
+                _ => projector.transform().truncated(count)?,
             };
             let projector = Projector::from_transform(transform, &seq.map, cfg.sampling)?;
             let mut lighting = projector.new_lighting();
-            let renderer = relighter.renderer();
             for &t in &frames {
                 for timed in [false, true] {
                     let t0 = Instant::now();
@@ -581,19 +624,6 @@ pub(crate) fn time_lmap(
                         renders.push((t2 - t1).as_secs_f64() * 1e3);
                     }
                 }
-                lmap.release_resident()?;
-            }
-        } else {
-            for &t in &frames {
-                for timed in [false, true] {
-                    let timings =
-                        relighter.relight_into(&env, seq.data.angle_rad(t), &mut frame)?;
-                    if timed {
-                        totals.push(timings.total().as_secs_f64() * 1e3);
-                        renders.push(timings.render.as_secs_f64() * 1e3);
-                    }
-                }
-                lmap.release_resident()?;
             }
         }
         out.push(Timing {
@@ -609,6 +639,45 @@ pub(crate) fn time_lmap(
         });
     }
     Ok(out)
+}
+
+/// A copy of `lmap` in memory that holds the lightmaps marked in `keep` and zeros for every other: the same
+/// header (bases, areas, metadata, light vectors), the kept lightmaps' blocks decoded and written again with the
+/// set's own write options `write` (lossless for the f32 and f16 codecs, which re-encode their own values to
+/// the same bytes; quantized sets are refused), through a file at `path` that is removed once read. `lmap`'s
+/// pages are released block by block.
+///
+/// # Errors
+/// A quantized set, read, write or verification errors.
+pub(crate) fn timing_copy(
+    lmap: &LmapReader,
+    keep: &[bool],
+    write: &iai_io::LmapWriteOptions,
+    path: &std::path::Path,
+) -> anyhow::Result<LmapReader> {
+    anyhow::ensure!(
+        matches!(write.codec, iai_io::Codec::F32 | iai_io::Codec::F16),
+        "a timing copy re-encodes blocks, which only the f32 and f16 codecs do losslessly"
+    );
+    let (m, c) = (lmap.lightmap_count(), lmap.channels());
+    let mut writer = iai_io::LmapWriter::create(path, lmap.header(), write)?;
+    let mut values = Vec::new();
+    for b in 0..lmap.block_count() {
+        values.resize(lmap.block_range(b).len() * c, 0.0);
+        for (k, &kept) in keep.iter().enumerate().take(m) {
+            if kept {
+                lmap.block(k, b).decode_into(&mut values);
+            } else {
+                values.fill(0.0);
+            }
+            writer.write_block(k, b, &values)?;
+        }
+        lmap.release_resident()?;
+    }
+    writer.finish()?;
+    let copy = LmapReader::open(path).with_context(|| format!("reading {}", path.display()));
+    std::fs::remove_file(path).with_context(|| format!("removing {}", path.display()))?;
+    copy
 }
 
 /// Brute force (eq. 3 over every light of the IAI's grid, [`relight::brute_force_into`]) timed over
@@ -671,6 +740,82 @@ mod tests {
 
     /// The floor's own f64 GEMM equals eq. 3 (`relight::brute_force_into`) over the same lights, for colour and
     /// grey transport, both grids and both weightings: the full-coefficient relight is exact.
+    /// The run-time experiment's copy holds the kept lightmaps block for block (the same payload bytes, for the
+    /// f32 and f16 codecs and sparse and dense blocks), zeros elsewhere, and renders the kept terms to the same
+    /// image bit for bit; a quantized set is refused.
+    #[test]
+    fn timing_copies_keep_their_lightmaps_byte_for_byte() {
+        let dir = tempfile::tempdir().unwrap();
+        let grid = Grid::isocube(2).unwrap();
+        let header =
+            IaiHeader::new(40, 30, Channels::Rgb, SampleType::F32, grid.direction_source());
+        let iai_path = dir.path().join("s.iai");
+        let mut w = IaiWriter::create(&iai_path, &header).unwrap();
+        for i in 0..grid.texel_count() {
+            // Face 0's lights see every pixel, the others a few: the set has dense and sparse blocks.
+            let image: Vec<f32> = (0..header.samples_per_image())
+                .map(|j| {
+                    if i < 4 {
+                        1.0 + ((i * 31 + j) % 11) as f32
+                    } else if (i + j) % 37 == 0 {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            w.write_image(&image).unwrap();
+        }
+        w.finish().unwrap();
+        let iai = IaiReader::open(&iai_path).unwrap();
+        for codec in [iai_io::Codec::F32, iai_io::Codec::F16] {
+            let lmap_path = dir.path().join("s.lmap");
+            let write = iai_io::LmapWriteOptions { codec: codec.clone(), ..Default::default() };
+            let options =
+                BuildOptions { write: write.clone(), block_pixels: 256, ..BuildOptions::default() };
+            build_lightmaps(&iai, &lmap_path, &options, &mut NoProgress).unwrap();
+            let lmap = LmapReader::open(&lmap_path).unwrap();
+            let m = lmap.lightmap_count();
+            let keep: Vec<bool> = (0..m).map(|k| k % 3 != 1).collect();
+            let copy = timing_copy(&lmap, &keep, &write, &dir.path().join("c.lmap")).unwrap();
+            assert!(!dir.path().join("c.lmap").exists(), "the copy's file is removed");
+            let mut encodings = std::collections::HashSet::new();
+            for (k, &kept) in keep.iter().enumerate() {
+                for b in 0..lmap.block_count() {
+                    let (a, c) = (lmap.entry(k, b), copy.entry(k, b));
+                    if kept {
+                        encodings.insert(a.encoding());
+                        assert_eq!((a.encoding(), a.len, a.crc), (c.encoding(), c.len, c.crc));
+                    } else {
+                        assert_eq!(c.encoding(), iai_io::BlockEncoding::Zero);
+                    }
+                }
+            }
+            assert!(encodings.len() >= 2, "{codec:?}: {encodings:?}");
+            let terms: Vec<Term> = (0..m)
+                .filter(|&k| keep[k])
+                .map(|k| Term { k: k as u32, weight: [1.0, -0.5, 0.25] })
+                .collect();
+            let (mut from_set, mut from_copy) =
+                (vec![0.0; 3 * lmap.covered_pixels()], vec![0.0; 3 * lmap.covered_pixels()]);
+            Renderer::new(&lmap).render_into(&terms, &mut from_set).unwrap();
+            Renderer::new(&copy).render_into(&terms, &mut from_copy).unwrap();
+            assert!(from_set.iter().zip(&from_copy).all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert!(from_set.iter().any(|&v| v != 0.0));
+        }
+        let lmap = LmapReader::open(dir.path().join("s.lmap")).unwrap();
+        let quantized = iai_io::LmapWriteOptions {
+            codec: iai_io::Codec::Quantized(iai_io::Quantization {
+                bits: 8,
+                scale: iai_io::QuantScale::PerBlock,
+                seed: 1,
+            }),
+            ..Default::default()
+        };
+        let keep = vec![true; lmap.lightmap_count()];
+        assert!(timing_copy(&lmap, &keep, &quantized, &dir.path().join("q.lmap")).is_err());
+    }
+
     #[test]
     fn full_renders_equal_brute_force() {
         let dir = tempfile::tempdir().unwrap();
