@@ -198,10 +198,12 @@ pub(crate) type BruteImages = Vec<(String, usize, Vec<f32>)>;
 
 /// The most terms [`render_released`] renders between releases of a memory map's pages.
 ///
-/// A mapped set's pages stay resident until released, and the kernel maps 64 KiB around each page a read faults
-/// in (fault-around), so with the default 1,024-pixel blocks a term makes about ten times its own bytes resident
-/// (at N = 64 and 256², some 2.7 MB a lightmap): 100 terms bound that to a few hundred MB.
-pub(crate) const RELEASE_TERMS: usize = 100;
+/// A mapped set's pages stay resident until released, and a read fault maps more than the page it reads: the
+/// kernel's fault-around maps the 64 KiB around it, and a file in large page-cache folios (ext4 on recent Linux)
+/// maps the whole folio, up to 2 MiB (measured: 1.1 MB a touch on average on this project's machine). With the
+/// default 1,024-pixel blocks stored tile-major, a lightmap's blocks (6 KB each at 256²) lie in different
+/// folios, so a term makes tens of MB resident: 16 terms bound that to under a GB.
+pub(crate) const RELEASE_TERMS: usize = 16;
 
 /// [`Renderer::render_into`] of `terms` into `out` in pieces of at most [`RELEASE_TERMS`] terms, summed in order
 /// into `out`, with `lmap`'s pages released after each piece (for an in-memory reader the release is a no-op).
@@ -511,6 +513,9 @@ pub(crate) fn full_renders(
     Ok((0..frames).map(|t| (0..p * 3).map(|i| acc[i % 3][[t, i / 3]] as f32).collect()).collect())
 }
 
+/// How many timed frames share one [`timing_copy`] of a Haar set.
+pub(crate) const TIMING_GROUP: usize = 4;
+
 /// The run-time experiment for one lightmap set under one sequence: the median time per frame of the
 /// `Relighter`'s steps (projection, selection, render) at each count of [`PARETO_COUNTS`] below M, over
 /// `timing_frames` frames spread over the sequence, each timed after an untimed run of the same frame; SH by
@@ -519,8 +524,9 @@ pub(crate) fn full_renders(
 /// a frame pays for what a K'-component set would do).
 ///
 /// Frames are rendered from memory, as a viewer holding the set would, but from a copy of the set that holds only
-/// the lightmaps the timed frames read ([`timing_copy`]: their blocks byte for byte, every other lightmap zero),
-/// so that the run's resident set is those lightmaps rather than the whole set. The Haar frames select with the
+/// the lightmaps read by the frames of one group of [`TIMING_GROUP`] ([`timing_copy`]: their blocks byte for
+/// byte, every other lightmap zero), so that the run's resident set is those lightmaps rather than the whole
+/// set (the frames of a whole sequence at M′ = 1,000 read most of an N = 64 set). The Haar frames select with the
 /// full set's selector (its priorities and its zero-lightmap mask), so they select the same terms and render the
 /// same blocks as from the set itself.
 ///
@@ -564,68 +570,76 @@ pub(crate) fn time_lmap(
         selector = selector.skipping(&zero);
     }
     let haar = !(method == Method::Sh || method.is_pca());
-    // What the timed frames read: the top `max_count` terms of each frame (the top M′ of every smaller count are
-    // among them), or the first `max_count` lightmaps for SH and PCA.
-    let mut keep = vec![false; m];
-    if haar {
-        let (mut lighting, mut terms) = (projector.new_lighting(), Vec::new());
-        for &t in &frames {
-            projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
-            selector.select_into(lighting.coefficients(), max_count, &mut terms)?;
-            terms.iter().for_each(|term| keep[term.k as usize] = true);
-        }
-    } else {
-        keep.iter_mut().take(max_count).for_each(|k| *k = true);
-    }
+    // SH and PCA frames read the first `max_count` lightmaps whatever the lighting: one copy for every frame.
+    let groups: Vec<&[usize]> =
+        if haar { frames.chunks(TIMING_GROUP).collect() } else { vec![&frames[..]] };
     let copy_path = cfg.lmap_dir.join(format!(".timing-{}.lmap", std::process::id()));
-    let copy = timing_copy(lmap, &keep, &file.options.write, &copy_path)?;
-    let renderer = Renderer::new(&copy);
-    let mut frame = vec![0.0f32; renderer.output_len()];
-    for count in counts {
-        let (mut totals, mut renders) = (Vec::new(), Vec::new());
+    let mut times: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); counts.len()];
+    let mut frame = Vec::new();
+    let (mut lighting, mut terms) = (projector.new_lighting(), Vec::new());
+    for group in groups {
+        // What the group's frames read: the top `max_count` terms of each (the top M′ of every smaller count
+        // are among them), or the first `max_count` lightmaps for SH and PCA.
+        let mut keep = vec![false; m];
         if haar {
-            let (mut lighting, mut terms) = (projector.new_lighting(), Vec::new());
-            for &t in &frames {
-                for timed in [false, true] {
-                    let t0 = Instant::now();
-                    projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
-                    selector.select_into(lighting.coefficients(), count, &mut terms)?;
-                    let t1 = Instant::now();
-                    renderer.render_into(&terms, &mut frame)?;
-                    let t2 = Instant::now();
-                    if timed {
-                        totals.push((t2 - t0).as_secs_f64() * 1e3);
-                        renders.push((t2 - t1).as_secs_f64() * 1e3);
-                    }
-                }
+            for &t in group {
+                projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+                selector.select_into(lighting.coefficients(), max_count, &mut terms)?;
+                terms.iter().for_each(|term| keep[term.k as usize] = true);
             }
         } else {
-            // A frame of K' terms projects only those: PCA by its first K' light vectors, SH up to the degree
-            // l with (l + 1)² = K' (the same first coefficients as the set's full degree, on its quadrature).
-            let transform = match *projector.transform().basis() {
-                LightingBasis::Sh { quadrature, .. } => {
-                    let order = (count as f64).sqrt().round() as u32 - 1;
-                    relight::LightingTransform::new(&LightingBasis::Sh { order, quadrature })?
+            keep.iter_mut().take(max_count).for_each(|k| *k = true);
+        }
+        let copy = timing_copy(lmap, &keep, &file.options.write, &copy_path)?;
+        let renderer = Renderer::new(&copy);
+        frame.resize(renderer.output_len(), 0.0);
+        for (&count, (totals, renders)) in counts.iter().zip(&mut times) {
+            if haar {
+                for &t in group {
+                    for timed in [false, true] {
+                        let t0 = Instant::now();
+                        projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+                        selector.select_into(lighting.coefficients(), count, &mut terms)?;
+                        let t1 = Instant::now();
+                        renderer.render_into(&terms, &mut frame)?;
+                        let t2 = Instant::now();
+                        if timed {
+                            totals.push((t2 - t0).as_secs_f64() * 1e3);
+                            renders.push((t2 - t1).as_secs_f64() * 1e3);
+                        }
+                    }
                 }
-                _ => projector.transform().truncated(count)?,
-            };
-            let projector = Projector::from_transform(transform, &seq.map, cfg.sampling)?;
-            let mut lighting = projector.new_lighting();
-            for &t in &frames {
-                for timed in [false, true] {
-                    let t0 = Instant::now();
-                    projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
-                    let terms = &lighting.all_terms()[..count];
-                    let t1 = Instant::now();
-                    renderer.render_into(terms, &mut frame)?;
-                    let t2 = Instant::now();
-                    if timed {
-                        totals.push((t2 - t0).as_secs_f64() * 1e3);
-                        renders.push((t2 - t1).as_secs_f64() * 1e3);
+            } else {
+                // A frame of K' terms projects only those: PCA by its first K' light vectors, SH up to the
+                // degree l with (l + 1)² = K' (the same first coefficients as the set's full degree, on its
+                // quadrature).
+                let transform = match *projector.transform().basis() {
+                    LightingBasis::Sh { quadrature, .. } => {
+                        let order = (count as f64).sqrt().round() as u32 - 1;
+                        relight::LightingTransform::new(&LightingBasis::Sh { order, quadrature })?
+                    }
+                    _ => projector.transform().truncated(count)?,
+                };
+                let projector = Projector::from_transform(transform, &seq.map, cfg.sampling)?;
+                let mut lighting = projector.new_lighting();
+                for &t in group {
+                    for timed in [false, true] {
+                        let t0 = Instant::now();
+                        projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
+                        let terms = &lighting.all_terms()[..count];
+                        let t1 = Instant::now();
+                        renderer.render_into(terms, &mut frame)?;
+                        let t2 = Instant::now();
+                        if timed {
+                            totals.push((t2 - t0).as_secs_f64() * 1e3);
+                            renders.push((t2 - t1).as_secs_f64() * 1e3);
+                        }
                     }
                 }
             }
         }
+    }
+    for (count, (mut totals, mut renders)) in counts.into_iter().zip(times) {
         out.push(Timing {
             scene: file.scene.clone(),
             lighting: seq.name().to_owned(),
