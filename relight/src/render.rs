@@ -10,7 +10,9 @@
 //! # Determinism and accumulation order
 //! Terms are sorted by lightmap index (duplicates merged, weights summed) before rendering, and each pixel
 //! belongs to exactly one block, so the output is bit-identical whatever the order of the terms, the order in
-//! which blocks are processed, or the number of threads. Against the exact sum, each output value v of n terms
+//! which blocks are processed, or the number of threads, for one instruction set ([`Simd`]; the AVX2 build fuses
+//! each product with its sum, so its bits differ from the baseline build's, by at most twice
+//! `iai_io::BlockSum::rounding_bound` · Σ|w·λ| per value). Against the exact sum, each output value v of n terms
 //! obeys the classic bound of recursive summation,
 //!
 //! ```math
@@ -142,7 +144,9 @@ pub enum Verify {
 pub struct RenderOptions {
     /// Checksum verification of the lightmaps read.
     pub verify: Verify,
-    /// The instruction set of the block kernels (the widest the CPU has, by default; the output is the same).
+    /// The instruction set of the block kernels (the widest the CPU has, by default). The AVX2 build fuses each
+    /// product with its sum, so the output differs from the baseline's in the last bits, within twice
+    /// `iai_io::BlockSum::rounding_bound` · Σ|w·λ| per value.
     pub simd: Simd,
 }
 

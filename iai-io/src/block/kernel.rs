@@ -15,21 +15,27 @@
 //!   for u16), so the index bound is proven by the type and no check is paid per value, and a corrupt index can
 //!   never write outside it.
 //!
-//! `finish_into` adds them up in that fixed order, so the result depends only on the file and the sorted terms.
+//! `finish_into` adds them up in that fixed order, so the result depends only on the file, the sorted terms and
+//! the instruction set.
 //!
 //! # Instruction sets
 //! The kernels are written once, as plain loops, and compiled twice: for the target's baseline (SSE2 on x86-64)
 //! and, on x86-64, for AVX2 + FMA + F16C, chosen at run time ([`Simd`], [`Isa::resolve`]). Every function of the
 //! summing path is `#[inline(always)]`, so the whole path is compiled inside [`sum_terms_avx2`] with the wide
-//! instructions, except the sparse scatters, which are `#[inline(never)]` and so baseline code in both builds
-//! (their AVX2 build measured slower). Rust never contracts `a * b + c` into a fused multiply-add nor reassociates float operations,
-//! and every loop is element-wise (no reduction is split across lanes), so both builds give the same bits; the
-//! tests check that on every encoding. The colour-frame strips and the application of the frames are the
-//! exception to "plain loops": their AVX2 builds are written with intrinsics (`frame_strip_avx2`,
-//! `frame_finish_avx2`), since the compiler neither keeps the strips' accumulators in registers nor unpacks the
-//! planes in the vector lanes nor vectorises over the interleaved frames by itself; they do the same products and
-//! sums in the same order as the plain loops. This module holds the crate's only `unsafe`: the call of the AVX2 build, after the
-//! features were detected, and the intrinsics' loads and stores.
+//! instructions, except the staged sparse scatters, which are `#[inline(never)]` and so baseline code in both
+//! builds (their AVX2 build measured slower). Every loop is element-wise (no reduction is split across lanes) and
+//! does the same products and sums in the same order in both builds; the one difference is that the AVX2 build
+//! fuses each product with the sum it feeds (`w · x + a` rounded once, [`HalfToF32::mul_add`], `vfmadd`), where
+//! the baseline rounds the product and then the sum (Rust never contracts `a * b + c` by itself, and a software
+//! `mul_add` would be slow there). So the two builds agree to the bound [`BlockSum::rounding_bound`] states, not
+//! bit for bit; the tests check that bound on every encoding, on data with cancellation. Some AVX2 paths are
+//! written with intrinsics, since the compiler does not find them by itself: the colour-frame strips and the
+//! application of the frames (`frame_strip_avx2`, `frame_finish_avx2`: the strips' accumulators in registers, the
+//! planes unpacked in the vector lanes, the interleaved frames in lanes), dense f16 colour values converted and
+//! added without a staging pass (`dense_rgb_f16_avx2`), and colour sparse f16 and 8-bit values decoded, weighted
+//! and added per stored pixel in one 4-lane pass (`scatter_rgb_f16_avx2`, `scatter_rgb_i8_avx2`; the baseline
+//! stages them). This module holds the crate's only `unsafe`: the call of the AVX2 build, after the features were
+//! detected, and the intrinsics' loads and stores.
 
 use half::f16;
 use half::slice::HalfFloatSliceExt;
@@ -74,8 +80,10 @@ type Staging = [f32; STAGING];
 
 /// Which instruction set a [`BlockSum`] runs its kernels with, chosen when it is made.
 ///
-/// Both give bit-identical sums (every loop is element-wise, and Rust neither fuses nor reassociates float
-/// operations); only the speed differs.
+/// Both do the same products and sums in the same order; the AVX2 build fuses each product with its sum (one
+/// rounding instead of two), so their results differ in the last bits, by at most the bound
+/// [`BlockSum::rounding_bound`] states. Each is deterministic: the same blocks, weights and instruction set give
+/// the same bits.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Simd {
     /// The widest set the running CPU has: AVX2 + FMA + F16C on x86-64 CPUs that have all three (detected at run
@@ -148,8 +156,9 @@ impl Isa {
 /// For blocks `blocks[j]` of `pixels` pixels (all of one block of one lightmap set, so of one shape) and colour
 /// weights `weights[j]`, [`sum_into`](BlockSum::sum_into) writes `out[3p + c] = Σ_j weights[j][c] · value_j(p, c')`
 /// with `c' = c` for colour blocks and `c' = 0` for grey ones (grey lightmaps lit by colour light give colour).
-/// The sum is a fixed sequence of f32 operations for given blocks and weights: dense terms in order, then grey,
-/// then sparse, each group in term order; so the bits do not depend on the instruction set or on threads.
+/// The sum is a fixed sequence of f32 operations for given blocks, weights and instruction set: dense terms in
+/// order, then grey, then sparse, each group in term order; so the bits do not depend on threads, and the two
+/// instruction sets differ only by fused multiply-adds ([`rounding_bound`](BlockSum::rounding_bound)).
 ///
 /// Colour-frame blocks ([`BlockData::FramePlanes`]) add into nine per-pixel accumulators (3 lighting channels × 3
 /// planes), turned into RGB through the pixel's frame once per call; the blocks of one call must have the same
@@ -204,6 +213,28 @@ impl BlockSum {
         self.isa.name()
     }
 
+    /// γ_{n+5} = (n + 5)·ε / (1 − (n + 5)·ε), ε = 2⁻²⁴ (f32's unit roundoff), for a call of n blocks: each
+    /// output value of [`sum_into`](BlockSum::sum_into), with either instruction set, is within
+    /// `rounding_bound(n) · Σ_k |π_k|` of the exact sum Σ_k π_k of its products, so the two instruction sets are
+    /// within twice that of each other, whatever the cancellation.
+    ///
+    /// The products π_k of output value (p, c) are exact real numbers: `w'_k[c] · x_k(p, c')` for a dense,
+    /// sparse or quantized block, with x the stored value (exact in f32: f16 and integer codes convert exactly)
+    /// and w' the weight as the kernel applies it (`weights[k]`, or `weights[k] · scale` rounded to f32 for
+    /// 8-bit blocks); and for a colour-frame block its three products `a_j[c] · (w_k[c] · step) · q_kj(p)`,
+    /// j = 0, 1, 2, with a_j the pixel's axes e₁, e₂, n of [`ColourFrame::axes`] (f32) and `w_k[c] · step`
+    /// rounded to f32. Derivation: each product reaches the output through at most n + 5 roundings in the
+    /// baseline build — its own product, at most n sums in its accumulator, and the fixed order of `finish_into`
+    /// (for a colour-frame term: the product by its axis, two sums of the rotation, and the sum into the output;
+    /// for the others at most three sums into the output) — each a factor (1 + δ), |δ| ≤ ε, and the AVX2 build
+    /// only removes roundings (a fused multiply-add rounds `w · x + a` once), so the standard bound of a
+    /// recursive sum, |Σ̂ − Σ π_k| ≤ γ_m Σ |π_k| with m the most roundings of a product, holds for both builds.
+    /// Values in f32's subnormal range add an absolute error of at most 2⁻¹⁵⁰ per rounding.
+    pub fn rounding_bound(blocks: usize) -> f64 {
+        let m = (blocks + 5) as f64 * f64::from(f32::EPSILON) / 2.0;
+        m / (1.0 - m)
+    }
+
     /// Writes into `out` (3 values per pixel, RGB interleaved, overwritten) the sum over j of
     /// `weights[j] · blocks[j]`; see the type's docs.
     ///
@@ -253,6 +284,52 @@ trait HalfToF32: Copy {
     /// `dst[i] = src[i]` as f32, for `i < src.len()` (`dst` is at least as long).
     fn convert(self, src: &[f16], dst: &mut [f32]);
 
+    /// `a · b + c`: the baseline rounds the product and then the sum; the AVX2 build fuses them (one rounding,
+    /// `vfmadd`), which is what bounds the difference of the two builds ([`Simd`]).
+    fn mul_add(self, a: f32, b: f32, c: f32) -> f32;
+
+    /// `acc[i] += w[i mod 3] · v[i]` over interleaved RGB f16 values (`acc.len() == v.len()`): here converted
+    /// in L1-sized pieces into `buf` (at least `HALF_CHUNK` long), then [`dense_rgb`].
+    #[inline(always)]
+    fn dense_rgb_f16(self, w: [f32; 3], v: &[f16], acc: &mut [f32], buf: &mut [f32]) {
+        for (a, x) in acc.chunks_mut(HALF_CHUNK).zip(v.chunks(HALF_CHUNK)) {
+            let b = &mut buf[..x.len()];
+            self.convert(x, b);
+            dense_rgb(self, w, b, a);
+        }
+    }
+
+    /// Whether colour sparse f16 and 8-bit blocks take [`scatter_rgb_f16`](HalfToF32::scatter_rgb_f16) and
+    /// [`scatter_rgb_i8`](HalfToF32::scatter_rgb_i8) (decoded, weighted and added in one pass per stored pixel)
+    /// instead of the staging array (decoded and weighted in a contiguous pass, then added).
+    const FUSED_SCATTER: bool = false;
+
+    /// Colour f16 values straight from the file: `sparse[index[j]][c] += w[c] · v[3j + c]` with
+    /// [`mul_add`](HalfToF32::mul_add) (here a plain loop).
+    #[inline(always)]
+    fn scatter_rgb_f16(
+        self,
+        index: PixelIndex<'_>,
+        v: &[f16],
+        w: [f32; 3],
+        sparse: &mut Vec<[f32; 4]>,
+    ) {
+        scatter_rgb_with(self, index, v, w, sparse, f16::to_f32);
+    }
+
+    /// Colour 8-bit values straight from the file: `sparse[index[j]][c] += w[c] · q[3j + c]` (`w` holds
+    /// `weight · scale`) with [`mul_add`](HalfToF32::mul_add) (here a plain loop).
+    #[inline(always)]
+    fn scatter_rgb_i8(
+        self,
+        index: PixelIndex<'_>,
+        q: &[i8],
+        w: [f32; 3],
+        sparse: &mut Vec<[f32; 4]>,
+    ) {
+        scatter_rgb_with(self, index, q, w, sparse, f32::from);
+    }
+
     /// `out[3i + c] += e₁[c] · F(3c, i) + e₂[c] · F(3c + 1, i) + n[c] · F(3c + 2, i)` for every pixel i of
     /// `out`, with `frames[i]`'s axes and F(r, i) = `f[r · stride + i]`: the colour-frame sums turned into RGB.
     #[inline(always)]
@@ -291,6 +368,11 @@ impl HalfToF32 for Portable {
     fn convert(self, src: &[f16], dst: &mut [f32]) {
         src.convert_to_f32_slice(&mut dst[..src.len()]);
     }
+
+    #[inline(always)]
+    fn mul_add(self, a: f32, b: f32, c: f32) -> f32 {
+        a * b + c
+    }
 }
 
 /// The AVX2 build's conversion: `vcvtph2ps` inline, eight values per instruction. The field is private, so a
@@ -307,6 +389,60 @@ impl HalfToF32 for F16c {
         // SAFETY: an `F16c` exists only where F16C was detected (see the type).
         unsafe {
             f16c_to_f32(src, dst)
+        }
+    }
+
+    #[inline(always)]
+    fn mul_add(self, a: f32, b: f32, c: f32) -> f32 {
+        // Inlined into `sum_terms_avx2`, whose FMA feature makes this one `vfmadd` (vectorised with its loop),
+        // not the software `fmaf` a baseline build would call.
+        a.mul_add(b, c)
+    }
+
+    #[inline(always)]
+    fn dense_rgb_f16(self, w: [f32; 3], v: &[f16], acc: &mut [f32], _: &mut [f32]) {
+        #[allow(unsafe_code)]
+        // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
+        unsafe {
+            dense_rgb_f16_avx2(w, v, acc)
+        }
+    }
+
+    const FUSED_SCATTER: bool = true;
+
+    #[inline(always)]
+    fn scatter_rgb_f16(
+        self,
+        index: PixelIndex<'_>,
+        v: &[f16],
+        w: [f32; 3],
+        sparse: &mut Vec<[f32; 4]>,
+    ) {
+        #[allow(unsafe_code)]
+        // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
+        unsafe {
+            match index {
+                PixelIndex::U8(i) => scatter_rgb_f16_avx2(i, v, w, reach::<256>(sparse)),
+                PixelIndex::U16(i) => scatter_rgb_f16_avx2(i, v, w, reach::<65536>(sparse)),
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn scatter_rgb_i8(
+        self,
+        index: PixelIndex<'_>,
+        q: &[i8],
+        w: [f32; 3],
+        sparse: &mut Vec<[f32; 4]>,
+    ) {
+        #[allow(unsafe_code)]
+        // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
+        unsafe {
+            match index {
+                PixelIndex::U8(i) => scatter_rgb_i8_avx2(i, q, w, reach::<256>(sparse)),
+                PixelIndex::U16(i) => scatter_rgb_i8_avx2(i, q, w, reach::<65536>(sparse)),
+            }
         }
     }
 
@@ -403,11 +539,12 @@ unsafe fn frame_finish_avx2(out: &mut [f32], frames: &[ColourFrame], f: &[f32], 
 
 /// [`HalfToF32::frame_strip`] with AVX2: the twelve accumulator vectors stay in registers over all the terms;
 /// each term's 32 values are unpacked in the vector lanes (sign or zero extension, nibble shifts), then
-/// multiplied and added (`vmulps`, `vaddps`: no fused multiply-add, so the bits are the baseline's). Each term
-/// also prefetches its bytes 64 values on, which no hardware prefetcher predicts across the batch's planes.
+/// multiplied and added in one rounding (`vfmadd`; the baseline rounds the product and the sum, see [`Simd`]).
+/// Each term also prefetches its bytes 64 values on, which no hardware prefetcher predicts across the batch's
+/// planes.
 ///
 /// # Safety
-/// The CPU must have AVX2.
+/// The CPU must have AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,f16c")]
 #[allow(unsafe_code)]
@@ -488,7 +625,7 @@ unsafe fn frame_strip_avx2(
             // SAFETY: `t.w[c]` holds 8 f32; unaligned load.
             let w = unsafe { _mm256_loadu_ps(t.w[c].as_ptr()) };
             for k in 0..4 {
-                a[4 * c + k] = _mm256_add_ps(a[4 * c + k], _mm256_mul_ps(w, q[k]));
+                a[4 * c + k] = _mm256_fmadd_ps(w, q[k], a[4 * c + k]);
             }
         }
     }
@@ -522,6 +659,118 @@ unsafe fn f16c_to_f32(src: &[f16], dst: &mut [f32]) {
     for (s, d) in s8.remainder().iter().zip(d8.into_remainder()) {
         *d = s.to_f32_const();
     }
+}
+
+/// [`HalfToF32::dense_rgb_f16`] with AVX2: 24 values (three vectors, whose weight patterns repeat) per step, each
+/// vector converted (`vcvtph2ps`) and added to the accumulator in one fused multiply-add, with no staging array;
+/// the last values (fewer than 24) one at a time, also fused.
+///
+/// # Safety
+/// The CPU must have AVX, FMA and F16C.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[allow(unsafe_code)]
+unsafe fn dense_rgb_f16_avx2(w: [f32; 3], v: &[f16], acc: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let acc = &mut acc[..v.len()];
+    let wp: [f32; 24] = std::array::from_fn(|i| w[i % 3]);
+    // SAFETY: `wp` holds 24 f32, so the 8 from 8k on (k < 3) are in it; unaligned loads.
+    let wv = [0, 1, 2].map(|k| unsafe { _mm256_loadu_ps(wp.as_ptr().add(8 * k)) });
+    let mut vc = v.chunks_exact(24);
+    let mut ac = acc.chunks_exact_mut(24);
+    for (x, a) in (&mut vc).zip(&mut ac) {
+        let x: &[f16; 24] = x.try_into().unwrap_or_else(|_| unreachable!());
+        let a: &mut [f32; 24] = a.try_into().unwrap_or_else(|_| unreachable!());
+        for (k, &wv) in wv.iter().enumerate() {
+            // SAFETY: `x` holds 24 f16 and `a` 24 f32, so the 8 from 8k on (k < 3) are in them; all three
+            // intrinsics take unaligned pointers.
+            unsafe {
+                let h = _mm_loadu_si128(x.as_ptr().add(8 * k).cast::<__m128i>());
+                let s = _mm256_loadu_ps(a.as_ptr().add(8 * k));
+                _mm256_storeu_ps(
+                    a.as_mut_ptr().add(8 * k),
+                    _mm256_fmadd_ps(wv, _mm256_cvtph_ps(h), s),
+                );
+            }
+        }
+    }
+    // The remainders start at a multiple of 24, hence of 3.
+    for (i, (a, x)) in ac.into_remainder().iter_mut().zip(vc.remainder()).enumerate() {
+        *a = w[i % 3].mul_add(x.to_f32_const(), *a);
+    }
+}
+
+/// [`HalfToF32::scatter_rgb_f16`] with AVX2, one 4-lane fused multiply-add per stored pixel:
+/// `acc[index[j]] += (w, 0) · v[3j..3j + 4]`, the fourth value (the next pixel's first) landing, times 0, in
+/// the scratch lane; the last pixel reads its three values padded with a zero.
+///
+/// # Safety
+/// The CPU must have AVX, FMA and F16C.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[allow(unsafe_code)]
+unsafe fn scatter_rgb_f16_avx2<const N: usize, I: Copy + Into<usize>>(
+    index: &[I],
+    v: &[f16],
+    w: [f32; 3],
+    acc: &mut [[f32; 4]; N],
+) {
+    use std::arch::x86_64::*;
+    let w4 = _mm_setr_ps(w[0], w[1], w[2], 0.0);
+    #[inline(always)]
+    fn add(a: &mut [f32; 4], w4: __m128, x: &[f16; 4]) {
+        // SAFETY: `x` is 4 f16 (8 bytes) and `a` 4 f32; the loads and the store take unaligned pointers; the
+        // caller has AVX, FMA and F16C (this is inlined into it).
+        unsafe {
+            let x = _mm_cvtph_ps(_mm_loadl_epi64(x.as_ptr().cast::<__m128i>()));
+            _mm_storeu_ps(a.as_mut_ptr(), _mm_fmadd_ps(w4, x, _mm_loadu_ps(a.as_ptr())));
+        }
+    }
+    let n = index.len().min(v.len() / 3);
+    let Some(last) = n.checked_sub(1) else { return };
+    // Pixel j < last reads v[3j..3j + 4], inside v since 3j + 4 ≤ 3n.
+    for (&i, x) in index[..last].iter().zip(v.windows(4).step_by(3)) {
+        add(&mut acc[i.into()], w4, x.try_into().unwrap_or_else(|_| unreachable!()));
+    }
+    let x = &v[3 * last..3 * last + 3];
+    add(&mut acc[index[last].into()], w4, &[x[0], x[1], x[2], f16::ZERO]);
+}
+
+/// [`HalfToF32::scatter_rgb_i8`] with AVX2, one 4-lane fused multiply-add per stored pixel:
+/// `acc[index[j]] += (w, 0) · q[3j..3j + 4]`, as [`scatter_rgb_f16_avx2`] does.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[allow(unsafe_code)]
+unsafe fn scatter_rgb_i8_avx2<const N: usize, I: Copy + Into<usize>>(
+    index: &[I],
+    q: &[i8],
+    w: [f32; 3],
+    acc: &mut [[f32; 4]; N],
+) {
+    use std::arch::x86_64::*;
+    let w4 = _mm_setr_ps(w[0], w[1], w[2], 0.0);
+    #[inline(always)]
+    fn add(a: &mut [f32; 4], w4: __m128, x: [i8; 4]) {
+        // SAFETY: `a` is 4 f32; the load and the store take unaligned pointers; the caller has AVX2 and FMA
+        // (this is inlined into it).
+        unsafe {
+            let x = _mm_cvtepi32_ps(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(i32::from_le_bytes(
+                x.map(|b| b as u8),
+            ))));
+            _mm_storeu_ps(a.as_mut_ptr(), _mm_fmadd_ps(w4, x, _mm_loadu_ps(a.as_ptr())));
+        }
+    }
+    let n = index.len().min(q.len() / 3);
+    let Some(last) = n.checked_sub(1) else { return };
+    // Pixel j < last reads q[3j..3j + 4], inside q since 3j + 4 ≤ 3n.
+    for (&i, x) in index[..last].iter().zip(q.windows(4).step_by(3)) {
+        add(&mut acc[i.into()], w4, x.try_into().unwrap_or_else(|_| unreachable!()));
+    }
+    let x = &q[3 * last..3 * last + 3];
+    add(&mut acc[index[last].into()], w4, [x[0], x[1], x[2], 0]);
 }
 
 /// Writes into `out` (3 · pixels values) the sum over j of `weights[j] · views[j]` (`views[j]` is term j's block,
@@ -637,12 +886,12 @@ impl BlockAccumulator {
         let p = self.pixels;
         match data {
             BlockData::Zero => {}
-            BlockData::DenseF32(v) => self.dense_f32(v, channels, weight, rgb),
+            BlockData::DenseF32(v) => self.dense_f32(half, v, channels, weight, rgb),
             BlockData::DenseF16(v) => self.dense_f16(half, v, channels, weight, rgb),
             // A sparse block that stores every pixel has the index 0..n (it is strictly increasing and below n),
             // so it takes the contiguous dense kernels.
             BlockData::SparseF32 { index, value } if index.len() == p => {
-                self.dense_f32(value, channels, weight, rgb)
+                self.dense_f32(half, value, channels, weight, rgb)
             }
             BlockData::SparseF16 { index, value } if index.len() == p => {
                 self.dense_f16(half, value, channels, weight, rgb)
@@ -650,10 +899,10 @@ impl BlockAccumulator {
             BlockData::Quantized { index, value, scale } if index.len() == p => {
                 let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
                 if channels == 3 {
-                    dense_rgb_i8(w, value, rgb);
+                    dense_rgb_i8(half, w, value, rgb);
                 } else {
                     self.used.planes = true;
-                    dense_grey_i8(w, value, &mut self.planes, self.block_pixels);
+                    dense_grey_i8(half, w, value, &mut self.planes, self.block_pixels);
                 }
             }
             // Colour f32 values need no decoding: they are weighted and added in one pass, without staging.
@@ -671,6 +920,15 @@ impl BlockAccumulator {
             BlockData::SparseF32 { index, value } => {
                 self.used.sparse = true;
                 self.sparse(index, value, channels, weight, |v, d, wp| weighted(v, d, wp, |x| x));
+            }
+            BlockData::SparseF16 { index, value } if channels == 3 && H::FUSED_SCATTER => {
+                self.used.sparse = true;
+                half.scatter_rgb_f16(index, value, weight, &mut self.sparse);
+            }
+            BlockData::Quantized { index, value, scale } if channels == 3 && H::FUSED_SCATTER => {
+                self.used.sparse = true;
+                let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
+                half.scatter_rgb_i8(index, value, w, &mut self.sparse);
             }
             BlockData::SparseF16 { index, value } => {
                 self.used.sparse = true;
@@ -774,12 +1032,19 @@ impl BlockAccumulator {
 
     /// Adds a dense f32 block (`pixels · channels` values).
     #[inline(always)]
-    fn dense_f32(&mut self, v: &[f32], channels: usize, weight: [f32; 3], rgb: &mut [f32]) {
+    fn dense_f32<H: HalfToF32>(
+        &mut self,
+        half: H,
+        v: &[f32],
+        channels: usize,
+        weight: [f32; 3],
+        rgb: &mut [f32],
+    ) {
         if channels == 3 {
-            dense_rgb(weight, v, rgb);
+            dense_rgb(half, weight, v, rgb);
         } else {
             self.used.planes = true;
-            dense_grey(weight, v, &mut self.planes, self.block_pixels, 0);
+            dense_grey(half, weight, v, &mut self.planes, self.block_pixels, 0);
         }
     }
 
@@ -796,17 +1061,13 @@ impl BlockAccumulator {
     ) {
         let buf = &mut self.staging[..HALF_CHUNK];
         if channels == 3 {
-            for (a, x) in rgb.chunks_mut(HALF_CHUNK).zip(v.chunks(HALF_CHUNK)) {
-                let b = &mut buf[..x.len()];
-                half.convert(x, b);
-                dense_rgb(weight, b, a);
-            }
+            half.dense_rgb_f16(weight, v, rgb, buf);
         } else {
             self.used.planes = true;
             for (i, x) in v.chunks(HALF_CHUNK).enumerate() {
                 let b = &mut buf[..x.len()];
                 half.convert(x, b);
-                dense_grey(weight, b, &mut self.planes, self.block_pixels, i * HALF_CHUNK);
+                dense_grey(half, weight, b, &mut self.planes, self.block_pixels, i * HALF_CHUNK);
             }
         }
     }
@@ -891,20 +1152,21 @@ impl BlockAccumulator {
     }
 }
 
-/// `acc[i] += w[i mod 3] · v[i]` over interleaved RGB values (`acc.len() == v.len()`, a multiple of 3).
+/// `acc[i] += w[i mod 3] · v[i]` over interleaved RGB values (`acc.len() == v.len()`, a multiple of 3), with
+/// `half`'s [`mul_add`](HalfToF32::mul_add).
 #[inline(always)]
-fn dense_rgb(w: [f32; 3], v: &[f32], acc: &mut [f32]) {
+fn dense_rgb<H: HalfToF32>(half: H, w: [f32; 3], v: &[f32], acc: &mut [f32]) {
     let wp: [f32; LANES] = std::array::from_fn(|i| w[i % 3]);
     let mut ac = acc.chunks_exact_mut(LANES);
     let mut vc = v.chunks_exact(LANES);
     for (a, x) in (&mut ac).zip(&mut vc) {
         for i in 0..LANES {
-            a[i] += wp[i] * x[i];
+            a[i] = half.mul_add(wp[i], x[i], a[i]);
         }
     }
     // The remainders start at a multiple of LANES, hence of 3.
-    for (i, (a, x)) in ac.into_remainder().iter_mut().zip(vc.remainder()).enumerate() {
-        *a += w[i % 3] * x;
+    for (i, (a, &x)) in ac.into_remainder().iter_mut().zip(vc.remainder()).enumerate() {
+        *a = half.mul_add(w[i % 3], x, *a);
     }
 }
 
@@ -932,46 +1194,89 @@ fn weighted<T: Copy>(v: &[T], d: &mut [f32], wp: Option<&[f32; LANES]>, f: impl 
     }
 }
 
-/// `acc[i] += w[i mod 3] · q[i]` over interleaved quantized RGB values (`w` holds `weight · scale`).
+/// `acc[i] += w[i mod 3] · q[i]` over interleaved quantized RGB values (`w` holds `weight · scale`), with
+/// `half`'s [`mul_add`](HalfToF32::mul_add).
 #[inline(always)]
-fn dense_rgb_i8(w: [f32; 3], q: &[i8], acc: &mut [f32]) {
+fn dense_rgb_i8<H: HalfToF32>(half: H, w: [f32; 3], q: &[i8], acc: &mut [f32]) {
     let wp: [f32; LANES] = std::array::from_fn(|i| w[i % 3]);
     let mut ac = acc.chunks_exact_mut(LANES);
     let mut qc = q.chunks_exact(LANES);
     for (a, x) in (&mut ac).zip(&mut qc) {
         for i in 0..LANES {
-            a[i] += wp[i] * x[i] as f32;
+            a[i] = half.mul_add(wp[i], x[i] as f32, a[i]);
         }
     }
     for (i, (a, &x)) in ac.into_remainder().iter_mut().zip(qc.remainder()).enumerate() {
-        *a += w[i % 3] * x as f32;
+        *a = half.mul_add(w[i % 3], x as f32, *a);
     }
 }
 
-/// `planes[c · stride + p] += w[c] · q[p]`: quantized grey values lit by colour light.
+/// `planes[c · stride + p] += w[c] · q[p]`: quantized grey values lit by colour light, with `half`'s
+/// [`mul_add`](HalfToF32::mul_add).
 #[inline(always)]
-fn dense_grey_i8(w: [f32; 3], q: &[i8], planes: &mut [f32], stride: usize) {
+fn dense_grey_i8<H: HalfToF32>(half: H, w: [f32; 3], q: &[i8], planes: &mut [f32], stride: usize) {
     let (r, rest) = planes.split_at_mut(stride);
     let (g, b) = rest.split_at_mut(stride);
     for (((r, g), b), &x) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(q) {
         let x = x as f32;
-        *r += w[0] * x;
-        *g += w[1] * x;
-        *b += w[2] * x;
+        *r = half.mul_add(w[0], x, *r);
+        *g = half.mul_add(w[1], x, *g);
+        *b = half.mul_add(w[2], x, *b);
     }
 }
 
-/// `planes[c · stride + first + p] += w[c] · v[p]`: grey values lit by colour light.
+/// `planes[c · stride + first + p] += w[c] · v[p]`: grey values lit by colour light, with `half`'s
+/// [`mul_add`](HalfToF32::mul_add).
 #[inline(always)]
-fn dense_grey(w: [f32; 3], v: &[f32], planes: &mut [f32], stride: usize, first: usize) {
+fn dense_grey<H: HalfToF32>(
+    half: H,
+    w: [f32; 3],
+    v: &[f32],
+    planes: &mut [f32],
+    stride: usize,
+    first: usize,
+) {
     let (r, rest) = planes.split_at_mut(stride);
     let (g, b) = rest.split_at_mut(stride);
     let n = v.len();
     let (r, g, b) = (&mut r[first..first + n], &mut g[first..first + n], &mut b[first..first + n]);
     for (((r, g), b), &x) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()).zip(v) {
-        *r += w[0] * x;
-        *g += w[1] * x;
-        *b += w[2] * x;
+        *r = half.mul_add(w[0], x, *r);
+        *g = half.mul_add(w[1], x, *g);
+        *b = half.mul_add(w[2], x, *b);
+    }
+}
+
+/// `sparse[index[j]][c] += w[c] · f(v[3j + c])` with `half`'s [`mul_add`](HalfToF32::mul_add): the plain loop of
+/// [`HalfToF32::scatter_rgb_f16`] and [`HalfToF32::scatter_rgb_i8`].
+#[inline(always)]
+fn scatter_rgb_with<H: HalfToF32, T: Copy>(
+    half: H,
+    index: PixelIndex<'_>,
+    v: &[T],
+    w: [f32; 3],
+    sparse: &mut Vec<[f32; 4]>,
+    f: impl Fn(T) -> f32,
+) {
+    #[inline(always)]
+    fn go<H: HalfToF32, T: Copy, const N: usize, I: Copy + Into<usize>>(
+        half: H,
+        index: &[I],
+        v: &[T],
+        w: [f32; 3],
+        acc: &mut [[f32; 4]; N],
+        f: impl Fn(T) -> f32,
+    ) {
+        for (&i, x) in index.iter().zip(v.chunks_exact(3)) {
+            let a = &mut acc[i.into()];
+            for c in 0..3 {
+                a[c] = half.mul_add(w[c], f(x[c]), a[c]);
+            }
+        }
+    }
+    match index {
+        PixelIndex::U8(i) => go(half, i, v, w, reach::<256>(sparse), f),
+        PixelIndex::U16(i) => go(half, i, v, w, reach::<65536>(sparse), f),
     }
 }
 

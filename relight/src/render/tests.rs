@@ -107,6 +107,22 @@ fn gamma(m: usize) -> f64 {
     u / (1.0 - u)
 }
 
+/// Checks that the two instruction sets' renders are within twice `BlockSum::rounding_bound` of each other
+/// (its products' magnitudes Σ|w'·x| are within a few ε of the oracle's Σ|w·λ|: one more term covers them).
+#[track_caller]
+fn check_instruction_sets(lmap: &LmapReader, terms: &[Term], best: &[f32], baseline: &[f32]) {
+    let (_, abs) = oracle(lmap, terms);
+    let bound = 2.0 * iai_io::BlockSum::rounding_bound(terms.len() + 1);
+    for (i, ((&a, &b), &m)) in best.iter().zip(baseline).zip(&abs).enumerate() {
+        let d = (a as f64 - b as f64).abs();
+        assert!(
+            d <= bound * m + 1e-30,
+            "value {i}: {a} vs baseline {b}, {d} > 2γ·Σ|wλ| = {}",
+            bound * m
+        );
+    }
+}
+
 #[track_caller]
 fn check_against_oracle(lmap: &LmapReader, terms: &[Term], got: &[f32]) {
     let (exact, abs) = oracle(lmap, terms);
@@ -171,7 +187,8 @@ proptest! {
         let shuffled = render(&lmap, &terms);
         prop_assert!(got.iter().zip(&shuffled).all(|(a, b)| a.to_bits() == b.to_bits()));
         let baseline = render_with(&lmap, &terms, Simd::Baseline);
-        prop_assert!(got.iter().zip(&baseline).all(|(a, b)| a.to_bits() == b.to_bits()));
+        check_against_oracle(&lmap, &terms, &baseline);
+        check_instruction_sets(&lmap, &terms, &got, &baseline);
     }
 }
 
@@ -186,7 +203,7 @@ fn fixed_set(options: &LmapWriteOptions, channels: Channels, seed: u64) -> (Set,
 }
 
 #[test]
-fn every_encoding_renders_the_same_bits_with_either_instruction_set() {
+fn every_encoding_renders_within_the_rounding_bound_with_either_instruction_set() {
     // Blocks of 256 (u8 indices) and 1000 (u16 indices, several HALF_CHUNKs of f16), colour and grey.
     for (name, options) in codecs() {
         for channels in [Channels::Rgb, Channels::Mono] {
@@ -209,10 +226,8 @@ fn every_encoding_renders_the_same_bits_with_either_instruction_set() {
                 let best = render_with(&lmap, &terms, Simd::Best);
                 let baseline = render_with(&lmap, &terms, Simd::Baseline);
                 check_against_oracle(&lmap, &terms, &baseline);
-                assert!(
-                    best.iter().zip(&baseline).all(|(a, b)| a.to_bits() == b.to_bits()),
-                    "{name}, {channels:?}, blocks of {block_pixels}"
-                );
+                check_against_oracle(&lmap, &terms, &best);
+                check_instruction_sets(&lmap, &terms, &best, &baseline);
             }
         }
     }

@@ -1,5 +1,6 @@
-//! Tests of the block kernels over several blocks: the instruction-set choice, bit-identical sums with either
-//! set, the fixed summation order, an f64 oracle, and corrupt indices.
+//! Tests of the block kernels over several blocks: the instruction-set choice, both sets within the stated
+//! rounding bound of an exact oracle and of each other (also under cancellation), the fixed summation order, and
+//! corrupt indices.
 
 use rand::RngExt;
 
@@ -110,9 +111,142 @@ impl Stored {
     }
 }
 
+/// The exact products π_k of every output value `3p + c` (see [`BlockSum::rounding_bound`]), in f64: exact for
+/// the two-factor products, within 2⁻⁵³ relative for the colour frames' three factors.
+fn exact_products(views: &[BlockView<'_>], weights: &[[f32; 3]], pixels: usize) -> Vec<Vec<f64>> {
+    let mut out = vec![Vec::new(); 3 * pixels];
+    for (v, w) in views.iter().zip(weights) {
+        let c = v.channels();
+        // Stored pixel j of in-block index i: `at[i] = Some(j)`.
+        let stored = |index: PixelIndex<'_>| {
+            let mut at = vec![None; pixels];
+            for j in 0..index.len() {
+                at[index.get(j)] = Some(j);
+            }
+            at
+        };
+        let mut push = |p: usize, f: &dyn Fn(usize, usize) -> f64| {
+            for ch in 0..3 {
+                out[3 * p + ch].push(f(ch, if c == 3 { ch } else { 0 }));
+            }
+        };
+        match v.data() {
+            BlockData::Zero => {}
+            BlockData::DenseF32(x) => {
+                (0..pixels).for_each(|p| push(p, &|ch, cc| w[ch] as f64 * x[p * c + cc] as f64))
+            }
+            BlockData::DenseF16(x) => {
+                (0..pixels).for_each(|p| push(p, &|ch, cc| w[ch] as f64 * x[p * c + cc].to_f64()))
+            }
+            BlockData::SparseF32 { index, value } => {
+                for (p, j) in stored(index).into_iter().enumerate() {
+                    if let Some(j) = j {
+                        push(p, &|ch, cc| w[ch] as f64 * value[j * c + cc] as f64);
+                    }
+                }
+            }
+            BlockData::SparseF16 { index, value } => {
+                for (p, j) in stored(index).into_iter().enumerate() {
+                    if let Some(j) = j {
+                        push(p, &|ch, cc| w[ch] as f64 * value[j * c + cc].to_f64());
+                    }
+                }
+            }
+            BlockData::Quantized { index, value, scale } => {
+                for (p, j) in stored(index).into_iter().enumerate() {
+                    if let Some(j) = j {
+                        push(p, &|ch, cc| (w[ch] * scale) as f64 * value[j * c + cc] as f64);
+                    }
+                }
+            }
+            BlockData::FramePlanes { step, widths, planes, frames } => {
+                let values = plane_values(pixels);
+                for (j, range) in plane_ranges(pixels, widths).into_iter().enumerate() {
+                    if range.is_empty() {
+                        continue;
+                    }
+                    for (p, frame) in frames.iter().enumerate().take(pixels) {
+                        let q = crate::block::planes::plane_value(
+                            &planes[range.clone()],
+                            widths[j],
+                            values,
+                            p,
+                        );
+                        let a = frame.axes()[j];
+                        for ch in 0..3 {
+                            out[3 * p + ch].push(a[ch] as f64 * (w[ch] * step) as f64 * q as f64);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Checks the bound of [`BlockSum::rounding_bound`]: each of `best` and `baseline` within γ·Σ|π| of the exact
+/// sum, and the two within 2γ·Σ|π| of each other. Returns how many values differ between them and the largest
+/// difference as a fraction of its bound.
+#[track_caller]
+fn check_bound(
+    views: &[BlockView<'_>],
+    weights: &[[f32; 3]],
+    pixels: usize,
+    best: &[f32],
+    baseline: &[f32],
+    what: &str,
+) -> (usize, f64) {
+    let gamma = BlockSum::rounding_bound(views.len());
+    let (mut differ, mut worst) = (0, 0f64);
+    for (i, products) in exact_products(views, weights, pixels).iter().enumerate() {
+        let exact: f64 = products.iter().sum();
+        let magnitude: f64 = products.iter().map(|x| x.abs()).sum();
+        // The oracle's own f64 rounding, and f32 underflow (2⁻¹⁵⁰ per rounding).
+        let slack = 1e-13 * magnitude + (views.len() + 5) as f64 * 2f64.powi(-150);
+        let bound = gamma * magnitude + slack;
+        for (name, got) in [("best", best[i]), ("baseline", baseline[i])] {
+            let err = (got as f64 - exact).abs();
+            assert!(
+                err <= bound,
+                "{what}, value {i}, {name}: {got} vs exact {exact}, error {err} > γ·Σ|π| = {bound}"
+            );
+        }
+        let d = (best[i] as f64 - baseline[i] as f64).abs();
+        assert!(
+            d <= 2.0 * bound,
+            "{what}, value {i}: {} vs {}, {d} > 2γ·Σ|π|",
+            best[i],
+            baseline[i]
+        );
+        if best[i].to_bits() != baseline[i].to_bits() {
+            differ += 1;
+            worst = worst.max(d / (2.0 * bound));
+        }
+    }
+    (differ, worst)
+}
+
+/// Both instruction sets' sums of `views`, checked to give the same bits again with reused accumulators.
+fn both_sums(views: &[BlockView<'_>], weights: &[[f32; 3]], pixels: usize) -> [Vec<f32>; 2] {
+    [Simd::Best, Simd::Baseline].map(|simd| {
+        let mut sum = BlockSum::new(pixels.next_power_of_two(), simd);
+        let mut out = vec![f32::NAN; 3 * pixels];
+        sum.sum_into(views, weights, &mut out);
+        let mut again = vec![0.0; 3 * pixels];
+        sum.sum_into(views, weights, &mut again);
+        assert!(out.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()), "{simd:?} again");
+        out
+    })
+}
+
+/// Whether `Simd::Best` runs the fused build here.
+fn fused() -> bool {
+    Isa::resolve(Simd::Best) != Isa::Baseline
+}
+
 #[test]
-fn sums_of_mixed_encodings_have_the_same_bits_with_either_instruction_set_and_match_an_f64_oracle()
-{
+fn sums_of_mixed_encodings_are_within_the_rounding_bound_of_an_exact_oracle_with_either_instruction_set()
+ {
     for pixels in [1usize, 47, 200, 256, 1000, 2049] {
         for c in [1usize, 3] {
             let mut r = rng((pixels * 10 + c) as u64);
@@ -129,46 +263,65 @@ fn sums_of_mixed_encodings_have_the_same_bits_with_either_instruction_set_and_ma
             let weights: Vec<[f32; 3]> = (0..views.len())
                 .map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0)))
                 .collect();
-            let mut outs = Vec::new();
-            for simd in [Simd::Best, Simd::Baseline] {
-                let mut sum = BlockSum::new(pixels.next_power_of_two(), simd);
-                let mut out = vec![f32::NAN; 3 * pixels];
-                sum.sum_into(&views, &weights, &mut out);
-                // Reused accumulators give the same bits again.
-                let mut again = vec![0.0; 3 * pixels];
-                sum.sum_into(&views, &weights, &mut again);
-                assert_eq!(
-                    out.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
-                    again.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
-                );
-                outs.push(out);
-            }
-            assert!(
-                outs[0].iter().zip(&outs[1]).all(|(a, b)| a.to_bits() == b.to_bits()),
-                "{pixels} px, {c} channels"
+            let [best, baseline] = both_sums(&views, &weights, pixels);
+            check_bound(
+                &views,
+                &weights,
+                pixels,
+                &best,
+                &baseline,
+                &format!("{pixels} px, {c} ch"),
             );
-            // The f64 oracle: Σ_j w_j · decoded_j, within the f32 summation's error bound.
-            for p in 0..pixels {
-                for ch in 0..3 {
-                    let (mut exact, mut magnitude) = (0f64, 0f64);
-                    for (v, w) in views.iter().zip(&weights) {
-                        let dense = v.to_dense();
-                        let x = dense[p * c + if c == 3 { ch } else { 0 }] as f64;
-                        exact += w[ch] as f64 * x;
-                        magnitude += (w[ch] as f64 * x).abs();
-                        if matches!(v.data(), BlockData::FramePlanes { .. }) {
-                            // Rotated back from its coordinates: the rounding is relative to the pixel's norm.
-                            let norm: f64 =
-                                dense[3 * p..3 * p + 3].iter().map(|&y| (y as f64).abs()).sum();
-                            magnitude += 4.0 * (w[ch] as f64).abs() * norm;
-                        }
-                    }
-                    let got = outs[0][3 * p + ch] as f64;
-                    assert!(
-                        (got - exact).abs() <= 1e-5 * magnitude + 1e-30,
-                        "{pixels} px, {c} ch, pixel {p} channel {ch}: {got} vs {exact}"
-                    );
-                }
+        }
+    }
+}
+
+/// The adversarial case of the bound: per encoding, 150 terms (over two batches of colour-frame terms) with
+/// weights of both signs over six decades, and a last dense term that cancels their sum to within one f32
+/// rounding, so the result is tiny against Σ|π| and the roundings are all there is. Both builds stay within the
+/// bound, and the fused build does differ from the baseline wherever it fuses (not for sparse f32, which it
+/// stages like the baseline).
+#[test]
+fn the_two_instruction_sets_agree_within_the_bound_under_cancellation() {
+    for pixels in [256usize, 1000] {
+        for e in 1..7 {
+            let mut r = rng((pixels * 7 + e) as u64);
+            let density = if (3..6).contains(&e) { 0.6 } else { 1.0 };
+            let stored: Vec<Stored> =
+                (0..150).map(|_| Stored::random(&mut r, pixels, 3, density)).collect();
+            let mut views: Vec<BlockView<'_>> =
+                stored.iter().map(|s| s.view(pixels, 3, e)).collect();
+            let mut weights: Vec<[f32; 3]> = (0..views.len())
+                .map(|_| {
+                    std::array::from_fn(|_| {
+                        let sign = if r.random_bool(0.5) { 1.0 } else { -1.0 };
+                        sign * 10f32.powf(r.random_range(-3.0..3.0))
+                    })
+                })
+                .collect();
+            let cancel: Vec<f32> = exact_products(&views, &weights, pixels)
+                .iter()
+                .map(|p| -(p.iter().sum::<f64>() as f32))
+                .collect();
+            views.push(BlockView::new(pixels, 3, BlockData::DenseF32(&cancel)).unwrap());
+            weights.push([1.0; 3]);
+            let [best, baseline] = both_sums(&views, &weights, pixels);
+            let (differ, worst) = check_bound(
+                &views,
+                &weights,
+                pixels,
+                &best,
+                &baseline,
+                &format!("encoding {e}, {pixels} px"),
+            );
+            eprintln!(
+                "encoding {e}, {pixels} px: {differ} values differ, at most {worst:.2e} of the bound"
+            );
+            if fused() && e != 3 {
+                assert!(
+                    differ > 0,
+                    "encoding {e}, {pixels} px: the fused build gave the baseline's bits"
+                );
             }
         }
     }
@@ -236,8 +389,8 @@ fn colour_frame_strips_decode_every_width_like_the_plane_layout() {
 }
 
 /// Many colour-frame terms (several batches of `frame_terms`) sum to the bits of the term-by-term definition:
-/// per accumulator 3c + j, `Σ_t (w_t[c] · step_t) · q_tj(p)` in term order from 0, then the rotation of
-/// `finish_into`.
+/// per accumulator 3c + j, `Σ_t (w_t[c] · step_t) · q_tj(p)` in term order from 0 (product and sum rounded
+/// apart in the baseline build, fused in the AVX2 build), then the rotation of `finish_into`.
 #[test]
 fn colour_frame_sums_over_several_batches_have_the_bits_of_the_term_by_term_sum() {
     for pixels in [1usize, 100, 300, 1024] {
@@ -249,30 +402,43 @@ fn colour_frame_sums_over_several_batches_have_the_bits_of_the_term_by_term_sum(
         let weights: Vec<[f32; 3]> =
             (0..terms).map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0))).collect();
         let values = plane_values(pixels);
-        let mut want = vec![0f32; 3 * pixels];
-        for p in 0..pixels {
-            let mut f = [0f32; 9];
-            for (v, w) in views.iter().zip(&weights) {
-                let BlockData::FramePlanes { step, widths, planes, .. } = v.data() else {
-                    unreachable!()
-                };
-                for (j, range) in plane_ranges(pixels, widths).into_iter().enumerate() {
-                    if !range.is_empty() {
-                        let q =
-                            crate::block::planes::plane_value(&planes[range], widths[j], values, p);
-                        for c in 0..3 {
-                            f[3 * c + j] += w[c] * step * q as f32;
+        let want = |fuse: bool| {
+            let mut want = vec![0f32; 3 * pixels];
+            for p in 0..pixels {
+                let mut f = [0f32; 9];
+                for (v, w) in views.iter().zip(&weights) {
+                    let BlockData::FramePlanes { step, widths, planes, .. } = v.data() else {
+                        unreachable!()
+                    };
+                    for (j, range) in plane_ranges(pixels, widths).into_iter().enumerate() {
+                        if !range.is_empty() {
+                            let q = crate::block::planes::plane_value(
+                                &planes[range],
+                                widths[j],
+                                values,
+                                p,
+                            );
+                            for c in 0..3 {
+                                let a = f[3 * c + j];
+                                f[3 * c + j] = if fuse {
+                                    (w[c] * step).mul_add(q as f32, a)
+                                } else {
+                                    a + w[c] * step * q as f32
+                                };
+                            }
                         }
                     }
                 }
+                let [e1, e2, n] = stored[0].frames[p].axes();
+                for c in 0..3 {
+                    want[3 * p + c] =
+                        0.0 + (e1[c] * f[3 * c] + e2[c] * f[3 * c + 1] + n[c] * f[3 * c + 2]);
+                }
             }
-            let [e1, e2, n] = stored[0].frames[p].axes();
-            for c in 0..3 {
-                want[3 * p + c] =
-                    0.0 + (e1[c] * f[3 * c] + e2[c] * f[3 * c + 1] + n[c] * f[3 * c + 2]);
-            }
-        }
+            want
+        };
         for simd in [Simd::Best, Simd::Baseline] {
+            let want = want(Isa::resolve(simd) != Isa::Baseline);
             let mut out = vec![f32::NAN; 3 * pixels];
             BlockSum::new(1024, simd).sum_into(&views, &weights, &mut out);
             assert!(
