@@ -261,7 +261,8 @@ impl<'a> Renderer<'a> {
         Renderer { lmap, options, verified, row_start }
     }
 
-    /// The instruction set the block kernels run with on this CPU: `"AVX2+FMA+F16C"` or `"baseline"`.
+    /// The instruction set the block kernels run with on this CPU: `"AVX-512F+AVX2+FMA+F16C"`, `"AVX2+FMA+F16C"`
+    /// or `"baseline"`.
     pub fn instruction_set(&self) -> &'static str {
         self.options.simd.instruction_set()
     }

@@ -19,8 +19,12 @@
 //! the instruction set.
 //!
 //! # Instruction sets
-//! The kernels are written once, as plain loops, and compiled twice: for the target's baseline (SSE2 on x86-64)
-//! and, on x86-64, for AVX2 + FMA + F16C, chosen at run time ([`Simd`], [`Isa::resolve`]). Every function of the
+//! The kernels are written once, as plain loops, and compiled three times: for the target's baseline (SSE2 on
+//! x86-64) and, on x86-64, for AVX2 + FMA + F16C and for AVX-512F + AVX2 + FMA + F16C, chosen at run time
+//! ([`Simd`], [`Isa::resolve`]). The AVX-512 build is the AVX2 build with 16-lane colour-frame strips and dense
+//! f16 colour values (`frame_strip_avx512`, `dense_rgb_f16_avx512`) and its plain loops compiled for AVX-512F;
+//! it does the same fused operations in the same order as the AVX2 build, so it gives the AVX2 build's bits
+//! (tested). Every function of the
 //! summing path is `#[inline(always)]`, so the whole path is compiled inside [`sum_terms_avx2`] with the wide
 //! instructions, except the staged sparse scatters, which are `#[inline(never)]` and so baseline code in both
 //! builds (their AVX2 build measured slower). Every loop is element-wise (no reduction is split across lanes) and
@@ -86,8 +90,9 @@ type Staging = [f32; STAGING];
 /// the same bits.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Simd {
-    /// The widest set the running CPU has: AVX2 + FMA + F16C on x86-64 CPUs that have all three (detected at run
-    /// time), else the baseline. The default.
+    /// The widest set the running CPU has: on x86-64 CPUs with AVX2 + FMA + F16C (detected at run time), those,
+    /// with AVX-512F too where the CPU has it (the same results: see [`BlockSum::rounding_bound`]); else the
+    /// baseline. The default.
     #[default]
     Best,
     /// The target's baseline (SSE2 on x86-64) whatever the CPU has: for comparisons and tests.
@@ -102,6 +107,9 @@ enum Isa {
     /// AVX2, FMA and F16C, all detected on the running CPU.
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    /// AVX-512F as well as AVX2, FMA and F16C, all detected on the running CPU.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Isa {
@@ -115,18 +123,33 @@ impl Isa {
                     && std::arch::is_x86_feature_detected!("fma")
                     && std::arch::is_x86_feature_detected!("f16c") =>
             {
-                Isa::Avx2
+                if std::arch::is_x86_feature_detected!("avx512f") { Isa::Avx512 } else { Isa::Avx2 }
             }
             Simd::Best => Isa::Baseline,
         }
     }
 
-    /// A short name: `"AVX2+FMA+F16C"` or `"baseline"`.
+    /// Every instruction set the running CPU has, the baseline first (for tests).
+    #[cfg(test)]
+    fn available() -> Vec<Isa> {
+        let mut isas = vec![Isa::Baseline];
+        #[cfg(target_arch = "x86_64")]
+        match Isa::resolve(Simd::Best) {
+            Isa::Avx512 => isas.extend([Isa::Avx2, Isa::Avx512]),
+            Isa::Avx2 => isas.push(Isa::Avx2),
+            Isa::Baseline => {}
+        }
+        isas
+    }
+
+    /// A short name: `"AVX-512F+AVX2+FMA+F16C"`, `"AVX2+FMA+F16C"` or `"baseline"`.
     fn name(self) -> &'static str {
         match self {
             Isa::Baseline => "baseline",
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => "AVX2+FMA+F16C",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => "AVX-512F+AVX2+FMA+F16C",
         }
     }
 
@@ -146,6 +169,11 @@ impl Isa {
             // SAFETY: `Isa::Avx2` is only made by `resolve`, after detecting AVX2, FMA and F16C on this CPU,
             // which is all `sum_terms_avx2` requires.
             Isa::Avx2 => unsafe { sum_terms_avx2(acc, views, weights, channels, out) },
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            // SAFETY: `Isa::Avx512` is only made by `resolve`, after detecting AVX-512F, AVX2, FMA and F16C on
+            // this CPU, which is all `sum_terms_avx512` requires.
+            Isa::Avx512 => unsafe { sum_terms_avx512(acc, views, weights, channels, out) },
         }
     }
 }
@@ -208,7 +236,13 @@ impl BlockSum {
         }
     }
 
-    /// The instruction set the kernels run with: `"AVX2+FMA+F16C"` or `"baseline"`.
+    /// Accumulators as [`new`](BlockSum::new) makes them, with a given available instruction set (for tests).
+    #[cfg(test)]
+    fn with_isa(block_pixels: usize, isa: Isa) -> BlockSum {
+        BlockSum { isa, acc: BlockAccumulator::new(block_pixels.clamp(1, 65536)) }
+    }
+
+    /// The instruction set the kernels run with: `"AVX-512F+AVX2+FMA+F16C"`, `"AVX2+FMA+F16C"` or `"baseline"`.
     pub fn instruction_set(&self) -> &'static str {
         self.isa.name()
     }
@@ -256,8 +290,8 @@ impl BlockSum {
 }
 
 impl Simd {
-    /// The instruction set this choice resolves to on the running CPU: `"AVX2+FMA+F16C"` or `"baseline"` (what
-    /// a [`BlockSum`] made with it runs).
+    /// The instruction set this choice resolves to on the running CPU: `"AVX-512F+AVX2+FMA+F16C"`,
+    /// `"AVX2+FMA+F16C"` or `"baseline"` (what a [`BlockSum`] made with it runs).
     pub fn instruction_set(self) -> &'static str {
         Isa::resolve(self).name()
     }
@@ -274,6 +308,20 @@ fn sum_terms_avx2(
     out: &mut [f32],
 ) {
     sum_terms(F16c(()), acc, views, weights, channels, out)
+}
+
+/// [`sum_terms`] compiled for AVX-512F + AVX2 + FMA + F16C, with the 16-lane colour-frame strips and dense f16
+/// values ([`Avx512`]). Callers must have detected the four features.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma,f16c")]
+fn sum_terms_avx512(
+    acc: &mut BlockAccumulator,
+    views: &[BlockView<'_>],
+    weights: &[[f32; 3]],
+    channels: usize,
+    out: &mut [f32],
+) {
+    sum_terms(Avx512(()), acc, views, weights, channels, out)
 }
 
 /// How a build of the kernels turns f16 values into f32 (exactly: every f16 is an f32).
@@ -471,6 +519,89 @@ impl HalfToF32 for F16c {
     }
 }
 
+/// The AVX-512 build: [`F16c`]'s kernels, except the colour-frame strips and dense f16 colour values, which take
+/// 16 lanes (`frame_strip_avx512`, `dense_rgb_f16_avx512`); the same fused operations in the same order, so the
+/// same bits as the AVX2 build. The field is private, so a value exists only inside [`sum_terms_avx512`], whose
+/// callers detected AVX-512F, AVX2, FMA and F16C.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Avx512(());
+
+#[cfg(target_arch = "x86_64")]
+impl Avx512 {
+    /// The AVX2 build's kernels, whose features this CPU has too.
+    #[inline(always)]
+    fn avx2(self) -> F16c {
+        F16c(())
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl HalfToF32 for Avx512 {
+    #[inline(always)]
+    fn convert(self, src: &[f16], dst: &mut [f32]) {
+        self.avx2().convert(src, dst)
+    }
+
+    #[inline(always)]
+    fn mul_add(self, a: f32, b: f32, c: f32) -> f32 {
+        a.mul_add(b, c)
+    }
+
+    #[inline(always)]
+    fn dense_rgb_f16(self, w: [f32; 3], v: &[f16], acc: &mut [f32], _: &mut [f32]) {
+        #[allow(unsafe_code)]
+        // SAFETY: an `Avx512` exists only where AVX-512F, AVX2, FMA and F16C were detected (see the type).
+        unsafe {
+            dense_rgb_f16_avx512(w, v, acc)
+        }
+    }
+
+    const FUSED_SCATTER: bool = true;
+
+    #[inline(always)]
+    fn scatter_rgb_f16(
+        self,
+        index: PixelIndex<'_>,
+        v: &[f16],
+        w: [f32; 3],
+        sparse: &mut Vec<[f32; 4]>,
+    ) {
+        self.avx2().scatter_rgb_f16(index, v, w, sparse)
+    }
+
+    #[inline(always)]
+    fn scatter_rgb_i8(
+        self,
+        index: PixelIndex<'_>,
+        q: &[i8],
+        w: [f32; 3],
+        sparse: &mut Vec<[f32; 4]>,
+    ) {
+        self.avx2().scatter_rgb_i8(index, q, w, sparse)
+    }
+
+    #[inline(always)]
+    fn frame_finish(self, out: &mut [f32], frames: &[ColourFrame], f: &[f32], stride: usize) {
+        self.avx2().frame_finish(out, frames, f, stride)
+    }
+
+    #[inline(always)]
+    fn frame_strip(
+        self,
+        terms: &[FrameTerm<'_>],
+        values: usize,
+        s: usize,
+        acc: &mut [[f32; STRIP]; 3],
+    ) {
+        #[allow(unsafe_code)]
+        // SAFETY: an `Avx512` exists only where AVX-512F, AVX2, FMA and F16C were detected (see the type).
+        unsafe {
+            frame_strip_avx512(terms, values, s, acc)
+        }
+    }
+}
+
 /// [`HalfToF32::frame_finish`] from pixel `first` on, as a plain loop.
 #[inline(always)]
 fn frame_finish_from(
@@ -659,6 +790,139 @@ unsafe fn f16c_to_f32(src: &[f16], dst: &mut [f32]) {
     for (s, d) in s8.remainder().iter().zip(d8.into_remainder()) {
         *d = s.to_f32_const();
     }
+}
+
+/// [`HalfToF32::frame_strip`] with AVX-512F: [`frame_strip_avx2`] in 16 lanes, so six accumulator vectors and
+/// two unpacked vectors per term instead of twelve and four; the same fused operations in the same order.
+///
+/// # Safety
+/// The CPU must have AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma,f16c")]
+#[allow(unsafe_code)]
+unsafe fn frame_strip_avx512(
+    terms: &[FrameTerm<'_>],
+    values: usize,
+    s: usize,
+    acc: &mut [[f32; STRIP]; 3],
+) {
+    use std::arch::x86_64::*;
+    const _: () = assert!(STRIP == 32);
+    /// 16 bytes of `b` from `at`.
+    #[inline(always)]
+    fn load16<const N: usize>(b: &[u8; N], at: usize) -> __m128i {
+        let part: &[u8; 16] = b[at..at + 16].try_into().unwrap_or_else(|_| unreachable!());
+        // SAFETY: `part` is 16 readable bytes; the load takes an unaligned pointer.
+        unsafe { _mm_loadu_si128(part.as_ptr().cast::<__m128i>()) }
+    }
+    /// 32 bytes of `b` from `at`.
+    #[inline(always)]
+    fn load32<const N: usize>(b: &[u8; N], at: usize) -> __m256i {
+        let part: &[u8; 32] = b[at..at + 32].try_into().unwrap_or_else(|_| unreachable!());
+        // SAFETY: `part` is 32 readable bytes; the load takes an unaligned pointer.
+        unsafe { _mm256_loadu_si256(part.as_ptr().cast::<__m256i>()) }
+    }
+    let (_, nibbles, high) = strip_bytes(4, values, s);
+    let up = _mm_cvtsi32_si128(if high { 24 } else { 28 });
+    let mut a = [_mm512_setzero_ps(); 6];
+    for (c, row) in acc.iter().enumerate() {
+        for k in 0..2 {
+            // SAFETY: `row` holds 32 f32, so the 16 from 16k on are in it; unaligned load.
+            a[2 * c + k] = unsafe { _mm512_loadu_ps(row.as_ptr().add(16 * k)) };
+        }
+    }
+    for t in terms {
+        let ahead =
+            |at: usize| _mm_prefetch::<_MM_HINT_T0>(t.plane.as_ptr().wrapping_add(at).cast::<i8>());
+        let mut q = [_mm512_setzero_si512(); 2];
+        match t.width {
+            4 => {
+                ahead(nibbles + 32);
+                let b = bytes_at::<32>(t.plane, nibbles);
+                for (k, q) in q.iter_mut().enumerate() {
+                    let x = _mm512_cvtepu8_epi32(load16(b, 16 * k));
+                    *q = _mm512_srai_epi32::<28>(_mm512_sll_epi32(x, up));
+                }
+            }
+            8 => {
+                ahead(s + 64);
+                let b = bytes_at::<32>(t.plane, s);
+                for (k, q) in q.iter_mut().enumerate() {
+                    *q = _mm512_cvtepi8_epi32(load16(b, 16 * k));
+                }
+            }
+            12 => {
+                ahead(s + 64);
+                ahead(values + nibbles + 32);
+                let h = bytes_at::<32>(t.plane, s);
+                let l = bytes_at::<32>(t.plane, values + nibbles);
+                for (k, q) in q.iter_mut().enumerate() {
+                    let hi = _mm512_slli_epi32::<4>(_mm512_cvtepi8_epi32(load16(h, 16 * k)));
+                    let lo = _mm512_cvtepu8_epi32(load16(l, 16 * k));
+                    *q = _mm512_or_si512(hi, _mm512_srli_epi32::<28>(_mm512_sll_epi32(lo, up)));
+                }
+            }
+            16 => {
+                ahead(2 * s + 128);
+                let b = bytes_at::<64>(t.plane, 2 * s);
+                for (k, q) in q.iter_mut().enumerate() {
+                    *q = _mm512_cvtepi16_epi32(load32(b, 32 * k));
+                }
+            }
+            _ => continue,
+        }
+        let q = q.map(|q| _mm512_cvtepi32_ps(q));
+        for c in 0..3 {
+            let w = _mm512_set1_ps(t.w[c][0]);
+            for k in 0..2 {
+                a[2 * c + k] = _mm512_fmadd_ps(w, q[k], a[2 * c + k]);
+            }
+        }
+    }
+    for (c, row) in acc.iter_mut().enumerate() {
+        for k in 0..2 {
+            // SAFETY: as for the loads.
+            unsafe { _mm512_storeu_ps(row.as_mut_ptr().add(16 * k), a[2 * c + k]) };
+        }
+    }
+}
+
+/// [`HalfToF32::dense_rgb_f16`] with AVX-512F: 48 values (three 16-lane vectors, whose weight patterns repeat)
+/// per step, converted (`vcvtph2ps`) and added in one fused multiply-add each; the last values (fewer than 48)
+/// by [`dense_rgb_f16_avx2`]. The same fused operation per value, so the same bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, FMA and F16C.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma,f16c")]
+#[allow(unsafe_code)]
+unsafe fn dense_rgb_f16_avx512(w: [f32; 3], v: &[f16], acc: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let acc = &mut acc[..v.len()];
+    let wp: [f32; 48] = std::array::from_fn(|i| w[i % 3]);
+    // SAFETY: `wp` holds 48 f32, so the 16 from 16k on (k < 3) are in it; unaligned loads.
+    let wv = [0, 1, 2].map(|k| unsafe { _mm512_loadu_ps(wp.as_ptr().add(16 * k)) });
+    let mut vc = v.chunks_exact(48);
+    let mut ac = acc.chunks_exact_mut(48);
+    for (x, a) in (&mut vc).zip(&mut ac) {
+        let x: &[f16; 48] = x.try_into().unwrap_or_else(|_| unreachable!());
+        let a: &mut [f32; 48] = a.try_into().unwrap_or_else(|_| unreachable!());
+        for (k, &wv) in wv.iter().enumerate() {
+            // SAFETY: `x` holds 48 f16 and `a` 48 f32, so the 16 from 16k on (k < 3) are in them; all three
+            // intrinsics take unaligned pointers.
+            unsafe {
+                let h = _mm256_loadu_si256(x.as_ptr().add(16 * k).cast::<__m256i>());
+                let s = _mm512_loadu_ps(a.as_ptr().add(16 * k));
+                _mm512_storeu_ps(
+                    a.as_mut_ptr().add(16 * k),
+                    _mm512_fmadd_ps(wv, _mm512_cvtph_ps(h), s),
+                );
+            }
+        }
+    }
+    // The remainders start at a multiple of 48, hence of 3.
+    // SAFETY: this CPU has AVX2, FMA and F16C (the caller's contract).
+    unsafe { dense_rgb_f16_avx2(w, vc.remainder(), ac.into_remainder()) }
 }
 
 /// [`HalfToF32::dense_rgb_f16`] with AVX2: 24 values (three vectors, whose weight patterns repeat) per step, each

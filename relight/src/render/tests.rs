@@ -110,14 +110,20 @@ fn gamma(m: usize) -> f64 {
 /// Checks that the two instruction sets' renders are within twice `BlockSum::rounding_bound` of each other
 /// (its products' magnitudes Σ|w'·x| are within a few ε of the oracle's Σ|w·λ|: one more term covers them).
 #[track_caller]
-fn check_instruction_sets(lmap: &LmapReader, terms: &[Term], best: &[f32], baseline: &[f32]) {
+fn check_instruction_sets(
+    lmap: &LmapReader,
+    terms: &[Term],
+    best: &[f32],
+    baseline: &[f32],
+    what: &str,
+) {
     let (_, abs) = oracle(lmap, terms);
     let bound = 2.0 * iai_io::BlockSum::rounding_bound(terms.len() + 1);
     for (i, ((&a, &b), &m)) in best.iter().zip(baseline).zip(&abs).enumerate() {
         let d = (a as f64 - b as f64).abs();
         assert!(
             d <= bound * m + 1e-30,
-            "value {i}: {a} vs baseline {b}, {d} > 2γ·Σ|wλ| = {}",
+            "{what}, value {i}: {a} vs baseline {b}, {d} > 2γ·Σ|wλ| = {}",
             bound * m
         );
     }
@@ -188,7 +194,7 @@ proptest! {
         prop_assert!(got.iter().zip(&shuffled).all(|(a, b)| a.to_bits() == b.to_bits()));
         let baseline = render_with(&lmap, &terms, Simd::Baseline);
         check_against_oracle(&lmap, &terms, &baseline);
-        check_instruction_sets(&lmap, &terms, &got, &baseline);
+        check_instruction_sets(&lmap, &terms, &got, &baseline, "proptest case");
     }
 }
 
@@ -227,7 +233,13 @@ fn every_encoding_renders_within_the_rounding_bound_with_either_instruction_set(
                 let baseline = render_with(&lmap, &terms, Simd::Baseline);
                 check_against_oracle(&lmap, &terms, &baseline);
                 check_against_oracle(&lmap, &terms, &best);
-                check_instruction_sets(&lmap, &terms, &best, &baseline);
+                check_instruction_sets(
+                    &lmap,
+                    &terms,
+                    &best,
+                    &baseline,
+                    &format!("{name}, {channels:?}, blocks of {block_pixels}"),
+                );
             }
         }
     }

@@ -16,7 +16,11 @@ fn the_best_instruction_set_is_the_widest_the_cpu_has() {
         let wide = std::arch::is_x86_feature_detected!("avx2")
             && std::arch::is_x86_feature_detected!("fma")
             && std::arch::is_x86_feature_detected!("f16c");
-        let expected = if wide { Isa::Avx2 } else { Isa::Baseline };
+        let expected = match (wide, std::arch::is_x86_feature_detected!("avx512f")) {
+            (true, true) => Isa::Avx512,
+            (true, false) => Isa::Avx2,
+            (false, _) => Isa::Baseline,
+        };
         assert_eq!(Isa::resolve(Simd::Best), expected);
         assert_eq!(BlockSum::new(256, Simd::Best).instruction_set(), expected.name());
         assert_eq!(Simd::Best.instruction_set(), expected.name());
@@ -226,22 +230,35 @@ fn check_bound(
     (differ, worst)
 }
 
-/// Both instruction sets' sums of `views`, checked to give the same bits again with reused accumulators.
-fn both_sums(views: &[BlockView<'_>], weights: &[[f32; 3]], pixels: usize) -> [Vec<f32>; 2] {
-    [Simd::Best, Simd::Baseline].map(|simd| {
-        let mut sum = BlockSum::new(pixels.next_power_of_two(), simd);
+/// The baseline's sum of `views` and the fused one (the same bits from every fused build this CPU has: the
+/// AVX2 and AVX-512 builds do the same fused operations in the same order), each checked to give the same bits
+/// again with reused accumulators; `None` for the fused sum where the CPU has no fused build.
+fn sums(
+    views: &[BlockView<'_>],
+    weights: &[[f32; 3]],
+    pixels: usize,
+) -> (Vec<f32>, Option<Vec<f32>>) {
+    let mut outs = Isa::available().into_iter().map(|isa| {
+        let mut sum = BlockSum::with_isa(pixels.next_power_of_two(), isa);
         let mut out = vec![f32::NAN; 3 * pixels];
         sum.sum_into(views, weights, &mut out);
         let mut again = vec![0.0; 3 * pixels];
         sum.sum_into(views, weights, &mut again);
-        assert!(out.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()), "{simd:?} again");
-        out
-    })
-}
-
-/// Whether `Simd::Best` runs the fused build here.
-fn fused() -> bool {
-    Isa::resolve(Simd::Best) != Isa::Baseline
+        assert!(out.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()), "{isa:?} again");
+        (isa, out)
+    });
+    let (_, baseline) = outs.next().unwrap_or_else(|| unreachable!("the baseline is always there"));
+    let mut fused: Option<Vec<f32>> = None;
+    for (isa, out) in outs {
+        if let Some(f) = &fused {
+            assert!(
+                f.iter().zip(&out).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{isa:?}: other bits"
+            );
+        }
+        fused = Some(out);
+    }
+    (baseline, fused)
 }
 
 #[test]
@@ -263,12 +280,12 @@ fn sums_of_mixed_encodings_are_within_the_rounding_bound_of_an_exact_oracle_with
             let weights: Vec<[f32; 3]> = (0..views.len())
                 .map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0)))
                 .collect();
-            let [best, baseline] = both_sums(&views, &weights, pixels);
+            let (baseline, fused) = sums(&views, &weights, pixels);
             check_bound(
                 &views,
                 &weights,
                 pixels,
-                &best,
+                fused.as_ref().unwrap_or(&baseline),
                 &baseline,
                 &format!("{pixels} px, {c} ch"),
             );
@@ -305,19 +322,19 @@ fn the_two_instruction_sets_agree_within_the_bound_under_cancellation() {
                 .collect();
             views.push(BlockView::new(pixels, 3, BlockData::DenseF32(&cancel)).unwrap());
             weights.push([1.0; 3]);
-            let [best, baseline] = both_sums(&views, &weights, pixels);
+            let (baseline, fused) = sums(&views, &weights, pixels);
             let (differ, worst) = check_bound(
                 &views,
                 &weights,
                 pixels,
-                &best,
+                fused.as_ref().unwrap_or(&baseline),
                 &baseline,
                 &format!("encoding {e}, {pixels} px"),
             );
             eprintln!(
                 "encoding {e}, {pixels} px: {differ} values differ, at most {worst:.2e} of the bound"
             );
-            if fused() && e != 3 {
+            if fused.is_some() && e != 3 {
                 assert!(
                     differ > 0,
                     "encoding {e}, {pixels} px: the fused build gave the baseline's bits"
@@ -437,13 +454,13 @@ fn colour_frame_sums_over_several_batches_have_the_bits_of_the_term_by_term_sum(
             }
             want
         };
-        for simd in [Simd::Best, Simd::Baseline] {
-            let want = want(Isa::resolve(simd) != Isa::Baseline);
+        for isa in Isa::available() {
+            let want = want(isa != Isa::Baseline);
             let mut out = vec![f32::NAN; 3 * pixels];
-            BlockSum::new(1024, simd).sum_into(&views, &weights, &mut out);
+            BlockSum::with_isa(1024, isa).sum_into(&views, &weights, &mut out);
             assert!(
                 out.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
-                "{pixels} px, {simd:?}"
+                "{pixels} px, {isa:?}"
             );
         }
     }
