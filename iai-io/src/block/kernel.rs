@@ -36,8 +36,8 @@
 //! written with intrinsics, since the compiler does not find them by itself: the colour-frame strips and the
 //! application of the frames (`frame_strip_avx2`, `frame_finish_avx2`: the strips' accumulators in registers, the
 //! planes unpacked in the vector lanes, the interleaved frames in lanes), dense f16 colour values converted and
-//! added without a staging pass (`dense_rgb_f16_avx2`), and colour sparse f16 and 8-bit values decoded, weighted
-//! and added per stored pixel in one 4-lane pass (`scatter_rgb_f16_avx2`, `scatter_rgb_i8_avx2`; the baseline
+//! added without a staging pass (`dense_rgb_f16_avx2`), and colour sparse f16 values decoded, weighted
+//! and added per stored pixel in one 4-lane pass (`scatter_rgb_f16_avx2`; the baseline
 //! stages them). This module holds the crate's only `unsafe`: the call of the AVX2 build, after the features were
 //! detected, and the intrinsics' loads and stores.
 
@@ -347,9 +347,9 @@ trait HalfToF32: Copy {
         }
     }
 
-    /// Whether colour sparse f16 and 8-bit blocks take [`scatter_rgb_f16`](HalfToF32::scatter_rgb_f16) and
-    /// [`scatter_rgb_i8`](HalfToF32::scatter_rgb_i8) (decoded, weighted and added in one pass per stored pixel)
-    /// instead of the staging array (decoded and weighted in a contiguous pass, then added).
+    /// Whether colour sparse f16 blocks take [`scatter_rgb_f16`](HalfToF32::scatter_rgb_f16) (decoded, weighted
+    /// and added in one pass per stored pixel) instead of the staging array (decoded and weighted in a contiguous
+    /// pass, then added; still so for 8-bit blocks, whose fused pass measured 13 % slower).
     const FUSED_SCATTER: bool = false;
 
     /// Colour f16 values straight from the file: `sparse[index[j]][c] += w[c] · v[3j + c]` with
@@ -363,19 +363,6 @@ trait HalfToF32: Copy {
         sparse: &mut Vec<[f32; 4]>,
     ) {
         scatter_rgb_with(self, index, v, w, sparse, f16::to_f32);
-    }
-
-    /// Colour 8-bit values straight from the file: `sparse[index[j]][c] += w[c] · q[3j + c]` (`w` holds
-    /// `weight · scale`) with [`mul_add`](HalfToF32::mul_add) (here a plain loop).
-    #[inline(always)]
-    fn scatter_rgb_i8(
-        self,
-        index: PixelIndex<'_>,
-        q: &[i8],
-        w: [f32; 3],
-        sparse: &mut Vec<[f32; 4]>,
-    ) {
-        scatter_rgb_with(self, index, q, w, sparse, f32::from);
     }
 
     /// `out[3i + c] += e₁[c] · F(3c, i) + e₂[c] · F(3c + 1, i) + n[c] · F(3c + 2, i)` for every pixel i of
@@ -477,24 +464,6 @@ impl HalfToF32 for F16c {
     }
 
     #[inline(always)]
-    fn scatter_rgb_i8(
-        self,
-        index: PixelIndex<'_>,
-        q: &[i8],
-        w: [f32; 3],
-        sparse: &mut Vec<[f32; 4]>,
-    ) {
-        #[allow(unsafe_code)]
-        // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
-        unsafe {
-            match index {
-                PixelIndex::U8(i) => scatter_rgb_i8_avx2(i, q, w, reach::<256>(sparse)),
-                PixelIndex::U16(i) => scatter_rgb_i8_avx2(i, q, w, reach::<65536>(sparse)),
-            }
-        }
-    }
-
-    #[inline(always)]
     fn frame_finish(self, out: &mut [f32], frames: &[ColourFrame], f: &[f32], stride: usize) {
         #[allow(unsafe_code)]
         // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
@@ -568,17 +537,6 @@ impl HalfToF32 for Avx512 {
         sparse: &mut Vec<[f32; 4]>,
     ) {
         self.avx2().scatter_rgb_f16(index, v, w, sparse)
-    }
-
-    #[inline(always)]
-    fn scatter_rgb_i8(
-        self,
-        index: PixelIndex<'_>,
-        q: &[i8],
-        w: [f32; 3],
-        sparse: &mut Vec<[f32; 4]>,
-    ) {
-        self.avx2().scatter_rgb_i8(index, q, w, sparse)
     }
 
     #[inline(always)]
@@ -1000,43 +958,6 @@ unsafe fn scatter_rgb_f16_avx2<const N: usize, I: Copy + Into<usize>>(
     add(&mut acc[index[last].into()], w4, &[x[0], x[1], x[2], f16::ZERO]);
 }
 
-/// [`HalfToF32::scatter_rgb_i8`] with AVX2, one 4-lane fused multiply-add per stored pixel:
-/// `acc[index[j]] += (w, 0) · q[3j..3j + 4]`, as [`scatter_rgb_f16_avx2`] does.
-///
-/// # Safety
-/// The CPU must have AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,f16c")]
-#[allow(unsafe_code)]
-unsafe fn scatter_rgb_i8_avx2<const N: usize, I: Copy + Into<usize>>(
-    index: &[I],
-    q: &[i8],
-    w: [f32; 3],
-    acc: &mut [[f32; 4]; N],
-) {
-    use std::arch::x86_64::*;
-    let w4 = _mm_setr_ps(w[0], w[1], w[2], 0.0);
-    #[inline(always)]
-    fn add(a: &mut [f32; 4], w4: __m128, x: [i8; 4]) {
-        // SAFETY: `a` is 4 f32; the load and the store take unaligned pointers; the caller has AVX2 and FMA
-        // (this is inlined into it).
-        unsafe {
-            let x = _mm_cvtepi32_ps(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(i32::from_le_bytes(
-                x.map(|b| b as u8),
-            ))));
-            _mm_storeu_ps(a.as_mut_ptr(), _mm_fmadd_ps(w4, x, _mm_loadu_ps(a.as_ptr())));
-        }
-    }
-    let n = index.len().min(q.len() / 3);
-    let Some(last) = n.checked_sub(1) else { return };
-    // Pixel j < last reads q[3j..3j + 4], inside q since 3j + 4 ≤ 3n.
-    for (&i, x) in index[..last].iter().zip(q.windows(4).step_by(3)) {
-        add(&mut acc[i.into()], w4, x.try_into().unwrap_or_else(|_| unreachable!()));
-    }
-    let x = &q[3 * last..3 * last + 3];
-    add(&mut acc[index[last].into()], w4, [x[0], x[1], x[2], 0]);
-}
-
 /// Writes into `out` (3 · pixels values) the sum over j of `weights[j] · views[j]` (`views[j]` is term j's block,
 /// of `channels` channels), through `acc`.
 ///
@@ -1188,11 +1109,6 @@ impl BlockAccumulator {
             BlockData::SparseF16 { index, value } if channels == 3 && H::FUSED_SCATTER => {
                 self.used.sparse = true;
                 half.scatter_rgb_f16(index, value, weight, &mut self.sparse);
-            }
-            BlockData::Quantized { index, value, scale } if channels == 3 && H::FUSED_SCATTER => {
-                self.used.sparse = true;
-                let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
-                half.scatter_rgb_i8(index, value, w, &mut self.sparse);
             }
             BlockData::SparseF16 { index, value } => {
                 self.used.sparse = true;
@@ -1512,7 +1428,7 @@ fn dense_grey<H: HalfToF32>(
 }
 
 /// `sparse[index[j]][c] += w[c] · f(v[3j + c])` with `half`'s [`mul_add`](HalfToF32::mul_add): the plain loop of
-/// [`HalfToF32::scatter_rgb_f16`] and [`HalfToF32::scatter_rgb_i8`].
+/// [`HalfToF32::scatter_rgb_f16`].
 #[inline(always)]
 fn scatter_rgb_with<H: HalfToF32, T: Copy>(
     half: H,

@@ -296,7 +296,7 @@ fn sums_of_mixed_encodings_are_within_the_rounding_bound_of_an_exact_oracle_with
 /// The adversarial case of the bound: per encoding, 150 terms (over two batches of colour-frame terms) with
 /// weights of both signs over six decades, and a last dense term that cancels their sum to within one f32
 /// rounding, so the result is tiny against Σ|π| and the roundings are all there is. Both builds stay within the
-/// bound, and the fused build does differ from the baseline wherever it fuses (not for sparse f32, which it
+/// bound, and the fused build does differ from the baseline wherever it fuses (not for sparse f32 and 8-bit, which it
 /// stages like the baseline).
 #[test]
 fn the_two_instruction_sets_agree_within_the_bound_under_cancellation() {
@@ -334,7 +334,7 @@ fn the_two_instruction_sets_agree_within_the_bound_under_cancellation() {
             eprintln!(
                 "encoding {e}, {pixels} px: {differ} values differ, at most {worst:.2e} of the bound"
             );
-            if fused.is_some() && e != 3 {
+            if fused.is_some() && e != 3 && e != 5 {
                 assert!(
                     differ > 0,
                     "encoding {e}, {pixels} px: the fused build gave the baseline's bits"
