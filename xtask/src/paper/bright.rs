@@ -19,8 +19,8 @@ use glam::{DVec2, DVec3};
 use iai_io::{IaiReader, LmapReader};
 use relight::metrics::image_error;
 use relight::{
-    Grid, LUMINANCE, Lighting, LightingBasis, LightingTransform, Priority, Progress, Projector,
-    Renderer, Selector, SphereGrid,
+    Grid, LUMINANCE, Lighting, LightingBasis, LightingTransform, Progress, Projector, Renderer,
+    SphereGrid,
 };
 
 use std::fmt::Write as _;
@@ -28,7 +28,7 @@ use std::fmt::Write as _;
 use report::{Cell, Spread, Table, format_sig};
 
 use super::config::{PaperConfig, SCENES, SEQUENCES, setting_name};
-use super::experiments::{BruteImages, Controls, DecodedLighting, render_released};
+use super::experiments::{BruteImages, Controls, DecodedLighting, area_selector, render_released};
 use super::lightmaps::LmapFile;
 use super::method::Method;
 use super::samples::{AREA, Choice, Key, Metric, Results, Sample};
@@ -162,12 +162,8 @@ pub(crate) fn bright_errors(
     let transform = LightingTransform::new(&LightingBasis::from_lmap(lmap.header())?)?;
     let solid_angles = grid.solid_angles();
     let renderer = Renderer::new(lmap);
-    let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
     // The selector depends only on the set: one for every frame.
-    let mut selector = Selector::for_lmap(Priority::Area, lmap);
-    if cfg.skip_zero_lightmaps {
-        selector = selector.skipping(&zero);
-    }
+    let mut selector = area_selector(cfg, lmap);
     let mut image = vec![0.0f32; covered * channels];
     let mut rendered = vec![0.0f32; renderer.output_len()];
     let mut out = Vec::new();

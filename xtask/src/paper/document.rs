@@ -246,9 +246,7 @@ pub(crate) fn report_text(
         Section::new("Run time against error")
             .paragraph(format!(
                 "Median wall time per frame of the `Relighter` (projection of the rotated environment, selection, render) over {} frames spread over each lighting sequence (each timed after an untimed run of the same frame, rendered from memory: from a copy of the set holding the lightmaps the timed frames read, block for block, selected by the full set's selector), and of brute force (grid sampling + eq. 3 over every light, `relight::brute_force_into`) over {} frame(s); the error of each point is Fig. 14's mean for that setting and count, and its time was measured under the same lighting (the projection, the selection and which lightmaps a frame reads depend on it). Machine: {}, {threads} threads, {}, {}; other jobs may share the cores, so only ratios within this run are meaningful. TEAPOT is also shown at N = {} (hollow markers). {}",
-                cfg.timing_frames,
-                cfg.brute_timing_frames,
-                cpu_model(), utc_now(), load_text(), cfg.n_fine,
+                cfg.timing_frames, cfg.brute_timing_frames, cpu_model(), utc_now(), load_text(), cfg.n_fine,
                 fine_floor_sentence(cfg, r)
             ))
             .image("Pareto", "pareto.png")

@@ -10,8 +10,8 @@ use ndarray::{Array2, s};
 use rayon::prelude::*;
 use relight::metrics::{image_error, lighting_error, lighting_error_dense};
 use relight::{
-    DenseSet, Grid, LightingBasis, Priority, Progress, Projector, Relighter, Renderer, Selector,
-    SphereGrid, Term, TermOrder, Weighting, brute_force_into, quadrature_weights,
+    DenseSet, Grid, LightingBasis, Priority, Progress, Projector, Renderer, Selector, SphereGrid,
+    Term, TermOrder, Weighting, brute_force_into, quadrature_weights,
 };
 
 use super::config::{PARETO_COUNTS, PaperConfig};
@@ -556,19 +556,10 @@ pub(crate) fn time_lmap(
         _ => PARETO_COUNTS.iter().copied().filter(|&c| c < m).collect(),
     };
     let max_count = counts.iter().copied().max().unwrap_or(0);
-    let builder = Relighter::builder()
-        .select(Priority::Area)
-        .sampling(cfg.sampling)
-        .skip_zero_lightmaps(cfg.skip_zero_lightmaps);
     // The environment's sampling tables depend only on the grid: prepared once for every count.
-    let env = builder.build(lmap)?.environment(&seq.map)?;
-    let projector = env.projector();
-    // The Relighter's selector (`RelighterBuilder::build`), made from the full set.
-    let mut selector = Selector::for_lmap(Priority::Area, lmap);
-    if cfg.skip_zero_lightmaps {
-        let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
-        selector = selector.skipping(&zero);
-    }
+    let projector = Projector::for_lmap(lmap.header(), &seq.map, cfg.sampling)?;
+    // Made from the full set, so a copy's zero lightmaps are not skipped for being zero there.
+    let mut selector = area_selector(cfg, lmap);
     let haar = !(method == Method::Sh || method.is_pca());
     // SH and PCA frames read the first `max_count` lightmaps whatever the lighting: one copy for every frame.
     let groups: Vec<&[usize]> =
@@ -596,18 +587,14 @@ pub(crate) fn time_lmap(
         for (&count, (totals, renders)) in counts.iter().zip(&mut times) {
             if haar {
                 for &t in group {
-                    for timed in [false, true] {
+                    time_twice(totals, renders, || {
                         let t0 = Instant::now();
                         projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
                         selector.select_into(lighting.coefficients(), count, &mut terms)?;
                         let t1 = Instant::now();
                         renderer.render_into(&terms, &mut frame)?;
-                        let t2 = Instant::now();
-                        if timed {
-                            totals.push((t2 - t0).as_secs_f64() * 1e3);
-                            renders.push((t2 - t1).as_secs_f64() * 1e3);
-                        }
-                    }
+                        Ok((t0, t1, Instant::now()))
+                    })?;
                 }
             } else {
                 // A frame of K' terms projects only those: PCA by its first K' light vectors, SH up to the
@@ -623,18 +610,14 @@ pub(crate) fn time_lmap(
                 let projector = Projector::from_transform(transform, &seq.map, cfg.sampling)?;
                 let mut lighting = projector.new_lighting();
                 for &t in group {
-                    for timed in [false, true] {
+                    time_twice(totals, renders, || {
                         let t0 = Instant::now();
                         projector.project_into(seq.data.angle_rad(t), &mut lighting)?;
                         let terms = &lighting.all_terms()[..count];
                         let t1 = Instant::now();
                         renderer.render_into(terms, &mut frame)?;
-                        let t2 = Instant::now();
-                        if timed {
-                            totals.push((t2 - t0).as_secs_f64() * 1e3);
-                            renders.push((t2 - t1).as_secs_f64() * 1e3);
-                        }
-                    }
+                        Ok((t0, t1, Instant::now()))
+                    })?;
                 }
             }
         }
@@ -653,6 +636,32 @@ pub(crate) fn time_lmap(
         });
     }
     Ok(out)
+}
+
+/// Runs one timed frame twice and records the second run (the first makes its data resident): `frame` returns
+/// its start, the end of its projection and selection, and the end of its render; the total and render
+/// milliseconds go into `totals` and `renders`.
+fn time_twice(
+    totals: &mut Vec<f64>,
+    renders: &mut Vec<f64>,
+    mut frame: impl FnMut() -> anyhow::Result<(Instant, Instant, Instant)>,
+) -> anyhow::Result<()> {
+    frame()?;
+    let (t0, t1, t2) = frame()?;
+    totals.push((t2 - t0).as_secs_f64() * 1e3);
+    renders.push((t2 - t1).as_secs_f64() * 1e3);
+    Ok(())
+}
+
+/// The `Relighter`'s selector for the run's settings (as `RelighterBuilder::build` makes it): area priority over
+/// `lmap`'s coefficients, skipping its all-zero lightmaps when the run does.
+pub(crate) fn area_selector(cfg: &PaperConfig, lmap: &LmapReader) -> Selector {
+    let selector = Selector::for_lmap(Priority::Area, lmap);
+    if !cfg.skip_zero_lightmaps {
+        return selector;
+    }
+    let zero: Vec<bool> = lmap.coefficients().iter().map(|r| r.is_zero()).collect();
+    selector.skipping(&zero)
 }
 
 /// A copy of `lmap` in memory that holds the lightmaps marked in `keep` and zeros for every other: the same
