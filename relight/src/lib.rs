@@ -112,6 +112,7 @@ mod lighting;
 pub mod metrics;
 pub mod octahedral;
 mod pca;
+mod prefetch;
 mod progress;
 mod reconstruct;
 mod relighter;

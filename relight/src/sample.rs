@@ -7,6 +7,7 @@
 
 mod area;
 mod directions;
+mod huge;
 mod rotation;
 
 use std::fmt;

@@ -83,14 +83,25 @@ pub enum TermOrder {
 /// Exactly the `count` coefficients of largest priority are returned (fewer if fewer have a non-zero
 /// priority: a term of priority 0 adds nothing to the image). Ties are broken by smaller k, so the selection
 /// is a deterministic function of the coefficients, and the top M′ is contained in the top M″ for M′ < M″.
-/// Cost: O(M) for the priorities and `select_nth_unstable`, plus O(M′ log M′) for the final order.
+/// Cost: one O(M) pass over the priorities, keeping those that reach a threshold taken from a fixed sample
+/// of them (about 2·M′ + 16·M/1024 candidates; all of them again if fewer than M′ did), `select_nth_unstable`
+/// among the candidates, and O(M′ log M′) for the final order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Selector {
     priority: Priority,
     order: TermOrder,
     scale: Vec<[f64; 3]>,
     scratch: Vec<(f64, u32)>,
+    sample: Vec<f64>,
 }
+
+/// From this many coefficients on, [`Selector::select_into`] first takes a threshold from a sample of
+/// [`THRESHOLD_SAMPLE`] priorities and partitions only the candidates that reach it (about 2·M′ + 16·M/S
+/// of them instead of M).
+const PREFILTER_MIN: usize = 4096;
+
+/// Priorities sampled for the threshold (see [`PREFILTER_MIN`]).
+const THRESHOLD_SAMPLE: usize = 1024;
 
 impl Selector {
     /// A selector for [`Priority::Area`] or [`Priority::Magnitude`] over coefficients with support areas
@@ -119,7 +130,13 @@ impl Selector {
                 _ => [1.0; 3],
             })
             .collect();
-        Ok(Selector { priority, order: TermOrder::Index, scale, scratch: Vec::new() })
+        Ok(Selector {
+            priority,
+            order: TermOrder::Index,
+            scale,
+            scratch: Vec::new(),
+            sample: Vec::new(),
+        })
     }
 
     /// A selector from `.lmap` coefficient records: A_k from `support_solid_angle`, ‖λ_k,c‖ from `l2`
@@ -139,7 +156,13 @@ impl Selector {
                 }
             })
             .collect();
-        Selector { priority, order: TermOrder::Index, scale, scratch: Vec::new() }
+        Selector {
+            priority,
+            order: TermOrder::Index,
+            scale,
+            scratch: Vec::new(),
+            sample: Vec::new(),
+        }
     }
 
     /// A selector for the lightmaps of `lmap` (reads only the coefficient table).
@@ -210,18 +233,12 @@ impl Selector {
                 self.scale.len()
             )));
         }
-        self.scratch.clear();
-        for (k, (mu, s)) in coefficients.iter().zip(&self.scale).enumerate() {
-            if let Some(c) = mu.iter().position(|v| !v.is_finite()) {
-                return Err(Error::non_finite(
-                    format!("lighting coefficient {k} channel {c}"),
-                    mu[c] as f64,
-                ));
-            }
-            let p = priority(*mu, *s);
-            if p > 0.0 {
-                self.scratch.push((p, k as u32));
-            }
+        // Only priorities at or above a threshold taken from a sample can be among the top `count` when at
+        // least `count` of them are; otherwise every positive priority is a candidate (`threshold` 0).
+        let threshold = self.threshold(coefficients, count);
+        self.collect(coefficients, threshold)?;
+        if self.scratch.len() < count && threshold > 0.0 {
+            self.collect(coefficients, 0.0)?;
         }
         if count == 0 {
             self.scratch.clear();
@@ -235,6 +252,47 @@ impl Selector {
         }
         out.extend(self.scratch.iter().map(|&(_, k)| Term { k, weight: coefficients[k as usize] }));
         Ok(())
+    }
+
+    /// The candidates of priority > 0 and ≥ `threshold` into `scratch`, every coefficient checked finite.
+    fn collect(&mut self, coefficients: &[[f32; 3]], threshold: f64) -> Result<()> {
+        self.scratch.clear();
+        for (k, (mu, s)) in coefficients.iter().zip(&self.scale).enumerate() {
+            if let Some(c) = mu.iter().position(|v| !v.is_finite()) {
+                return Err(Error::non_finite(
+                    format!("lighting coefficient {k} channel {c}"),
+                    mu[c] as f64,
+                ));
+            }
+            let p = priority(*mu, *s);
+            if p > 0.0 && p >= threshold {
+                self.scratch.push((p, k as u32));
+            }
+        }
+        Ok(())
+    }
+
+    /// A priority that about 2·`count` + 16·M/[`THRESHOLD_SAMPLE`] coefficients reach: the
+    /// (2·`count`·S/M + 16)-th largest of S priorities sampled at a fixed stride (0, meaning every positive
+    /// priority, for small M or large budgets, and where a sampled coefficient is not finite). Exactness does
+    /// not depend on it: if fewer than `count` reach it, the selection is redone from every candidate.
+    fn threshold(&mut self, coefficients: &[[f32; 3]], count: usize) -> f64 {
+        let m = coefficients.len();
+        if count == 0 || m < PREFILTER_MIN || count.saturating_mul(16) > m {
+            return 0.0;
+        }
+        let stride = m / THRESHOLD_SAMPLE;
+        self.sample.clear();
+        for k in (stride / 2..m).step_by(stride).take(THRESHOLD_SAMPLE) {
+            let p = priority(coefficients[k], self.scale[k]);
+            if !p.is_finite() {
+                return 0.0;
+            }
+            self.sample.push(p);
+        }
+        let rank = (2 * count * self.sample.len() / m + 16).min(self.sample.len() - 1);
+        let (_, &mut tau, _) = self.sample.select_nth_unstable_by(rank, |a, b| b.total_cmp(a));
+        tau
     }
 
     /// [`Selector::select_into`] into a new vector.

@@ -7,6 +7,7 @@ use glam::DVec3;
 use iai_io::{EnvLayout, EnvMap};
 use rayon::prelude::*;
 
+use super::huge::HugeBuffer;
 use super::rotation::{rotate_z, z_rotation};
 use crate::grid::{Grid, GridKind, SphereGrid};
 
@@ -35,7 +36,7 @@ pub(super) struct LatLongArea {
     beta: f64,
     /// Prefix tables of `w + 1` RGB sums each, table j's entry x at `tables[j·(w + 1) + x]`: a single band's
     /// row prefix (the band's solid angle per column as its weight), or a merged sum of weighted rows.
-    tables: Vec<[f64; 3]>,
+    tables: HugeBuffer<[f64; 3]>,
     /// The bands (merged where their runs agree), in order: each a table, a weight and a range of `runs`.
     bands: Vec<Band>,
     /// The runs of every band, left to right from column 0: each its texel and its end column x₁ = `column` +
@@ -47,7 +48,25 @@ pub(super) struct LatLongArea {
     pub(super) inv_area: Vec<f64>,
     /// Texels without a region (maps much coarser than the grid), point-sampled at their centres.
     pub(super) point_texels: Vec<(u32, DVec3)>,
+    /// The second chunk's accumulator, kept between frames (one texel's RGB per entry).
+    other: Accumulator,
 }
+
+/// A frame's second accumulator, reused by the next frame when no other thread is sampling with the same
+/// sampler (then that frame allocates its own). Cloning gives an empty one.
+#[derive(Default)]
+struct Accumulator(std::sync::Mutex<Vec<[f64; 3]>>);
+
+impl Clone for Accumulator {
+    fn clone(&self) -> Accumulator {
+        Accumulator::default()
+    }
+}
+
+/// How many runs ahead a band's walk prefetches its table entries: the lookups of a band are a run apart
+/// (several columns, hundreds of bytes) in tables far larger than the L2 cache, so without it each waits for
+/// its line.
+const PREFETCH_RUNS: usize = 8;
 
 /// Sub-bands per band: a boundary running nearly along a row is placed within half a sub-band. The isocube's
 /// boundaries are circles of latitude (cut exactly), meridians (the equatorial zone) or steep curves (the caps'
@@ -461,7 +480,7 @@ impl LatLongArea {
             }
             frame_bands.push(Band { base, weight, runs: start..runs.len() });
         }
-        let mut tables = vec![[0.0f64; 3]; specs.len() * stride];
+        let mut tables = HugeBuffer::zeroed(specs.len() * stride);
         tables.par_chunks_mut(stride).zip(&specs).for_each(|(table, rows)| {
             for &(y, omega) in rows.iter() {
                 row_prefix(y, omega, table);
@@ -492,6 +511,7 @@ impl LatLongArea {
             chunks,
             inv_area,
             point_texels,
+            other: Accumulator::default(),
         })
     }
 
@@ -534,7 +554,13 @@ impl LatLongArea {
         let chunk = |bands: &[Band], acc: &mut [[f64; 3]]| {
             for band in bands {
                 let mut a = integral(band, 0, 0.0);
-                for end in &self.runs[band.runs.clone()] {
+                let runs = &self.runs[band.runs.clone()];
+                for (j, end) in runs.iter().enumerate() {
+                    if let Some(ahead) = runs.get(j + PREFETCH_RUNS) {
+                        let i = ahead.column as usize + k;
+                        let i = if i >= w { i - w } else { i };
+                        crate::prefetch::prefetch(&tables[band.base + i]);
+                    }
                     let b = integral(band, end.column as usize, end.frac);
                     let o = &mut acc[end.texel as usize];
                     for c in 0..3 {
@@ -544,14 +570,18 @@ impl LatLongArea {
                 }
             }
         };
-        let mut other = vec![[0.0f64; 3]; out.len()];
+        let mut kept = self.other.0.try_lock().ok();
+        let mut own = Vec::new();
+        let other = kept.as_deref_mut().unwrap_or(&mut own);
+        other.clear();
+        other.resize(out.len(), [0.0; 3]);
         out.fill([0.0; 3]);
         let [first, second] = &self.chunks;
         rayon::join(
             || chunk(&self.bands[first.clone()], out),
-            || chunk(&self.bands[second.clone()], &mut other),
+            || chunk(&self.bands[second.clone()], other),
         );
-        for ((o, p), &inv) in out.iter_mut().zip(&other).zip(&self.inv_area) {
+        for ((o, p), &inv) in out.iter_mut().zip(other.iter()).zip(&self.inv_area) {
             *o = std::array::from_fn(|c| (o[c] + p[c]) * inv);
         }
         debug_assert!(env.is_some() || self.point_texels.is_empty(), "point texels need the map");

@@ -8,6 +8,7 @@ use glam::DVec3;
 use iai_io::{EnvLayout, EnvMap};
 use rayon::prelude::*;
 
+use super::huge::HugeBuffer;
 use super::rotation::z_rotation;
 use crate::error::{Error, Result};
 use crate::grid::{Grid, SphereGrid};
@@ -20,7 +21,7 @@ pub(super) struct LatLongBilinear {
     w: usize,
     beta: f64,
     /// The map's rows with a row of the north pole's value above and of the south pole's below.
-    padded: Vec<[f32; 3]>,
+    padded: HugeBuffer<[f32; 3]>,
     /// Per sample: the column coordinate u·w − ½ at zero rotation, and the two padded rows and the weight
     /// of the second.
     x_base: Vec<f64>,
@@ -46,9 +47,12 @@ impl LatLongBilinear {
             }
             sum.map(|s| (s / w as f64) as f32)
         };
-        let mut padded = vec![row_mean(0); w];
-        padded.extend(px.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
-        padded.extend(std::iter::repeat_n(row_mean(h - 1), w));
+        let mut padded = HugeBuffer::zeroed(w * (h + 2));
+        let (north, rest) = padded.split_at_mut(w);
+        let (rows, south) = rest.split_at_mut(w * h);
+        north.fill(row_mean(0));
+        rows.iter_mut().zip(px.chunks_exact(3)).for_each(|(o, p)| *o = [p[0], p[1], p[2]]);
+        south.fill(row_mean(h - 1));
         let (wf, hf) = (w as f64, h as f64);
         let mut x_base = Vec::with_capacity(dirs.dirs.len());
         let mut rows = Vec::with_capacity(dirs.dirs.len());
@@ -92,9 +96,10 @@ impl LatLongBilinear {
                 let mut acc = [0.0; 3];
                 for s in t * pt..(t + 1) * pt {
                     let x = self.x_base[s] + shift;
-                    let x0 = x.floor();
-                    let fx = x - x0;
-                    let xa = x0 as i64;
+                    // ⌊x⌋ without a call to floor (a library call on baseline x86-64): x ≥ −½, and `as`
+                    // truncates towards zero.
+                    let xa = x as i64 - i64::from(x < 0.0);
+                    let fx = x - xa as f64;
                     let xa = if xa < 0 {
                         xa + w as i64
                     } else if xa >= w as i64 {

@@ -413,3 +413,39 @@ fn a_map_much_coarser_than_the_grid_keeps_its_power() {
         }
     }
 }
+
+#[test]
+fn frames_do_not_depend_on_earlier_frames_or_concurrent_ones() {
+    // The area sampler keeps its second accumulator between frames and lends it to one thread at a time:
+    // a frame must be the same whatever ran before it, and frames sampled concurrently from one sampler the
+    // same as one by one.
+    let env = EnvMap::from_fn(EnvLayout::LatLong, 128, 64, Orientation::IDENTITY, smooth).unwrap();
+    for kind in GridKind::EVERY {
+        let sampler = GridSampler::new(Grid::new(kind, 8).unwrap(), &env, Sampling::Area).unwrap();
+        assert!(sampler.is_exact_area(), "{kind}");
+        let rotations = [0.3, 1.7, -2.2, 0.3, 5.0, 1.7];
+        let one_by_one: Vec<Vec<[f64; 3]>> =
+            rotations.iter().map(|&r| sampler.sample(r).unwrap()).collect();
+        assert_eq!(one_by_one[0], one_by_one[3], "{kind}: the same rotation after other frames");
+        assert_eq!(one_by_one[1], one_by_one[5], "{kind}");
+        let copy = sampler.clone();
+        let together: Vec<Vec<[f64; 3]>> = std::thread::scope(|s| {
+            let handles: Vec<_> = rotations
+                .iter()
+                .map(|&r| {
+                    let sampler = &sampler;
+                    s.spawn(move || {
+                        let mut last = Vec::new();
+                        for _ in 0..4 {
+                            last = sampler.sample(r).unwrap();
+                        }
+                        last
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(together, one_by_one, "{kind}: concurrent frames");
+        assert_eq!(copy.sample(5.0).unwrap(), one_by_one[4], "{kind}: a clone");
+    }
+}

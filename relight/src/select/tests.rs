@@ -126,3 +126,84 @@ fn skipping_and_errors() {
     }
     assert!("largest".parse::<Priority>().is_err());
 }
+
+/// Large M, where the selection partitions only the candidates at or above a sampled threshold: the same
+/// selection as the full sort, for data that defeats the sample (sorted and reverse-sorted priorities, the top
+/// all between sample points, many ties, few positives) as well as for random data.
+#[derive(Clone, Copy, Debug)]
+enum Layout {
+    Random,
+    Ascending,
+    Descending,
+    /// The large priorities only at k ≡ 1 (mod 3·stride), which the fixed-stride sample never reads.
+    BetweenSamples,
+    /// The large priorities exactly at the sampled k, so the sample overstates the top and fewer than M′
+    /// reach its threshold: the selection must fall back to every candidate.
+    OnSamples,
+    FewPositive,
+}
+
+fn large_case() -> impl Strategy<Value = (Vec<[f32; 3]>, usize)> {
+    let layout = prop_oneof![
+        Just(Layout::Random),
+        Just(Layout::Ascending),
+        Just(Layout::Descending),
+        Just(Layout::BetweenSamples),
+        Just(Layout::OnSamples),
+        Just(Layout::FewPositive),
+    ];
+    (4096usize..12_000, 0usize..700, layout, any::<u64>()).prop_map(|(m, count, layout, seed)| {
+        let mut state = seed | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let stride = m / 1024;
+        let mu = (0..m)
+            .map(|k| {
+                let v = match layout {
+                    Layout::Random => (next() % 50) as f32 - 20.0,
+                    Layout::Ascending => k as f32,
+                    Layout::Descending => (m - k) as f32,
+                    Layout::BetweenSamples if k % (3 * stride) == 1 => 1000.0 + (k % 7) as f32,
+                    Layout::BetweenSamples => (next() % 3) as f32,
+                    Layout::OnSamples if k % stride == stride / 2 => 1000.0 + (k % 7) as f32,
+                    Layout::OnSamples => (next() % 3) as f32,
+                    Layout::FewPositive if next() % 64 == 0 => (next() % 5) as f32 + 1.0,
+                    Layout::FewPositive => 0.0,
+                };
+                [v, -0.5 * v, 0.25 * v]
+            })
+            .collect();
+        (mu, count)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn large_selections_are_the_top_count_of_a_full_sort((mu, count) in large_case()) {
+        let m = mu.len();
+        let areas: Vec<f64> = (0..m).map(|k| 1.0 + (k % 5) as f64 * 0.25).collect();
+        let scale: Vec<[f64; 3]> = areas.iter().map(|&a| [a; 3]).collect();
+        let want = oracle(&mu, &scale, count);
+        let mut s = Selector::new(Priority::Area, &areas).unwrap().with_order(TermOrder::Priority);
+        let got: Vec<u32> = s.select(&mu, count).unwrap().iter().map(|t| t.k).collect();
+        prop_assert_eq!(got, want);
+    }
+}
+
+#[test]
+fn a_non_finite_coefficient_is_an_error_with_the_prefilter() {
+    let mut mu = vec![[1.0f32; 3]; 8192];
+    let mut s = Selector::new(Priority::Magnitude, &vec![1.0; 8192]).unwrap();
+    assert_eq!(s.select(&mu, 10).unwrap().len(), 10);
+    mu[8 * 4] = [f32::INFINITY, 0.0, 0.0]; // a sampled index (stride 8, from 4)
+    assert!(s.select(&mu, 10).is_err());
+    mu[8 * 4] = [1.0; 3];
+    mu[8191] = [0.0, f32::NAN, 0.0]; // not sampled
+    assert!(s.select(&mu, 10).is_err());
+}
