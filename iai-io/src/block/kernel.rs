@@ -347,22 +347,28 @@ trait HalfToF32: Copy {
         }
     }
 
-    /// Whether colour sparse f16 blocks take [`scatter_rgb_f16`](HalfToF32::scatter_rgb_f16) (decoded, weighted
-    /// and added in one pass per stored pixel) instead of the staging array (decoded and weighted in a contiguous
-    /// pass, then added; still so for 8-bit blocks, whose fused pass measured 13 % slower).
+    /// Whether sparse blocks take [`scatter`](HalfToF32::scatter) (each stored pixel's values decoded, weighted
+    /// and added in one 4-lane pass) instead of the staging array (decoded, and for colour weighted, in a
+    /// contiguous pass, then added).
     const FUSED_SCATTER: bool = false;
 
-    /// Colour f16 values straight from the file: `sparse[index[j]][c] += w[c] · v[3j + c]` with
-    /// [`mul_add`](HalfToF32::mul_add) (here a plain loop).
+    /// A sparse block's values straight from the file: `sparse[index[j]][c] += w[c] · x(j, c')` with
+    /// [`mul_add`](HalfToF32::mul_add), c' = c for `channels` = 3 and 0 for 1, x the stored value (for 8-bit
+    /// blocks the code, `w` holding `weight · scale`). Here a plain loop.
     #[inline(always)]
-    fn scatter_rgb_f16(
+    fn scatter(
         self,
         index: PixelIndex<'_>,
-        v: &[f16],
+        values: Values<'_>,
+        channels: usize,
         w: [f32; 3],
         sparse: &mut Vec<[f32; 4]>,
     ) {
-        scatter_rgb_with(self, index, v, w, sparse, f16::to_f32);
+        match values {
+            Values::F32(v) => scatter_with(self, index, v, channels, w, sparse, |x| x),
+            Values::F16(v) => scatter_with(self, index, v, channels, w, sparse, f16::to_f32),
+            Values::I8(q) => scatter_with(self, index, q, channels, w, sparse, |q| q as f32),
+        }
     }
 
     /// `out[3i + c] += e₁[c] · F(3c, i) + e₂[c] · F(3c + 1, i) + n[c] · F(3c + 2, i)` for every pixel i of
@@ -446,10 +452,11 @@ impl HalfToF32 for F16c {
     const FUSED_SCATTER: bool = true;
 
     #[inline(always)]
-    fn scatter_rgb_f16(
+    fn scatter(
         self,
         index: PixelIndex<'_>,
-        v: &[f16],
+        values: Values<'_>,
+        channels: usize,
         w: [f32; 3],
         sparse: &mut Vec<[f32; 4]>,
     ) {
@@ -457,8 +464,8 @@ impl HalfToF32 for F16c {
         // SAFETY: an `F16c` exists only where AVX2, FMA and F16C were detected (see the type).
         unsafe {
             match index {
-                PixelIndex::U8(i) => scatter_rgb_f16_avx2(i, v, w, reach::<256>(sparse)),
-                PixelIndex::U16(i) => scatter_rgb_f16_avx2(i, v, w, reach::<65536>(sparse)),
+                PixelIndex::U8(i) => scatter_avx2(i, values, channels, w, reach::<256>(sparse)),
+                PixelIndex::U16(i) => scatter_avx2(i, values, channels, w, reach::<65536>(sparse)),
             }
         }
     }
@@ -529,14 +536,15 @@ impl HalfToF32 for Avx512 {
     const FUSED_SCATTER: bool = true;
 
     #[inline(always)]
-    fn scatter_rgb_f16(
+    fn scatter(
         self,
         index: PixelIndex<'_>,
-        v: &[f16],
+        values: Values<'_>,
+        channels: usize,
         w: [f32; 3],
         sparse: &mut Vec<[f32; 4]>,
     ) {
-        self.avx2().scatter_rgb_f16(index, v, w, sparse)
+        self.avx2().scatter(index, values, channels, w, sparse)
     }
 
     #[inline(always)]
@@ -922,40 +930,137 @@ unsafe fn dense_rgb_f16_avx2(w: [f32; 3], v: &[f16], acc: &mut [f32]) {
     }
 }
 
-/// [`HalfToF32::scatter_rgb_f16`] with AVX2, one 4-lane fused multiply-add per stored pixel:
-/// `acc[index[j]] += (w, 0) · v[3j..3j + 4]`, the fourth value (the next pixel's first) landing, times 0, in
-/// the scratch lane; the last pixel reads its three values padded with a zero.
+/// [`HalfToF32::scatter`] with AVX2: [`scatter_rgb_avx2`] or [`scatter_grey_avx2`] with the loads of the
+/// encoding — four values at a time as one vector (f32: 16 bytes; f16: 8 bytes and `vcvtph2ps`; 8-bit codes:
+/// 4 bytes, `vpmovsxbd` and `vcvtdq2ps`, exact), or one value broadcast to four lanes.
 ///
 /// # Safety
-/// The CPU must have AVX, FMA and F16C.
+/// The CPU must have AVX2, FMA and F16C.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,f16c")]
 #[allow(unsafe_code)]
-unsafe fn scatter_rgb_f16_avx2<const N: usize, I: Copy + Into<usize>>(
+unsafe fn scatter_avx2<const N: usize, I: Copy + Into<usize>>(
     index: &[I],
-    v: &[f16],
+    values: Values<'_>,
+    channels: usize,
     w: [f32; 3],
     acc: &mut [[f32; 4]; N],
 ) {
     use std::arch::x86_64::*;
-    let w4 = _mm_setr_ps(w[0], w[1], w[2], 0.0);
-    #[inline(always)]
-    fn add(a: &mut [f32; 4], w4: __m128, x: &[f16; 4]) {
-        // SAFETY: `x` is 4 f16 (8 bytes) and `a` 4 f32; the loads and the store take unaligned pointers; the
-        // caller has AVX, FMA and F16C (this is inlined into it).
-        unsafe {
-            let x = _mm_cvtph_ps(_mm_loadl_epi64(x.as_ptr().cast::<__m128i>()));
-            _mm_storeu_ps(a.as_mut_ptr(), _mm_fmadd_ps(w4, x, _mm_loadu_ps(a.as_ptr())));
+    // SAFETY (every closure): the loads read the 16, 8 or 4 bytes of the array they are given through unaligned
+    // pointers; this CPU has AVX2, FMA and F16C (the caller's contract; the closures are inlined here).
+    let f32x4 = |x: &[f32; 4]| unsafe { _mm_loadu_ps(x.as_ptr()) };
+    let f16x4 =
+        |x: &[f16; 4]| unsafe { _mm_cvtph_ps(_mm_loadl_epi64(x.as_ptr().cast::<__m128i>())) };
+    let i8x4 = |x: &[i8; 4]| {
+        let bytes: [u8; 4] = bytemuck::cast(*x);
+        _mm_cvtepi32_ps(_mm_cvtepi8_epi32(_mm_cvtsi32_si128(i32::from_le_bytes(bytes))))
+    };
+    // SAFETY: as above.
+    unsafe {
+        match (values, channels) {
+            (Values::F32(v), 3) => scatter_rgb_avx2(index, v, w, acc, 0.0, f32x4),
+            (Values::F16(v), 3) => scatter_rgb_avx2(index, v, w, acc, f16::ZERO, f16x4),
+            (Values::I8(q), 3) => scatter_rgb_avx2(index, q, w, acc, 0, i8x4),
+            (Values::F32(v), _) => scatter_grey_avx2(index, v, w, acc, f32x4, |x| _mm_set1_ps(x)),
+            (Values::F16(v), _) => {
+                scatter_grey_avx2(index, v, w, acc, f16x4, |x| _mm_set1_ps(x.to_f32_const()))
+            }
+            (Values::I8(q), _) => {
+                scatter_grey_avx2(index, q, w, acc, i8x4, |q| _mm_set1_ps(q as f32))
+            }
         }
+    }
+}
+
+/// Colour values straight from the file, one 4-lane fused multiply-add per stored pixel:
+/// `acc[index[j]] += (w, 0) · load(v[3j..3j + 4])`, the fourth value (the next pixel's first) landing, times 0,
+/// in the scratch lane. The pixels go four at a time (one bound check per four), the last pixel reads its three
+/// values padded with `zero`, so no read leaves `v`. Each value sees the one fused operation of the plain loop
+/// compiled with FMA, whatever the grouping, so the bits do not depend on it.
+///
+/// # Safety
+/// The CPU must have AVX and FMA (and whatever `load` needs, inlined here).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[allow(unsafe_code)]
+#[inline]
+unsafe fn scatter_rgb_avx2<const N: usize, I: Copy + Into<usize>, T: Copy>(
+    index: &[I],
+    v: &[T],
+    w: [f32; 3],
+    acc: &mut [[f32; 4]; N],
+    zero: T,
+    load: impl Fn(&[T; 4]) -> std::arch::x86_64::__m128,
+) {
+    use std::arch::x86_64::*;
+    let w4 = _mm_setr_ps(w[0], w[1], w[2], 0.0);
+    let add = |a: &mut [f32; 4], x: __m128| {
+        // SAFETY: `a` is 4 f32; the load and the store take unaligned pointers.
+        unsafe { _mm_storeu_ps(a.as_mut_ptr(), _mm_fmadd_ps(w4, x, _mm_loadu_ps(a.as_ptr()))) }
+    };
+    #[inline(always)]
+    fn four<T>(x: &[T]) -> &[T; 4] {
+        x.try_into().unwrap_or_else(|_| unreachable!())
     }
     let n = index.len().min(v.len() / 3);
     let Some(last) = n.checked_sub(1) else { return };
-    // Pixel j < last reads v[3j..3j + 4], inside v since 3j + 4 ≤ 3n.
-    for (&i, x) in index[..last].iter().zip(v.windows(4).step_by(3)) {
-        add(&mut acc[i.into()], w4, x.try_into().unwrap_or_else(|_| unreachable!()));
+    // Pixel j < last reads v[3j..3j + 4], inside v since 3j + 4 ≤ 3n. Group g (pixels 4g..4g + 4, all below
+    // `last`) reads v[12g..12g + 13], inside v since 12g + 13 ≤ 3 · last + 1.
+    let groups = last / 4;
+    for (ix, x) in index[..4 * groups].chunks_exact(4).zip(v.windows(13).step_by(12)) {
+        let x: &[T; 13] = x.try_into().unwrap_or_else(|_| unreachable!());
+        for k in 0..4 {
+            add(&mut acc[ix[k].into()], load(four(&x[3 * k..3 * k + 4])));
+        }
+    }
+    let rest = &v[12 * groups..];
+    for (&i, x) in index[4 * groups..last].iter().zip(rest.windows(4).step_by(3)) {
+        add(&mut acc[i.into()], load(four(x)));
     }
     let x = &v[3 * last..3 * last + 3];
-    add(&mut acc[index[last].into()], w4, &[x[0], x[1], x[2], f16::ZERO]);
+    add(&mut acc[index[last].into()], load(&[x[0], x[1], x[2], zero]));
+}
+
+/// Grey values straight from the file, one 4-lane fused multiply-add per stored pixel:
+/// `acc[index[j]] += (w, 0) · (x_j, x_j, x_j, x_j)`. The pixels go four at a time: their four values loaded as
+/// one vector (`load4`) and each broadcast from its lane; the last fewer than four one at a time (`load1`).
+/// The same one fused operation per value whatever the grouping, so the bits do not depend on it.
+///
+/// # Safety
+/// The CPU must have AVX and FMA (and whatever the loads need, inlined here).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+#[allow(unsafe_code)]
+#[inline]
+unsafe fn scatter_grey_avx2<const N: usize, I: Copy + Into<usize>, T: Copy>(
+    index: &[I],
+    v: &[T],
+    w: [f32; 3],
+    acc: &mut [[f32; 4]; N],
+    load4: impl Fn(&[T; 4]) -> std::arch::x86_64::__m128,
+    load1: impl Fn(T) -> std::arch::x86_64::__m128,
+) {
+    use std::arch::x86_64::*;
+    let w4 = _mm_setr_ps(w[0], w[1], w[2], 0.0);
+    let add = |a: &mut [f32; 4], x: __m128| {
+        // SAFETY: `a` is 4 f32; the load and the store take unaligned pointers.
+        unsafe { _mm_storeu_ps(a.as_mut_ptr(), _mm_fmadd_ps(w4, x, _mm_loadu_ps(a.as_ptr()))) }
+    };
+    let n = index.len().min(v.len());
+    let (index, v) = (&index[..n], &v[..n]);
+    let mut ic = index.chunks_exact(4);
+    let mut vc = v.chunks_exact(4);
+    for (ix, x) in (&mut ic).zip(&mut vc) {
+        let x = load4(x.try_into().unwrap_or_else(|_| unreachable!()));
+        add(&mut acc[ix[0].into()], _mm_permute_ps::<0x00>(x));
+        add(&mut acc[ix[1].into()], _mm_permute_ps::<0x55>(x));
+        add(&mut acc[ix[2].into()], _mm_permute_ps::<0xaa>(x));
+        add(&mut acc[ix[3].into()], _mm_permute_ps::<0xff>(x));
+    }
+    for (&i, &x) in ic.remainder().iter().zip(vc.remainder()) {
+        add(&mut acc[i.into()], load1(x));
+    }
 }
 
 /// Writes into `out` (3 · pixels values) the sum over j of `weights[j] · views[j]` (`views[j]` is term j's block,
@@ -998,6 +1103,15 @@ fn sum_terms<H: HalfToF32>(
         acc.frame_terms(half, views, weights);
     }
     acc.finish_into(half, out, frames);
+}
+
+/// A sparse block's stored values, for [`HalfToF32::scatter`].
+#[derive(Clone, Copy)]
+enum Values<'a> {
+    F32(&'a [f32]),
+    F16(&'a [f16]),
+    /// 8-bit codes.
+    I8(&'a [i8]),
 }
 
 /// Which accumulators hold something.
@@ -1090,6 +1204,20 @@ impl BlockAccumulator {
                     dense_grey_i8(half, w, value, &mut self.planes, self.block_pixels);
                 }
             }
+            // The wide builds decode, weight and add each stored pixel in one 4-lane pass, without staging.
+            BlockData::SparseF32 { index, value } if H::FUSED_SCATTER => {
+                self.used.sparse = true;
+                half.scatter(index, Values::F32(value), channels, weight, &mut self.sparse);
+            }
+            BlockData::SparseF16 { index, value } if H::FUSED_SCATTER => {
+                self.used.sparse = true;
+                half.scatter(index, Values::F16(value), channels, weight, &mut self.sparse);
+            }
+            BlockData::Quantized { index, value, scale } if H::FUSED_SCATTER => {
+                self.used.sparse = true;
+                let w = [weight[0] * scale, weight[1] * scale, weight[2] * scale];
+                half.scatter(index, Values::I8(value), channels, w, &mut self.sparse);
+            }
             // Colour f32 values need no decoding: they are weighted and added in one pass, without staging.
             BlockData::SparseF32 { index, value } if channels == 3 => {
                 self.used.sparse = true;
@@ -1105,10 +1233,6 @@ impl BlockAccumulator {
             BlockData::SparseF32 { index, value } => {
                 self.used.sparse = true;
                 self.sparse(index, value, channels, weight, |v, d, wp| weighted(v, d, wp, |x| x));
-            }
-            BlockData::SparseF16 { index, value } if channels == 3 && H::FUSED_SCATTER => {
-                self.used.sparse = true;
-                half.scatter_rgb_f16(index, value, weight, &mut self.sparse);
             }
             BlockData::SparseF16 { index, value } => {
                 self.used.sparse = true;
@@ -1427,13 +1551,14 @@ fn dense_grey<H: HalfToF32>(
     }
 }
 
-/// `sparse[index[j]][c] += w[c] · f(v[3j + c])` with `half`'s [`mul_add`](HalfToF32::mul_add): the plain loop of
-/// [`HalfToF32::scatter_rgb_f16`].
+/// `sparse[index[j]][c] += w[c] · f(v[channels · j + c'])` (c' = c for colour, 0 for grey) with `half`'s
+/// [`mul_add`](HalfToF32::mul_add): the plain loop of [`HalfToF32::scatter`].
 #[inline(always)]
-fn scatter_rgb_with<H: HalfToF32, T: Copy>(
+fn scatter_with<H: HalfToF32, T: Copy>(
     half: H,
     index: PixelIndex<'_>,
     v: &[T],
+    channels: usize,
     w: [f32; 3],
     sparse: &mut Vec<[f32; 4]>,
     f: impl Fn(T) -> f32,
@@ -1443,20 +1568,21 @@ fn scatter_rgb_with<H: HalfToF32, T: Copy>(
         half: H,
         index: &[I],
         v: &[T],
+        channels: usize,
         w: [f32; 3],
         acc: &mut [[f32; 4]; N],
         f: impl Fn(T) -> f32,
     ) {
-        for (&i, x) in index.iter().zip(v.chunks_exact(3)) {
+        for (&i, x) in index.iter().zip(v.chunks_exact(channels)) {
             let a = &mut acc[i.into()];
             for c in 0..3 {
-                a[c] = half.mul_add(w[c], f(x[c]), a[c]);
+                a[c] = half.mul_add(w[c], f(x[if channels == 3 { c } else { 0 }]), a[c]);
             }
         }
     }
     match index {
-        PixelIndex::U8(i) => go(half, i, v, w, reach::<256>(sparse), f),
-        PixelIndex::U16(i) => go(half, i, v, w, reach::<65536>(sparse), f),
+        PixelIndex::U8(i) => go(half, i, v, channels, w, reach::<256>(sparse), f),
+        PixelIndex::U16(i) => go(half, i, v, channels, w, reach::<65536>(sparse), f),
     }
 }
 

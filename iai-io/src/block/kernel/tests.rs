@@ -60,6 +60,11 @@ impl Stored {
     fn random(r: &mut rand_pcg::Pcg64, pixels: usize, c: usize, density: f64) -> Stored {
         let index16: Vec<u16> =
             (0..pixels as u16).filter(|_| r.random_bool(density)).collect::<Vec<_>>();
+        Stored::with_index(r, pixels, c, index16)
+    }
+
+    /// Random values with the given stored pixels (strictly increasing, below `pixels`).
+    fn with_index(r: &mut rand_pcg::Pcg64, pixels: usize, c: usize, index16: Vec<u16>) -> Stored {
         let index8 = index16.iter().map(|&i| i as u8).collect();
         let dense = uniform(r, pixels * c, -8.0, 8.0);
         let sparse = uniform(r, index16.len() * c, -8.0, 8.0);
@@ -296,8 +301,7 @@ fn sums_of_mixed_encodings_are_within_the_rounding_bound_of_an_exact_oracle_with
 /// The adversarial case of the bound: per encoding, 150 terms (over two batches of colour-frame terms) with
 /// weights of both signs over six decades, and a last dense term that cancels their sum to within one f32
 /// rounding, so the result is tiny against Σ|π| and the roundings are all there is. Both builds stay within the
-/// bound, and the fused build does differ from the baseline wherever it fuses (not for sparse f32 and 8-bit, which it
-/// stages like the baseline).
+/// bound, and the fused build does differ from the baseline (it fuses every encoding).
 #[test]
 fn the_two_instruction_sets_agree_within_the_bound_under_cancellation() {
     for pixels in [256usize, 1000] {
@@ -334,11 +338,57 @@ fn the_two_instruction_sets_agree_within_the_bound_under_cancellation() {
             eprintln!(
                 "encoding {e}, {pixels} px: {differ} values differ, at most {worst:.2e} of the bound"
             );
-            if fused.is_some() && e != 3 && e != 5 {
+            if fused.is_some() {
                 assert!(
                     differ > 0,
                     "encoding {e}, {pixels} px: the fused build gave the baseline's bits"
                 );
+            }
+        }
+    }
+}
+
+/// The sparse scatters (encodings 3, 4, 5; colour and grey; u8 and u16 indices) at the edges of their loops:
+/// the first and last pixel of the block, the payload's last pixel (which the fused build reads padded, never
+/// past the payload), every count of stored pixels around the fused build's groups of four, nnz = 1, n − 1 and
+/// n; each alone and three at once over the same pixels, within the bound of the oracle and of the baseline.
+#[test]
+fn sparse_scatters_are_within_the_bound_at_the_edges_of_their_loops() {
+    for pixels in [256usize, 1000] {
+        let n = pixels as u16;
+        let mut sets: Vec<Vec<u16>> =
+            vec![vec![0], vec![n - 1], vec![0, n - 1], (0..n - 1).collect(), (1..n).collect()];
+        sets.push((0..n).collect());
+        for k in 1..=9 {
+            sets.push((0..k).collect());
+            sets.push((n - k..n).collect());
+            sets.push((0..k).map(|i| i * (n / k)).collect());
+        }
+        for c in [1usize, 3] {
+            for e in 3..6 {
+                for (s, index) in sets.iter().enumerate() {
+                    let mut r = rng((pixels * 1000 + s * 10 + c * 7 + e) as u64);
+                    let stored: Vec<Stored> = (0..3)
+                        .map(|_| Stored::with_index(&mut r, pixels, c, index.clone()))
+                        .collect();
+                    let views: Vec<BlockView<'_>> =
+                        stored.iter().map(|s| s.view(pixels, c, e)).collect();
+                    let weights: Vec<[f32; 3]> = (0..views.len())
+                        .map(|_| std::array::from_fn(|_| r.random_range(-2.0..2.0)))
+                        .collect();
+                    for terms in [1, 3] {
+                        let (views, weights) = (&views[..terms], &weights[..terms]);
+                        let (baseline, fused) = sums(views, weights, pixels);
+                        check_bound(
+                            views,
+                            weights,
+                            pixels,
+                            fused.as_ref().unwrap_or(&baseline),
+                            &baseline,
+                            &format!("encoding {e}, {c} ch, {pixels} px, set {s}, {terms} terms"),
+                        );
+                    }
+                }
             }
         }
     }
