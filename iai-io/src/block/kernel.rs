@@ -26,8 +26,7 @@
 //! it does the same fused operations in the same order as the AVX2 build, so it gives the AVX2 build's bits
 //! (tested). Every function of the
 //! summing path is `#[inline(always)]`, so the whole path is compiled inside [`sum_terms_avx2`] with the wide
-//! instructions, except the staged sparse scatters, which are `#[inline(never)]` and so baseline code in both
-//! builds (their AVX2 build measured slower). Every loop is element-wise (no reduction is split across lanes) and
+//! instructions, except the baseline's staged sparse scatters, which are `#[inline(never)]`. Every loop is element-wise (no reduction is split across lanes) and
 //! does the same products and sums in the same order in both builds; the one difference is that the AVX2 build
 //! fuses each product with the sum it feeds (`w · x + a` rounded once, [`HalfToF32::mul_add`], `vfmadd`), where
 //! the baseline rounds the product and then the sum (Rust never contracts `a * b + c` by itself, and a software
@@ -36,9 +35,11 @@
 //! written with intrinsics, since the compiler does not find them by itself: the colour-frame strips and the
 //! application of the frames (`frame_strip_avx2`, `frame_finish_avx2`: the strips' accumulators in registers, the
 //! planes unpacked in the vector lanes, the interleaved frames in lanes), dense f16 colour values converted and
-//! added without a staging pass (`dense_rgb_f16_avx2`), and colour sparse f16 values decoded, weighted
-//! and added per stored pixel in one 4-lane pass (`scatter_rgb_f16_avx2`; the baseline
-//! stages them). This module holds the crate's only `unsafe`: the call of the AVX2 build, after the features were
+//! added without a staging pass (`dense_rgb_f16_avx2`), and sparse values of every encoding (f32, f16,
+//! 8-bit; colour and grey) decoded, weighted and added per stored pixel in one 4-lane pass (`scatter_avx2`: a
+//! colour pixel's three values as one vector load, convert and `vfmadd` into its RGBx accumulator entry, four
+//! pixels per bound check; grey values four per vector load, each broadcast from its lane; the baseline stages
+//! them). This module holds the crate's only `unsafe`: the call of the AVX2 build, after the features were
 //! detected, and the intrinsics' loads and stores.
 
 use half::f16;
@@ -1376,8 +1377,8 @@ impl BlockAccumulator {
         }
     }
 
-    /// A sparse block: per chunk of up to `CHUNK` stored pixels, `decode` the values into the staging array
-    /// (a contiguous, vectorised pass), then scatter them into the RGBx accumulator.
+    /// A sparse block in the baseline build: per chunk of up to `CHUNK` stored pixels, `decode` the values into
+    /// the staging array (a contiguous, vectorised pass), then scatter them into the RGBx accumulator.
     ///
     /// For colour values `decode` also multiplies by the weight pattern it is given (`w[i mod 3]` for value i; the
     /// chunk starts at a pixel boundary), so the scatter is a plain 4-lane add. Grey values get no pattern: they
@@ -1599,9 +1600,9 @@ fn reach<const N: usize>(sparse: &mut Vec<[f32; 4]>) -> &mut [[f32; 4]; N] {
 
 /// Weighted colour values: `acc[index[j]] += (s[3j], s[3j+1], s[3j+2], s[3j+3])`. The fourth lane (the next
 /// pixel's first value, or the pad) only ever lands in the scratch lane.
-// Not inlined, so compiled for the baseline only and shared by both builds: the AVX2 build of the scatter was
-// measured 10-13 per cent slower (`cargo bench -p relight --bench render_kernels`, Intel Xeon); per pixel it is a
-// 4-lane load, add and store either way.
+// The baseline's (the wide builds fuse the decoding into the scatter, `scatter_avx2`). Not inlined: an AVX2
+// build of this staged scatter measured 10-13 per cent slower (`cargo bench -p relight --bench render_kernels`,
+// Intel Xeon).
 #[inline(never)]
 fn scatter_rgb<const N: usize, I: Copy + Into<usize>>(
     index: &[I],
@@ -1637,9 +1638,9 @@ fn scatter_rgb_f32<const N: usize, I: Copy + Into<usize>>(
 }
 
 /// Grey values lit by colour light: `acc[index[j]] += w · s[j]`.
-// Not inlined, so compiled for the baseline only and shared by both builds: the AVX2 build of the scatter was
-// measured 10-13 per cent slower (`cargo bench -p relight --bench render_kernels`, Intel Xeon); per pixel it is a
-// 4-lane load, add and store either way.
+// The baseline's (the wide builds fuse the decoding into the scatter, `scatter_avx2`). Not inlined: an AVX2
+// build of this staged scatter measured 10-13 per cent slower (`cargo bench -p relight --bench render_kernels`,
+// Intel Xeon).
 #[inline(never)]
 fn scatter_grey<const N: usize, I: Copy + Into<usize>>(
     index: &[I],
