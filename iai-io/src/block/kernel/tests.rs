@@ -350,7 +350,7 @@ fn the_two_instruction_sets_agree_within_the_bound_under_cancellation() {
 
 /// The sparse scatters (encodings 3, 4, 5; colour and grey; u8 and u16 indices) at the edges of their loops:
 /// the first and last pixel of the block, the payload's last pixel (which the fused build reads padded, never
-/// past the payload), every count of stored pixels around the fused build's groups of four, nnz = 1, n − 1 and
+/// past the payload), every count of stored pixels around the fused build's groups (eight colour pixels, four grey ones), nnz = 1, n − 1 and
 /// n; each alone and three at once over the same pixels, within the bound of the oracle and of the baseline.
 #[test]
 fn sparse_scatters_are_within_the_bound_at_the_edges_of_their_loops() {
@@ -359,7 +359,7 @@ fn sparse_scatters_are_within_the_bound_at_the_edges_of_their_loops() {
         let mut sets: Vec<Vec<u16>> =
             vec![vec![0], vec![n - 1], vec![0, n - 1], (0..n - 1).collect(), (1..n).collect()];
         sets.push((0..n).collect());
-        for k in 1..=9 {
+        for k in 1..=17 {
             sets.push((0..k).collect());
             sets.push((n - k..n).collect());
             sets.push((0..k).map(|i| i * (n / k)).collect());
