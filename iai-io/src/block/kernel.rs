@@ -976,8 +976,8 @@ unsafe fn scatter_avx2<const N: usize, I: Copy + Into<usize>>(
 
 /// Colour values straight from the file, one 4-lane fused multiply-add per stored pixel:
 /// `acc[index[j]] += (w, 0) · load(v[3j..3j + 4])`, the fourth value (the next pixel's first) landing, times 0,
-/// in the scratch lane. The pixels go eight at a time (one bound check per eight: measured 10-15 % faster than
-/// four for 8-bit codes, the same for f16 and f32), the last pixel reads its three
+/// in the scratch lane. The pixels go eight at a time (one bound check per eight; as fast as four within the
+/// noise, `docs/results/render_kernels.md`), the last pixel reads its three
 /// values padded with `zero`, so no read leaves `v`. Each value sees the one fused operation of the plain loop
 /// compiled with FMA, whatever the grouping, so the bits do not depend on it.
 ///
