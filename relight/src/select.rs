@@ -130,13 +130,7 @@ impl Selector {
                 _ => [1.0; 3],
             })
             .collect();
-        Ok(Selector {
-            priority,
-            order: TermOrder::Index,
-            scale,
-            scratch: Vec::new(),
-            sample: Vec::new(),
-        })
+        Ok(Selector::with_scale(priority, scale))
     }
 
     /// A selector from `.lmap` coefficient records: A_k from `support_solid_angle`, ‖λ_k,c‖ from `l2`
@@ -156,6 +150,11 @@ impl Selector {
                 }
             })
             .collect();
+        Selector::with_scale(priority, scale)
+    }
+
+    /// A selector with the per-coefficient scales s_k,c of `priority`, in index order, with empty buffers.
+    fn with_scale(priority: Priority, scale: Vec<[f64; 3]>) -> Selector {
         Selector {
             priority,
             order: TermOrder::Index,

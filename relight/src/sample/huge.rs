@@ -4,8 +4,9 @@ use std::ops::{Deref, DerefMut};
 
 /// A zero-initialised array of plain values in anonymous memory advised onto transparent huge pages
 /// (`madvise(MADV_HUGEPAGE)`), for the samplers' tables: a frame reads them at scattered places across tens of
-/// MB, which 4 KiB pages cover with more pages than the TLB holds (on the project's machine, huge pages made
-/// the area sampler's frame 1.4–1.8× faster at N = 64). The advice is a hint: where the kernel declines it, or
+/// MB, which 4 KiB pages cover with more pages than the TLB holds (on the project's machine the lighting bench
+/// measured a frame at N = 64 1.13–1.17× faster with them, the lookups' prefetch and the kept accumulator
+/// together; docs/results/lighting.md). The advice is a hint: where the kernel declines it, or
 /// on systems without it, the memory is on ordinary pages; where the mapping itself fails, the array is on the
 /// heap. Either way it reads and writes as a slice.
 pub(super) enum HugeBuffer<T: bytemuck::Pod> {
