@@ -92,7 +92,7 @@ mod wire;
 pub use atomic::write_atomic;
 pub use block::{
     BlockData, BlockSum, BlockView, ColourFrame, FRAME_TOLERANCE, MAX_FRAME_STEP, PLANE_WIDTHS,
-    PixelIndex, Simd, frame_planes_len, plane_bytes, plane_values,
+    PREFETCH_HEAD_BYTES, PixelIndex, Prefetch, Simd, frame_planes_len, plane_bytes, plane_values,
 };
 pub use camera::{Camera, CameraError, CameraFloat, Pinhole, PinholeFrame};
 pub use envmap::{EnvLayout, EnvMap, EnvMapOptions, Orientation};

@@ -34,8 +34,8 @@ use iai_io::{
 use rayon::prelude::*;
 use relight::metrics::relative_l2_error;
 use relight::{
-    BuildOptions, NoProgress, Priority, Projector, RenderOptions, Renderer, Sampling, Selector,
-    Term, Verify, WaveletBasis, brute_force_env,
+    BuildOptions, NoProgress, Prefetch, Priority, Projector, RenderOptions, Renderer, Sampling,
+    Selector, Term, Verify, WaveletBasis, brute_force_env,
 };
 
 const WIDTH: u32 = 256;
@@ -335,6 +335,7 @@ fn main() {
     let (iai_path, sets, sh_path) = files(&dir);
     let env = sky();
     let mut rows = Vec::new();
+    let mut prefetch_rows = Vec::new();
 
     bandwidth(&mut c);
 
@@ -425,6 +426,7 @@ fn main() {
             if n == 200 {
                 let case = format!("{}, M'={n}, plain loop", set.name);
                 bench(&mut g, &case, || reference_render(&lmap, black_box(terms), &mut out));
+                prefetch_rows.push((set.name, prefetch_side_by_side(&lmap, terms)));
             }
         }
         g.finish();
@@ -466,7 +468,61 @@ fn main() {
     }
     c.final_summary();
     report(&rows);
+    report_prefetch(&prefetch_rows);
     drop(temp);
+}
+
+/// Frames per strategy in [`prefetch_side_by_side`].
+const PREFETCH_FRAMES: usize = 60;
+
+/// The block kernels' [`Prefetch`] strategies on one set: frames rendered alternately with each (cold data: a
+/// frame reads more than the last-level cache holds), checked to give the same bits; the median frame time
+/// (seconds) of each, in the order of [`PREFETCHES`].
+fn prefetch_side_by_side(lmap: &LmapReader, terms: &[Term]) -> [f64; 3] {
+    let renderers = PREFETCHES.map(|prefetch| {
+        let options = RenderOptions { verify: Verify::Never, prefetch, ..RenderOptions::default() };
+        Renderer::with_options(lmap, options)
+    });
+    let mut expected = vec![0f32; renderers[0].output_len()];
+    renderers[0].render_into(terms, &mut expected).unwrap();
+    let mut out = expected.clone();
+    let mut times = [(); 3].map(|_| Vec::with_capacity(PREFETCH_FRAMES));
+    for _ in 0..PREFETCH_FRAMES {
+        for ((r, t), prefetch) in renderers.iter().zip(&mut times).zip(PREFETCHES) {
+            let start = Instant::now();
+            r.render_into(black_box(terms), &mut out).unwrap();
+            t.push(start.elapsed().as_secs_f64());
+            assert!(
+                out.iter().zip(&expected).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{prefetch:?} changed the image"
+            );
+        }
+    }
+    times.map(|t| median(&t).unwrap_or(f64::NAN))
+}
+
+const PREFETCHES: [Prefetch; 3] = [Prefetch::Head, Prefetch::Whole, Prefetch::Off];
+
+/// The table of [`prefetch_side_by_side`].
+fn report_prefetch(rows: &[(&str, [f64; 3])]) {
+    eprintln!();
+    eprintln!(
+        "The kernels' prefetch strategies side by side at M′ = 200 (`relight::Prefetch`; frames alternating \
+         Head, Whole, Off, {PREFETCH_FRAMES} each, median; the same bits checked):"
+    );
+    eprintln!();
+    eprintln!("| set | Head | Whole | Off | Whole ÷ Head | Off ÷ Head |");
+    eprintln!("|---|---:|---:|---:|---:|---:|");
+    for (name, [head, whole, off]) in rows {
+        eprintln!(
+            "| {name} | {} | {} | {} | {:.2} | {:.2} |",
+            fmt_time(*head),
+            fmt_time(*whole),
+            fmt_time(*off),
+            whole / head,
+            off / head
+        );
+    }
 }
 
 fn report(rows: &[Row]) {

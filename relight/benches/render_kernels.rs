@@ -134,7 +134,8 @@ fn kernels(c: &mut Criterion) {
             let name = format!("{name} {}", if channels == Channels::Rgb { "rgb" } else { "grey" });
             let lmap =
                 set(dir.path(), &name.replace(' ', "_"), channels, options, *density, *frame);
-            let options = |simd| RenderOptions { verify: Verify::Never, simd };
+            let options =
+                |simd| RenderOptions { verify: Verify::Never, simd, ..RenderOptions::default() };
             let renderer = Renderer::with_options(&lmap, options(Simd::Best));
             let baseline = Renderer::with_options(&lmap, options(Simd::Baseline));
             isa = renderer.instruction_set();

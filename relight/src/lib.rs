@@ -149,7 +149,8 @@ pub use progress::{CountingProgress, NoProgress, Progress};
 pub use reconstruct::{MAX_INTERPOLATED_CAPTURES, RBF_WIDTH_FACTOR, Reconstruction};
 pub use relighter::{Environment, FrameTimings, Relighter, RelighterBuilder};
 pub use render::{
-    Background, FrameLayout, RenderCost, RenderError, RenderOptions, Renderer, Simd, Verify,
+    Background, FrameLayout, Prefetch, RenderCost, RenderError, RenderOptions, Renderer, Simd,
+    Verify,
 };
 pub use resample::{
     AUTO_MAX_ANGLE_FACTOR, RESAMPLE_MAX_ANGLE_KEY, ResampleOptions, ResampleReport, Resampling,

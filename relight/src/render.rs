@@ -40,7 +40,7 @@ use iai_io::{
 };
 use rayon::prelude::*;
 
-pub use iai_io::Simd;
+pub use iai_io::{Prefetch, Simd};
 
 use crate::Term;
 
@@ -148,6 +148,9 @@ pub struct RenderOptions {
     /// product with its sum, so the output differs from the baseline's in the last bits, within twice
     /// `iai_io::BlockSum::rounding_bound` · Σ|w·λ| per value.
     pub simd: Simd,
+    /// How the block kernels ask for the lightmaps' blocks ahead of summing them (timing only: every choice
+    /// gives the same bits). The default, [`Prefetch::Head`], hints the first lines of each block.
+    pub prefetch: Prefetch,
 }
 
 /// What is shown at pixels the lightmaps do not cover (background pixels: rays that miss the scene).
@@ -299,7 +302,10 @@ impl<'a> Renderer<'a> {
         let weights: Vec<[f32; 3]> = terms.iter().map(|&(_, w)| w).collect();
         let bp = self.lmap.header().block_pixels as usize;
         let result = out.par_chunks_mut(3 * bp).enumerate().try_for_each_init(
-            || (BlockSum::new(bp, self.options.simd), Vec::with_capacity(terms.len())),
+            || {
+                let sum = BlockSum::new(bp, self.options.simd).with_prefetch(self.options.prefetch);
+                (sum, Vec::with_capacity(terms.len()))
+            },
             |(sum, views), (b, chunk)| self.render_block(&terms, &weights, b, sum, views, chunk),
         );
         match result {

@@ -100,6 +100,30 @@ pub enum Simd {
     Baseline,
 }
 
+/// How a [`BlockSum`] asks for the stored blocks it is about to add, two terms before it adds them.
+///
+/// A call reads each term's block as a short stream of its own (6 KiB for 1,024 dense f16 RGB pixels), one term
+/// after another, so the CPU's hardware prefetchers meet a new stream every few KiB and miss until they have
+/// recognised it. The choice changes only timing, never results. Compared side by side on cold data, frame by
+/// frame, by `cargo bench -p relight --bench render` (its prefetch table; docs/results/render.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Prefetch {
+    /// A cache hint (x86-64: `prefetcht0`) for each 64-byte line of the first [`PREFETCH_HEAD_BYTES`] bytes of
+    /// each stored slice of the block (values, and the index of a sparse block), which the hardware prefetchers
+    /// then continue. Off x86-64, one load per such line. The default.
+    #[default]
+    Head,
+    /// One load per 64-byte line of the whole block (the kernels' only way until 2026-12-18). Loads that miss
+    /// hold up the instructions after them until they retire, hints do not: on the AMD EPYC measured, dense
+    /// frames took 1.25–1.39× as long as with [`Head`](Prefetch::Head).
+    Whole,
+    /// No request: the hardware prefetchers alone.
+    Off,
+}
+
+/// The bytes of each stored slice that [`Prefetch::Head`] asks for: eight 64-byte lines.
+pub const PREFETCH_HEAD_BYTES: usize = 512;
+
 /// An instruction set that is known to be available: only [`Isa::resolve`] makes one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Isa {
@@ -158,23 +182,26 @@ impl Isa {
     fn sum_terms(
         self,
         acc: &mut BlockAccumulator,
+        prefetch: Prefetch,
         views: &[BlockView<'_>],
         weights: &[[f32; 3]],
         channels: usize,
         out: &mut [f32],
     ) {
         match self {
-            Isa::Baseline => sum_terms(Portable, acc, views, weights, channels, out),
+            Isa::Baseline => sum_terms(Portable, acc, prefetch, views, weights, channels, out),
             #[cfg(target_arch = "x86_64")]
             #[allow(unsafe_code)]
             // SAFETY: `Isa::Avx2` is only made by `resolve`, after detecting AVX2, FMA and F16C on this CPU,
             // which is all `sum_terms_avx2` requires.
-            Isa::Avx2 => unsafe { sum_terms_avx2(acc, views, weights, channels, out) },
+            Isa::Avx2 => unsafe { sum_terms_avx2(acc, prefetch, views, weights, channels, out) },
             #[cfg(target_arch = "x86_64")]
             #[allow(unsafe_code)]
             // SAFETY: `Isa::Avx512` is only made by `resolve`, after detecting AVX-512F, AVX2, FMA and F16C on
             // this CPU, which is all `sum_terms_avx512` requires.
-            Isa::Avx512 => unsafe { sum_terms_avx512(acc, views, weights, channels, out) },
+            Isa::Avx512 => unsafe {
+                sum_terms_avx512(acc, prefetch, views, weights, channels, out)
+            },
         }
     }
 }
@@ -214,6 +241,7 @@ impl Isa {
 /// ```
 pub struct BlockSum {
     isa: Isa,
+    prefetch: Prefetch,
     acc: BlockAccumulator,
 }
 
@@ -221,6 +249,7 @@ impl std::fmt::Debug for BlockSum {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("BlockSum")
             .field("isa", &self.isa)
+            .field("prefetch", &self.prefetch)
             .field("block_pixels", &self.acc.block_pixels)
             .finish_non_exhaustive()
     }
@@ -233,14 +262,30 @@ impl BlockSum {
     pub fn new(block_pixels: usize, simd: Simd) -> BlockSum {
         BlockSum {
             isa: Isa::resolve(simd),
+            prefetch: Prefetch::default(),
             acc: BlockAccumulator::new(block_pixels.clamp(1, 65536)),
         }
+    }
+
+    /// The same accumulators, asking for the blocks ahead as `prefetch` says (timing only: the results are
+    /// the same bits with every choice).
+    pub fn with_prefetch(self, prefetch: Prefetch) -> BlockSum {
+        BlockSum { prefetch, ..self }
+    }
+
+    /// How this sum asks for the blocks ahead.
+    pub fn prefetch(&self) -> Prefetch {
+        self.prefetch
     }
 
     /// Accumulators as [`new`](BlockSum::new) makes them, with a given available instruction set (for tests).
     #[cfg(test)]
     fn with_isa(block_pixels: usize, isa: Isa) -> BlockSum {
-        BlockSum { isa, acc: BlockAccumulator::new(block_pixels.clamp(1, 65536)) }
+        BlockSum {
+            isa,
+            prefetch: Prefetch::default(),
+            acc: BlockAccumulator::new(block_pixels.clamp(1, 65536)),
+        }
     }
 
     /// The instruction set the kernels run with: `"AVX-512F+AVX2+FMA+F16C"`, `"AVX2+FMA+F16C"` or `"baseline"`.
@@ -286,7 +331,7 @@ impl BlockSum {
         );
         assert!(pixels <= self.acc.block_pixels, "block larger than the accumulators");
         assert_eq!(out.len(), 3 * pixels, "output length is 3 × pixels");
-        self.isa.sum_terms(&mut self.acc, blocks, weights, channels, out);
+        self.isa.sum_terms(&mut self.acc, self.prefetch, blocks, weights, channels, out);
     }
 }
 
@@ -303,12 +348,13 @@ impl Simd {
 #[target_feature(enable = "avx2,fma,f16c")]
 fn sum_terms_avx2(
     acc: &mut BlockAccumulator,
+    prefetch: Prefetch,
     views: &[BlockView<'_>],
     weights: &[[f32; 3]],
     channels: usize,
     out: &mut [f32],
 ) {
-    sum_terms(F16c(()), acc, views, weights, channels, out)
+    sum_terms(F16c(()), acc, prefetch, views, weights, channels, out)
 }
 
 /// [`sum_terms`] compiled for AVX-512F + AVX2 + FMA + F16C, with the 16-lane colour-frame strips and dense f16
@@ -317,12 +363,13 @@ fn sum_terms_avx2(
 #[target_feature(enable = "avx512f,avx2,fma,f16c")]
 fn sum_terms_avx512(
     acc: &mut BlockAccumulator,
+    prefetch: Prefetch,
     views: &[BlockView<'_>],
     weights: &[[f32; 3]],
     channels: usize,
     out: &mut [f32],
 ) {
-    sum_terms(Avx512(()), acc, views, weights, channels, out)
+    sum_terms(Avx512(()), acc, prefetch, views, weights, channels, out)
 }
 
 /// How a build of the kernels turns f16 values into f32 (exactly: every f16 is an f32).
@@ -1069,13 +1116,13 @@ unsafe fn scatter_grey_avx2<const N: usize, I: Copy + Into<usize>, T: Copy>(
 /// of `channels` channels), through `acc`.
 ///
 /// The selected lightmaps' payloads of one block lie scattered over the file, each in pages of its own, so
-/// reading them one after the other waits on memory for each. Touching one byte per cache line of the payload
-/// `AHEAD` terms on (plain loads whose results only feed a black box) puts those misses in flight while the
-/// current payload is summed.
+/// reading them one after the other waits on memory for each. Asking for the payload `AHEAD` terms on
+/// ([`ask_ahead`], as `prefetch` says) puts its first misses in flight while the current payload is summed.
 #[inline(always)]
 fn sum_terms<H: HalfToF32>(
     half: H,
     acc: &mut BlockAccumulator,
+    prefetch: Prefetch,
     views: &[BlockView<'_>],
     weights: &[[f32; 3]],
     channels: usize,
@@ -1086,14 +1133,14 @@ fn sum_terms<H: HalfToF32>(
     out.fill(0.0);
     let mut sink = 0u32;
     for v in views.iter().take(AHEAD) {
-        sink ^= touch(v.data());
+        sink ^= ask_ahead(v.data(), prefetch);
     }
     // The colour frames of the block's pixels, if a term is stored along them (every such block of one pixel
     // block has the same frames).
     let mut frames: &[ColourFrame] = &[];
     for (j, (&w, v)) in weights.iter().zip(views).enumerate() {
         if let Some(next) = views.get(j + AHEAD) {
-            sink ^= touch(next.data());
+            sink ^= ask_ahead(next.data(), prefetch);
         }
         if let BlockData::FramePlanes { frames: f, .. } = v.data() {
             frames = f;
@@ -1657,28 +1704,62 @@ fn scatter_grey<const N: usize, I: Copy + Into<usize>>(
     }
 }
 
-/// Reads one value per 64-byte cache line of a stored block (indices and values), so that the lines are on their
-/// way into the cache before the kernel needs them; the result only exists to keep the loads.
+/// Asks for a stored block's bytes (indices and values) as `prefetch` says, so that they are on their way into
+/// the cache before the kernel needs them. Returns what the loads of [`Prefetch::Whole`] (and of
+/// [`Prefetch::Head`] off x86-64) read, folded, only to keep them.
 #[inline(always)]
-fn touch(data: BlockData<'_>) -> u32 {
+fn ask_ahead(data: BlockData<'_>, prefetch: Prefetch) -> u32 {
     #[inline(always)]
-    fn lines<T: Copy>(s: &[T], bits: impl Fn(T) -> u32) -> u32 {
-        let step = (64 / std::mem::size_of::<T>()).max(1);
-        s.iter().step_by(step).fold(0, |a, &x| a ^ bits(x))
+    fn lines<T: Copy>(s: &[T], prefetch: Prefetch, bits: impl Fn(T) -> u32) -> u32 {
+        let size = std::mem::size_of::<T>();
+        let step = (64 / size).max(1);
+        match prefetch {
+            Prefetch::Off => 0,
+            Prefetch::Whole => s.iter().step_by(step).fold(0, |a, &x| a ^ bits(x)),
+            Prefetch::Head => {
+                let head = &s[..s.len().min(PREFETCH_HEAD_BYTES / size)];
+                #[cfg(target_arch = "x86_64")]
+                {
+                    head.iter().step_by(step).for_each(prefetch_line);
+                    0
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                head.iter().step_by(step).fold(0, |a, &x| a ^ bits(x))
+            }
+        }
     }
     let index = |i: PixelIndex<'_>| match i {
-        PixelIndex::U8(i) => lines(i, u32::from),
-        PixelIndex::U16(i) => lines(i, u32::from),
+        PixelIndex::U8(i) => lines(i, prefetch, u32::from),
+        PixelIndex::U16(i) => lines(i, prefetch, u32::from),
     };
     match data {
         BlockData::Zero => 0,
-        BlockData::DenseF32(v) => lines(v, f32::to_bits),
-        BlockData::DenseF16(v) => lines(v, |x| x.to_bits().into()),
-        BlockData::SparseF32 { index: i, value } => index(i) ^ lines(value, f32::to_bits),
-        BlockData::SparseF16 { index: i, value } => index(i) ^ lines(value, |x| x.to_bits().into()),
-        BlockData::Quantized { index: i, value, .. } => index(i) ^ lines(value, |x| x as u8 as u32),
+        BlockData::DenseF32(v) => lines(v, prefetch, f32::to_bits),
+        BlockData::DenseF16(v) => lines(v, prefetch, |x| x.to_bits().into()),
+        BlockData::SparseF32 { index: i, value } => index(i) ^ lines(value, prefetch, f32::to_bits),
+        BlockData::SparseF16 { index: i, value } => {
+            index(i) ^ lines(value, prefetch, |x| x.to_bits().into())
+        }
+        BlockData::Quantized { index: i, value, .. } => {
+            index(i) ^ lines(value, prefetch, |x| x as u8 as u32)
+        }
         // Colour-frame payloads are prefetched strip by strip by `frame_terms`, which reads them pixel-major.
         BlockData::FramePlanes { .. } => 0,
+    }
+}
+
+/// Asks the CPU to bring the cache line holding `*at` towards its L1 cache: a hint with no effect on memory or
+/// results.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn prefetch_line<T>(at: &T) {
+    // SAFETY: `_mm_prefetch` needs SSE, which every x86-64 CPU has (it is in the target's baseline); a prefetch
+    // reads nothing architecturally and cannot fault, and the pointer comes from a reference.
+    #[allow(unsafe_code)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            std::ptr::from_ref(at).cast::<i8>(),
+        );
     }
 }
 

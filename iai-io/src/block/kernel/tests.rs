@@ -250,6 +250,16 @@ fn sums(
         let mut again = vec![0.0; 3 * pixels];
         sum.sum_into(views, weights, &mut again);
         assert!(out.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()), "{isa:?} again");
+        // How the blocks ahead are asked for changes only timing.
+        assert_eq!(sum.prefetch(), Prefetch::Head, "the default");
+        for prefetch in [Prefetch::Whole, Prefetch::Off] {
+            let mut sum = BlockSum::with_isa(pixels, isa).with_prefetch(prefetch);
+            sum.sum_into(views, weights, &mut again);
+            assert!(
+                out.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{isa:?}, {prefetch:?}: other bits"
+            );
+        }
         (isa, out)
     });
     let (_, baseline) = outs.next().unwrap_or_else(|| unreachable!("the baseline is always there"));
