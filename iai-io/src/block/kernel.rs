@@ -40,7 +40,7 @@
 //! colour pixel's three values as one vector load, convert and `vfmadd` into its RGBx accumulator entry, eight
 //! pixels per bound check; grey values four per vector load, each broadcast from its lane; the baseline stages
 //! them). This module holds the crate's only `unsafe`: the call of the AVX2 build, after the features were
-//! detected, and the intrinsics' loads and stores.
+//! detected, the intrinsics' loads and stores, and the prefetch hint of [`Prefetch::Head`].
 
 use half::f16;
 use half::slice::HalfFloatSliceExt;
@@ -113,9 +113,10 @@ pub enum Prefetch {
     /// then continue. Off x86-64, one load per such line. The default.
     #[default]
     Head,
-    /// One load per 64-byte line of the whole block (the kernels' only way until 2026-12-18). Loads that miss
-    /// hold up the instructions after them until they retire, hints do not: on the AMD EPYC measured, dense
-    /// frames took 1.25–1.39× as long as with [`Head`](Prefetch::Head).
+    /// One load per 64-byte line of the whole block (the kernels' only way until 2026-12-18). On the AMD EPYC
+    /// measured, dense frames took 1.22–1.38× as long as with [`Head`](Prefetch::Head) (likely because a load
+    /// that misses cannot retire before its line arrives, and a burst of them stalls the sums behind it, while
+    /// a hint retires without waiting).
     Whole,
     /// No request: the hardware prefetchers alone.
     Off,
