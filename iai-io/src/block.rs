@@ -6,7 +6,7 @@ use half::slice::HalfFloatSliceExt;
 
 mod kernel;
 mod planes;
-pub use kernel::{BlockSum, PREFETCH_HEAD_BYTES, Prefetch, Simd};
+pub use kernel::{BlockSum, PREFETCH_HEAD_BYTES, Prefetch, Simd, prefetch_line};
 pub use planes::{
     ColourFrame, FRAME_TOLERANCE, MAX_FRAME_STEP, PLANE_WIDTHS, frame_planes_len, plane_bytes,
     plane_values,

@@ -93,6 +93,7 @@ pub use atomic::write_atomic;
 pub use block::{
     BlockData, BlockSum, BlockView, ColourFrame, FRAME_TOLERANCE, MAX_FRAME_STEP, PLANE_WIDTHS,
     PREFETCH_HEAD_BYTES, PixelIndex, Prefetch, Simd, frame_planes_len, plane_bytes, plane_values,
+    prefetch_line,
 };
 pub use camera::{Camera, CameraError, CameraFloat, Pinhole, PinholeFrame};
 pub use envmap::{EnvLayout, EnvMap, EnvMapOptions, Orientation};

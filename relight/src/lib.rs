@@ -96,9 +96,9 @@
 //! # Crate features
 //! - `cli` (default): the `relight` command and the dependencies only it uses (clap, anyhow, indicatif,
 //!   tempfile). The library needs none of them: depend on `relight` with `default-features = false`.
-// The one exception, the call of the AVX2 build of the render kernels after detecting the CPU's features, is
-// allowed where it stands (src/render/kernel.rs).
-#![deny(unsafe_code)]
+// No `unsafe` in the library: the SIMD kernels, the cache hint and the memory maps are iai-io's, the command's
+// maps in src/cli/ belong to the binary.
+#![forbid(unsafe_code)]
 
 mod basis;
 mod brute;
@@ -112,7 +112,6 @@ mod lighting;
 pub mod metrics;
 pub mod octahedral;
 mod pca;
-mod prefetch;
 mod progress;
 mod reconstruct;
 mod relighter;

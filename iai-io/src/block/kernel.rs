@@ -40,7 +40,7 @@
 //! colour pixel's three values as one vector load, convert and `vfmadd` into its RGBx accumulator entry, eight
 //! pixels per bound check; grey values four per vector load, each broadcast from its lane; the baseline stages
 //! them). This module holds the crate's only `unsafe`: the call of the AVX2 build, after the features were
-//! detected, the intrinsics' loads and stores, and the prefetch hint of [`Prefetch::Head`].
+//! detected, the intrinsics' loads and stores, and the cache hint [`prefetch_line`].
 
 use half::f16;
 use half::slice::HalfFloatSliceExt;
@@ -1749,11 +1749,13 @@ fn ask_ahead(data: BlockData<'_>, prefetch: Prefetch) -> u32 {
     }
 }
 
-/// Asks the CPU to bring the cache line holding `*at` towards its L1 cache: a hint with no effect on memory or
-/// results.
-#[cfg(target_arch = "x86_64")]
+/// Asks the CPU to bring the cache line holding `*at` towards its L1 cache (x86-64: `prefetcht0`): a hint with no
+/// effect on memory or results, for loops whose next addresses are known but which no hardware prefetcher
+/// predicts (the kernels' blocks ahead, [`Prefetch::Head`]; relight's area sampler, whose prefix lookups land a
+/// run's worth of columns apart in tables of tens of MB). A no-op off x86-64. The workspace's one cache hint.
 #[inline(always)]
-fn prefetch_line<T>(at: &T) {
+pub fn prefetch_line<T>(at: &T) {
+    #[cfg(target_arch = "x86_64")]
     // SAFETY: `_mm_prefetch` needs SSE, which every x86-64 CPU has (it is in the target's baseline); a prefetch
     // reads nothing architecturally and cannot fault, and the pointer comes from a reference.
     #[allow(unsafe_code)]
@@ -1762,6 +1764,8 @@ fn prefetch_line<T>(at: &T) {
             std::ptr::from_ref(at).cast::<i8>(),
         );
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = at;
 }
 
 #[cfg(test)]

@@ -559,7 +559,7 @@ impl LatLongArea {
                     if let Some(ahead) = runs.get(j + PREFETCH_RUNS) {
                         let i = ahead.column as usize + k;
                         let i = if i >= w { i - w } else { i };
-                        crate::prefetch::prefetch(&tables[band.base + i]);
+                        iai_io::prefetch_line(&tables[band.base + i]);
                     }
                     let b = integral(band, end.column as usize, end.frac);
                     let o = &mut acc[end.texel as usize];
