@@ -282,11 +282,7 @@ impl BlockSum {
     /// Accumulators as [`new`](BlockSum::new) makes them, with a given available instruction set (for tests).
     #[cfg(test)]
     fn with_isa(block_pixels: usize, isa: Isa) -> BlockSum {
-        BlockSum {
-            isa,
-            prefetch: Prefetch::default(),
-            acc: BlockAccumulator::new(block_pixels.clamp(1, 65536)),
-        }
+        BlockSum { isa, ..BlockSum::new(block_pixels, Simd::Baseline) }
     }
 
     /// The instruction set the kernels run with: `"AVX-512F+AVX2+FMA+F16C"`, `"AVX2+FMA+F16C"` or `"baseline"`.

@@ -253,7 +253,8 @@ fn sums(
         // How the blocks ahead are asked for changes only timing.
         assert_eq!(sum.prefetch(), Prefetch::Head, "the default");
         for prefetch in [Prefetch::Whole, Prefetch::Off] {
-            let mut sum = BlockSum::with_isa(pixels, isa).with_prefetch(prefetch);
+            let mut sum =
+                BlockSum::with_isa(pixels.next_power_of_two(), isa).with_prefetch(prefetch);
             sum.sum_into(views, weights, &mut again);
             assert!(
                 out.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()),
